@@ -1,0 +1,13 @@
+#![doc = include_str!("../README.md")]
+//!
+//! Conventions (see `ARCHITECTURE.md`): SI units inside, transforms named `target_from_source`
+//! (`camera_from_object` maps object coordinates to camera coordinates, `x_cam = R x_obj + t`),
+//! OpenCV camera frame (x right, y down, z forward), z-depth in metres.
+
+pub mod camera;
+pub mod pose;
+pub mod symmetry;
+
+pub use camera::CameraIntrinsics;
+pub use pose::{OrientedBox, Pose, RotationCheckError, check_rotation};
+pub use symmetry::{Axis, AxisSymmetry, SymLabel, SymmetryGroup, UnknownSymmetry};

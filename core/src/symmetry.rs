@@ -1,0 +1,309 @@
+//! Omni6DPose symmetry labels and the 19 named symmetry groups they reduce to.
+//!
+//! A [`SymLabel`] is the annotation form of `cutoop.rotation.SymLabel`: an `any` flag (the object is
+//! symmetric under every rotation, a sphere) plus one tag per object axis. `SymLabel::group` reduces
+//! it to a [`SymmetryGroup`] exactly as `SymLabel.__str__` does (shared/metrics/spec.md §2). The group's
+//! rotation elements live in `posebench-metrics`, which is the only place that needs them.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+/// An object axis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Axis {
+    /// The object's x axis.
+    X,
+    /// The object's y axis.
+    Y,
+    /// The object's z axis.
+    Z,
+}
+
+impl Axis {
+    /// 0, 1 or 2.
+    pub fn index(self) -> usize {
+        match self {
+            Axis::X => 0,
+            Axis::Y => 1,
+            Axis::Z => 2,
+        }
+    }
+
+    /// The axis of index 0, 1 or 2.
+    pub fn from_index(i: usize) -> Option<Axis> {
+        [Axis::X, Axis::Y, Axis::Z].get(i).copied()
+    }
+
+    fn letter(self) -> char {
+        ['x', 'y', 'z'][self.index()]
+    }
+}
+
+/// The symmetry of an object about one of its axes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AxisSymmetry {
+    /// No rotational symmetry about this axis.
+    #[default]
+    None,
+    /// Any rotation about this axis (a body of revolution).
+    Any,
+    /// A 180° rotation about this axis.
+    Half,
+    /// A 90° rotation about this axis.
+    Quarter,
+}
+
+impl AxisSymmetry {
+    /// The GenPose2 integer code: none 0, any 1, half 2, quarter 3.
+    pub fn code(self) -> u8 {
+        match self {
+            AxisSymmetry::None => 0,
+            AxisSymmetry::Any => 1,
+            AxisSymmetry::Half => 2,
+            AxisSymmetry::Quarter => 3,
+        }
+    }
+
+    /// The tag of a GenPose2 integer code.
+    pub fn from_code(code: u8) -> Option<Self> {
+        [AxisSymmetry::None, AxisSymmetry::Any, AxisSymmetry::Half, AxisSymmetry::Quarter]
+            .get(code as usize)
+            .copied()
+    }
+}
+
+/// The Omni6DPose symmetry annotation (`cutoop.rotation.SymLabel`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SymLabel {
+    /// Symmetric under every rotation.
+    pub any: bool,
+    /// Symmetry about the object's x axis.
+    pub x: AxisSymmetry,
+    /// Symmetry about the object's y axis.
+    pub y: AxisSymmetry,
+    /// Symmetry about the object's z axis.
+    pub z: AxisSymmetry,
+}
+
+impl SymLabel {
+    /// No symmetry.
+    pub const NONE: SymLabel =
+        SymLabel { any: false, x: AxisSymmetry::None, y: AxisSymmetry::None, z: AxisSymmetry::None };
+
+    /// A label with one tag on one axis.
+    pub fn about(axis: Axis, tag: AxisSymmetry) -> SymLabel {
+        let mut label = SymLabel::NONE;
+        label.set(axis, tag);
+        label
+    }
+
+    /// The tag of one axis.
+    pub fn axis(&self, axis: Axis) -> AxisSymmetry {
+        [self.x, self.y, self.z][axis.index()]
+    }
+
+    fn set(&mut self, axis: Axis, tag: AxisSymmetry) {
+        match axis {
+            Axis::X => self.x = tag,
+            Axis::Y => self.y = tag,
+            Axis::Z => self.z = tag,
+        }
+    }
+
+    /// The GenPose2 four-integer form `[any, x, y, z]`.
+    pub fn to_codes(&self) -> [u8; 4] {
+        [u8::from(self.any), self.x.code(), self.y.code(), self.z.code()]
+    }
+
+    /// Parses the GenPose2 four-integer form `[any, x, y, z]`.
+    pub fn from_codes(codes: [u8; 4]) -> Option<SymLabel> {
+        Some(SymLabel {
+            any: match codes[0] {
+                0 => false,
+                1 => true,
+                _ => return None,
+            },
+            x: AxisSymmetry::from_code(codes[1])?,
+            y: AxisSymmetry::from_code(codes[2])?,
+            z: AxisSymmetry::from_code(codes[3])?,
+        })
+    }
+
+    /// Reduces the label to its named group (`SymLabel.__str__` in cutoop, spec §2).
+    pub fn group(&self) -> SymmetryGroup {
+        let axes = [Axis::X, Axis::Y, Axis::Z];
+        let with = |tag: AxisSymmetry| axes.into_iter().filter(move |&a| self.axis(a) == tag);
+        let n_any = with(AxisSymmetry::Any).count();
+        let n_quarter = with(AxisSymmetry::Quarter).count();
+        let n_half = with(AxisSymmetry::Half).count();
+        if self.any || n_any >= 2 || (n_any >= 1 && n_quarter >= 1) {
+            return SymmetryGroup::Any;
+        }
+        if n_any == 1 {
+            let a = with(AxisSymmetry::Any).next().unwrap_or(Axis::X);
+            return if n_half >= 1 { SymmetryGroup::Cylinder(a) } else { SymmetryGroup::Cone(a) };
+        }
+        if n_quarter >= 2 {
+            return SymmetryGroup::Cube;
+        }
+        if n_quarter == 1 {
+            let a = with(AxisSymmetry::Quarter).next().unwrap_or(Axis::X);
+            return if n_half >= 1 { SymmetryGroup::SquareTube(a) } else { SymmetryGroup::SquarePyramid(a) };
+        }
+        match n_half {
+            0 => SymmetryGroup::None,
+            1 => SymmetryGroup::Flip(with(AxisSymmetry::Half).next().unwrap_or(Axis::X)),
+            _ => SymmetryGroup::Box,
+        }
+    }
+}
+
+/// One of the 19 named symmetry groups of spec §2. `a-…` names carry their axis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum SymmetryGroup {
+    /// No symmetry.
+    None,
+    /// 180° about one axis (`a-flip`).
+    Flip(Axis),
+    /// 180° about each axis (`box`).
+    Box,
+    /// 90° about one axis (`a-square-pyramid`).
+    SquarePyramid(Axis),
+    /// 90° about one axis and 180° about the others (`a-square-tube`).
+    SquareTube(Axis),
+    /// The 24 rotations of a cube (`cube`).
+    Cube,
+    /// Any rotation about one axis (`a-cone`).
+    Cone(Axis),
+    /// Any rotation about one axis plus a flip across it (`a-cylinder`).
+    Cylinder(Axis),
+    /// Every rotation (`any`, a sphere).
+    Any,
+}
+
+impl SymmetryGroup {
+    /// All 19 groups, in a fixed order.
+    pub fn all() -> Vec<SymmetryGroup> {
+        let mut out = vec![SymmetryGroup::None, SymmetryGroup::Box, SymmetryGroup::Cube];
+        for a in [Axis::X, Axis::Y, Axis::Z] {
+            out.extend([
+                SymmetryGroup::Flip(a),
+                SymmetryGroup::SquarePyramid(a),
+                SymmetryGroup::SquareTube(a),
+                SymmetryGroup::Cone(a),
+                SymmetryGroup::Cylinder(a),
+            ]);
+        }
+        out.push(SymmetryGroup::Any);
+        out
+    }
+
+    /// A label that reduces to this group.
+    pub fn canonical_label(self) -> SymLabel {
+        use AxisSymmetry::{Any, Half, Quarter};
+        let other = |a: Axis| Axis::from_index((a.index() + 1) % 3).unwrap_or(Axis::X);
+        match self {
+            SymmetryGroup::None => SymLabel::NONE,
+            SymmetryGroup::Flip(a) => SymLabel::about(a, Half),
+            SymmetryGroup::Box => SymLabel { any: false, x: Half, y: Half, z: Half },
+            SymmetryGroup::SquarePyramid(a) => SymLabel::about(a, Quarter),
+            SymmetryGroup::SquareTube(a) => {
+                let mut l = SymLabel::about(a, Quarter);
+                l.set(other(a), Half);
+                l
+            }
+            SymmetryGroup::Cube => SymLabel { any: false, x: Quarter, y: Quarter, z: Quarter },
+            SymmetryGroup::Cone(a) => SymLabel::about(a, Any),
+            SymmetryGroup::Cylinder(a) => {
+                let mut l = SymLabel::about(a, Any);
+                l.set(other(a), Half);
+                l
+            }
+            SymmetryGroup::Any => SymLabel { any: true, ..SymLabel::NONE },
+        }
+    }
+
+    /// Whether the group has more than the identity (ADD-S is used instead of ADD for these).
+    pub fn is_symmetric(self) -> bool {
+        self != SymmetryGroup::None
+    }
+}
+
+impl fmt::Display for SymmetryGroup {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SymmetryGroup::None => f.write_str("none"),
+            SymmetryGroup::Flip(a) => write!(f, "{}-flip", a.letter()),
+            SymmetryGroup::Box => f.write_str("box"),
+            SymmetryGroup::SquarePyramid(a) => write!(f, "{}-square-pyramid", a.letter()),
+            SymmetryGroup::SquareTube(a) => write!(f, "{}-square-tube", a.letter()),
+            SymmetryGroup::Cube => f.write_str("cube"),
+            SymmetryGroup::Cone(a) => write!(f, "{}-cone", a.letter()),
+            SymmetryGroup::Cylinder(a) => write!(f, "{}-cylinder", a.letter()),
+            SymmetryGroup::Any => f.write_str("any"),
+        }
+    }
+}
+
+/// A symmetry name that is none of the 19.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown symmetry {0:?}; expected one of: {names}", names = SymmetryGroup::all().iter().map(ToString::to_string).collect::<Vec<_>>().join(", "))]
+pub struct UnknownSymmetry(pub String);
+
+impl FromStr for SymmetryGroup {
+    type Err = UnknownSymmetry;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        SymmetryGroup::all()
+            .into_iter()
+            .find(|g| g.to_string() == s)
+            .ok_or_else(|| UnknownSymmetry(s.to_owned()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nineteen_distinct_names_that_round_trip() {
+        let all = SymmetryGroup::all();
+        assert_eq!(all.len(), 19);
+        for g in &all {
+            assert_eq!(g.to_string().parse::<SymmetryGroup>().unwrap(), *g);
+            assert_eq!(g.canonical_label().group(), *g, "canonical label of {g}");
+        }
+        assert!("y-sphere".parse::<SymmetryGroup>().is_err());
+    }
+
+    #[test]
+    fn reduction_rules_of_cutoop() {
+        use AxisSymmetry::{Any, Half, None, Quarter};
+        let l = |x, y, z| SymLabel { any: false, x, y, z };
+        assert_eq!(l(Any, Any, None).group(), SymmetryGroup::Any);
+        assert_eq!(l(Quarter, Any, None).group(), SymmetryGroup::Any);
+        assert_eq!(l(Quarter, None, Quarter).group(), SymmetryGroup::Cube);
+        assert_eq!(l(Half, Quarter, None).group(), SymmetryGroup::SquareTube(Axis::Y));
+        assert_eq!(l(None, None, Quarter).group(), SymmetryGroup::SquarePyramid(Axis::Z));
+        assert_eq!(l(Half, Half, None).group(), SymmetryGroup::Box);
+        assert_eq!(l(None, Half, None).group(), SymmetryGroup::Flip(Axis::Y));
+        assert_eq!(l(Half, Any, None).group(), SymmetryGroup::Cylinder(Axis::Y));
+        assert_eq!(l(None, None, Any).group(), SymmetryGroup::Cone(Axis::Z));
+        assert_eq!(SymLabel { any: true, ..SymLabel::NONE }.group(), SymmetryGroup::Any);
+        assert_eq!(SymLabel::from_codes([0, 2, 1, 0]).unwrap().group(), SymmetryGroup::Cylinder(Axis::Y));
+        assert!(SymLabel::from_codes([0, 4, 0, 0]).is_none());
+    }
+
+    #[test]
+    fn label_json_uses_cutoop_tags() {
+        let l: SymLabel = serde_json::from_str(r#"{"any":false,"x":"half","y":"any","z":"none"}"#).unwrap();
+        assert_eq!(l.group(), SymmetryGroup::Cylinder(Axis::Y));
+        assert!(
+            serde_json::from_str::<SymLabel>(r#"{"any":false,"x":"halfish","y":"any","z":"none"}"#).is_err()
+        );
+    }
+}

@@ -1,0 +1,140 @@
+//! `posebench score CASES.json [--out FILE]` and `posebench score --nocs FILE [--out FILE]`.
+
+use anyhow::Context;
+use clap::ValueEnum;
+use posebench::fsutil::write_atomic;
+use posebench::score::{ScoreOptions, load_cases, load_nocs, nocs_summary, score_cases, score_nocs};
+use posebench::table::{headline_table, render};
+use posebench_metrics::nocs::NocsIou;
+use posebench_metrics::{MissingPolicy, RotErrorKind};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Missing {
+    /// A missing prediction fails every threshold and is counted in n_missing (default).
+    Fail,
+    /// A missing prediction is left out, as the reference code does.
+    Drop,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum RotError {
+    /// The benchmark's calibrated geodesic error (continuous symmetries on a 3.6° grid).
+    Benchmark,
+    /// The analytic symmetric error.
+    Precise,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum NocsIouArg {
+    /// The original NOCS IoU (per-corner min/max, axis=0): what published NOCS numbers use.
+    Original,
+    /// The axis-corrected variant (axis=1): not original code.
+    Axis1,
+}
+
+#[derive(clap::Args)]
+#[command(group(clap::ArgGroup::new("input").required(true).args(["cases", "nocs"])))]
+pub struct Args {
+    /// Omni6DPose cases file (the format of shared/metrics/vectors/public/omni6dpose_cases.json).
+    cases: Option<PathBuf>,
+    /// Score a NOCS per-image results file instead (the format of nocs_map.json).
+    #[arg(long, value_name = "FILE")]
+    nocs: Option<PathBuf>,
+    /// Write the full results as JSON here (atomically).
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+    /// What a missing prediction (`pred: null`) counts as.
+    #[arg(long, value_enum, default_value = "fail")]
+    missing: Missing,
+    /// Which rotation error is reported as Deg.
+    #[arg(long, value_enum, default_value = "benchmark")]
+    rot_error: RotError,
+    /// Which NOCS IoU (with --nocs).
+    #[arg(long, value_enum, default_value = "original")]
+    nocs_iou: NocsIouArg,
+}
+
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    if let Some(path) = &args.nocs {
+        return run_nocs(path, &args);
+    }
+    let Some(path) = &args.cases else {
+        anyhow::bail!("give a cases file or --nocs FILE");
+    };
+    let cases = load_cases(path)?;
+    let options = ScoreOptions {
+        missing: match args.missing {
+            Missing::Fail => MissingPolicy::Fail,
+            Missing::Drop => MissingPolicy::Drop,
+        },
+        rot_error: match args.rot_error {
+            RotError::Benchmark => RotErrorKind::Benchmark,
+            RotError::Precise => RotErrorKind::Precise,
+        },
+    };
+    let report = score_cases(&cases, &options);
+    print!("{}", headline_table(&[("all classes (macro mean)".to_owned(), &report.summary)]));
+    let adds = report.add_adds.get("add_or_adds_m").and_then(|a| a.auc_pooled);
+    println!(
+        "\n{} instances in {} classes, {} missing (policy: {}); ADD(-S) AUC (YCB, 10 cm): {}",
+        report.n_instances,
+        report.n_classes,
+        report.n_missing,
+        match options.missing {
+            MissingPolicy::Fail => "fail",
+            MissingPolicy::Drop => "drop",
+        },
+        adds.map_or("—".to_owned(), |a| format!("{:.2}", a * 100.0)),
+    );
+    if let Some(out) = &args.out {
+        let json = serde_json::to_vec_pretty(&report).context("serialising the report")?;
+        write_atomic(out, &json).with_context(|| format!("{}: cannot write", out.display()))?;
+    }
+    Ok(if report.n_missing > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
+}
+
+fn run_nocs(path: &std::path::Path, args: &Args) -> anyhow::Result<ExitCode> {
+    let iou = match args.nocs_iou {
+        NocsIouArg::Original => NocsIou::OriginalAxis0,
+        NocsIouArg::Axis1 => NocsIou::Axis1,
+    };
+    let (images, config) = load_nocs(path, iou)?;
+    let result = score_nocs(&images, &config);
+    let summary = nocs_summary(&result, &config);
+    let cell =
+        |k: &str| summary.get(k).copied().flatten().map_or("—".to_owned(), |v| format!("{:.2}", v * 100.0));
+    let mut header = vec!["".to_owned(), "3D IoU25".to_owned(), "3D IoU50".to_owned(), "3D IoU75".to_owned()];
+    let mut row = vec![
+        format!(
+            "mAP ({})",
+            if iou == NocsIou::OriginalAxis0 { "original NOCS IoU" } else { "axis=1 variant" }
+        ),
+        cell("mAP_3DIoU25"),
+        cell("mAP_3DIoU50"),
+        cell("mAP_3DIoU75"),
+    ];
+    for &d in &config.degree_thresholds {
+        for &c in &config.shift_thresholds_cm {
+            header.push(format!("{d}°{c}cm"));
+            row.push(cell(&format!("mAP_{d}deg_{c}cm")));
+        }
+    }
+    print!("{}", render(&[header, row]));
+    println!("\n{} images, {} classes", images.len(), config.synset_names.len() - 1);
+    if let Some(out) = &args.out {
+        let json = serde_json::json!({
+            "summary": summary,
+            "iou_thres_list": result.iou_thresholds,
+            "degree_thres_list": result.degree_thresholds,
+            "shift_thres_list": result.shift_thresholds_cm,
+            "iou_3d_aps": result.iou_3d_aps,
+            "pose_aps": result.pose_aps,
+            "iou_variant": if iou == NocsIou::OriginalAxis0 { "original_axis0" } else { "axis1_variant" },
+        });
+        let bytes = serde_json::to_vec_pretty(&json).context("serialising the report")?;
+        write_atomic(out, &bytes).with_context(|| format!("{}: cannot write", out.display()))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,42 @@
+//! The `posebench` binary: sets up logging, parses the command line, calls the library, and maps the
+//! outcome to an exit code (0 ok, 1 finished with failures, 2 fatal: bad input, nothing run).
+
+mod cmd;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// posebench — a simulation-in-the-loop benchmark for 6D object pose estimation and grasping.
+#[derive(Parser)]
+#[command(name = "posebench", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Score pose predictions against ground truth (metrics only).
+    Score(cmd::score::Args),
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Score(args) => cmd::score::run(args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
