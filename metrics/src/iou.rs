@@ -12,7 +12,7 @@ use nalgebra::{Matrix3, Vector3};
 use posebench_core::OrientedBox;
 
 /// Most vertices one face can have (a box face cut by six planes has at most 10).
-const MAX_FACE_VERTICES: usize = 16;
+const MAX_FACE_VERTICES: usize = 14;
 /// Most faces the clipped polyhedron can have (6 of B plus 6 caps).
 const MAX_FACES: usize = 12;
 
@@ -25,6 +25,12 @@ struct Face {
 }
 
 impl Face {
+    const EMPTY: Face = Face {
+        v: [Vector3::new(0.0, 0.0, 0.0); MAX_FACE_VERTICES],
+        n: 0,
+        normal: Vector3::new(0.0, 0.0, 0.0),
+    };
+
     fn empty(normal: Vector3<f64>) -> Self {
         Face { v: [Vector3::zeros(); MAX_FACE_VERTICES], n: 0, normal }
     }
@@ -60,6 +66,8 @@ struct Polyhedron {
 }
 
 impl Polyhedron {
+    const EMPTY: Polyhedron = Polyhedron { faces: [Face::EMPTY; MAX_FACES], n: 0 };
+
     fn faces(&self) -> &[Face] {
         &self.faces[..self.n]
     }
@@ -86,13 +94,20 @@ impl Polyhedron {
 
 /// What a cut by one plane did.
 enum Cut {
+    /// The polyhedron lies inside the half-space.
     Unchanged,
+    /// Nothing (or only a flat contact) is left.
     Empty,
-    Clipped(Polyhedron),
+    /// The clipped polyhedron was written to the output buffer.
+    Clipped,
 }
 
-/// Clips `poly` by the half-space `normal·x ≤ offset` (`normal` unit length).
-fn clip(poly: &Polyhedron, normal: Vector3<f64>, offset: f64, eps: f64) -> Cut {
+/// Most candidate cap points: two per clipped face.
+const MAX_CAP_POINTS: usize = 2 * MAX_FACES + 4;
+
+/// Clips `poly` by the half-space `normal·x ≤ offset` (`normal` unit length) into `out`, whose
+/// previous contents are overwritten (its vertex arrays are reused, not re-initialised).
+fn clip(poly: &Polyhedron, out: &mut Polyhedron, normal: Vector3<f64>, offset: f64, eps: f64) -> Cut {
     let dist = |p: &Vector3<f64>| normal.dot(p) - offset;
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for f in poly.faces() {
@@ -108,88 +123,96 @@ fn clip(poly: &Polyhedron, normal: Vector3<f64>, offset: f64, eps: f64) -> Cut {
     if lo >= -eps {
         return Cut::Empty; // at most a flat contact
     }
-    let mut out = Polyhedron { faces: [Face::empty(normal); MAX_FACES], n: 0 };
-    let mut cap: [Vector3<f64>; 2 * MAX_FACES * 2] = [Vector3::zeros(); 2 * MAX_FACES * 2];
+    out.n = 0;
+    let mut cap = [Vector3::zeros(); MAX_CAP_POINTS];
     let mut n_cap = 0usize;
     let mut add_cap = |p: Vector3<f64>| {
-        if n_cap < cap.len() {
+        if n_cap < MAX_CAP_POINTS {
             cap[n_cap] = p;
             n_cap += 1;
         }
     };
     for f in poly.faces() {
         let v = f.vertices();
-        if v.iter().all(|p| dist(p).abs() <= eps) {
+        if out.n == MAX_FACES {
+            break;
+        }
+        let mut ds = [0.0; MAX_FACE_VERTICES];
+        let mut on_plane = true;
+        for (d, p) in ds.iter_mut().zip(v) {
+            *d = dist(p);
+            on_plane &= d.abs() <= eps;
+        }
+        if on_plane {
             continue; // lies in the cutting plane: the cap replaces it
         }
-        let mut g = Face::empty(f.normal);
+        let g = &mut out.faces[out.n];
+        g.n = 0;
+        g.normal = f.normal;
         for i in 0..v.len() {
-            let (p, q) = (v[i], v[(i + 1) % v.len()]);
-            let (dp, dq) = (dist(&p), dist(&q));
+            let j = if i + 1 == v.len() { 0 } else { i + 1 };
+            let (dp, dq) = (ds[i], ds[j]);
             if dp <= eps {
-                g.push(p);
+                g.push(v[i]);
                 if dp.abs() <= eps {
-                    add_cap(p);
+                    add_cap(v[i]);
                 }
             }
             // A proper crossing: one end strictly inside, the other strictly outside.
             if (dp < -eps && dq > eps) || (dp > eps && dq < -eps) {
-                let x = p + (q - p) * (dp / (dp - dq));
+                let x = v[i] + (v[j] - v[i]) * (dp / (dp - dq));
                 g.push(x);
                 add_cap(x);
             }
         }
-        if g.n >= 3 && out.n < MAX_FACES {
-            out.faces[out.n] = g;
+        if g.n >= 3 {
             out.n += 1;
         }
     }
-    if let Some(face) = cap_polygon(&cap[..n_cap], normal, eps) {
-        if out.n < MAX_FACES {
-            out.faces[out.n] = face;
-            out.n += 1;
-        }
+    if out.n < MAX_FACES && cap_polygon(&cap[..n_cap], normal, eps, &mut out.faces[out.n]) {
+        out.n += 1;
     }
-    Cut::Clipped(out)
+    Cut::Clipped
 }
 
-/// Orders the points of a planar convex cap by angle around their centroid, dropping repeats.
-fn cap_polygon(points: &[Vector3<f64>], normal: Vector3<f64>, eps: f64) -> Option<Face> {
-    let mut unique: [Vector3<f64>; 2 * MAX_FACES * 2] = [Vector3::zeros(); 2 * MAX_FACES * 2];
+/// Orders the points of a planar convex cap by angle around their centroid, dropping repeats, into
+/// `face`. False when fewer than three distinct points remain.
+fn cap_polygon(points: &[Vector3<f64>], normal: Vector3<f64>, eps: f64, face: &mut Face) -> bool {
+    let mut unique = [Vector3::zeros(); MAX_CAP_POINTS];
     let mut n = 0;
+    let eps2 = eps * eps;
     for p in points {
-        if unique[..n].iter().all(|u| (u - p).norm() > eps) {
+        if unique[..n].iter().all(|u| (u - p).norm_squared() > eps2) {
             unique[n] = *p;
             n += 1;
         }
     }
-    if n < 3 {
-        return None;
+    if n < 3 || n > MAX_FACE_VERTICES {
+        return false;
     }
-    let pts = &mut unique[..n];
-    let centroid = pts.iter().sum::<Vector3<f64>>() / n as f64;
+    let centroid = unique[..n].iter().sum::<Vector3<f64>>() / n as f64;
     let helper = if normal.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
     let u = normal.cross(&helper).normalize();
     let w = normal.cross(&u);
-    let angle = |p: &Vector3<f64>| {
+    let mut keyed = [(0.0f64, 0usize); MAX_FACE_VERTICES];
+    for (k, p) in unique[..n].iter().enumerate() {
         let d = p - centroid;
-        d.dot(&w).atan2(d.dot(&u))
-    };
-    pts.sort_unstable_by(|a, b| angle(a).total_cmp(&angle(b)));
-    let mut face = Face::empty(normal);
-    for p in pts.iter() {
-        if !face.push(*p) {
-            return None;
-        }
+        keyed[k] = (d.dot(&w).atan2(d.dot(&u)), k);
     }
-    Some(face)
+    keyed[..n].sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+    face.n = 0;
+    face.normal = normal;
+    for &(_, k) in &keyed[..n] {
+        face.push(unique[k]);
+    }
+    true
 }
 
 /// The closed polyhedron of a box with half extents `h`, posed by `rotation`, `center` in the frame
 /// the clipping happens in.
 fn box_polyhedron(rotation: &Matrix3<f64>, center: &Vector3<f64>, h: &Vector3<f64>) -> Polyhedron {
     let corner = |sx: f64, sy: f64, sz: f64| center + rotation * Vector3::new(sx * h.x, sy * h.y, sz * h.z);
-    let mut poly = Polyhedron { faces: [Face::empty(Vector3::zeros()); MAX_FACES], n: 0 };
+    let mut poly = Polyhedron::EMPTY;
     for axis in 0..3 {
         for sign in [1.0, -1.0] {
             // Two in-face axes and the four corners around the face, in cyclic order.
@@ -219,19 +242,27 @@ pub fn intersection_volume_m3(a: &OrientedBox, b: &OrientedBox) -> f64 {
     let half_a = a.size_m / 2.0;
     let scale = a.size_m.max().max(b.size_m.max());
     let eps = 1e-12 * scale;
-    let mut poly = box_polyhedron(&rot, &center, &(b.size_m / 2.0));
+    // Cheap rejection: the bounding spheres do not meet.
+    if center.norm() > (a.size_m.norm() + b.size_m.norm()) / 2.0 {
+        return 0.0;
+    }
+    // Two buffers, swapped after each cut.
+    let mut bufs = [box_polyhedron(&rot, &center, &(b.size_m / 2.0)), Polyhedron::EMPTY];
+    let mut cur = 0;
     for axis in 0..3 {
         for sign in [1.0, -1.0] {
             let mut normal = Vector3::zeros();
             normal[axis] = sign;
-            match clip(&poly, normal, half_a[axis], eps) {
+            let [b0, b1] = &mut bufs;
+            let (src, dst) = if cur == 0 { (&*b0, b1) } else { (&*b1, b0) };
+            match clip(src, dst, normal, half_a[axis], eps) {
                 Cut::Unchanged => {}
                 Cut::Empty => return 0.0,
-                Cut::Clipped(p) => poly = p,
+                Cut::Clipped => cur = 1 - cur,
             }
         }
     }
-    poly.volume()
+    bufs[cur].volume()
 }
 
 /// Exact IoU of two oriented boxes: `V∩ / (V_A + V_B − V∩)`. Use the symmetry-calibrated predicted
