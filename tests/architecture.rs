@@ -1,6 +1,8 @@
 //! The crate graph obeys the layering of ARCHITECTURE.md: each workspace crate depends only on the
 //! crates it may, and each heavy dependency lives in exactly one crate.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
 use std::process::Command;
@@ -65,10 +67,8 @@ fn crate_graph_follows_the_layering() {
             if dep_name.starts_with("posebench") && normal && !allowed.contains(&dep_name) {
                 problems.push(format!("{name} must not depend on {dep_name}"));
             }
-            if let Some(owner) = owners.get(dep_name) {
-                if *owner != name {
-                    problems.push(format!("{name} depends on {dep_name}, which only {owner} may use"));
-                }
+            if let Some(owner) = owners.get(dep_name).filter(|&&owner| owner != name) {
+                problems.push(format!("{name} depends on {dep_name}, which only {owner} may use"));
             }
         }
     }

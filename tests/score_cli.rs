@@ -1,6 +1,8 @@
 //! End-to-end tests of `posebench score`: the real binary, real files, exit codes, and that bad
 //! input names the file, the case and the field, and writes nothing.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::process::Command;

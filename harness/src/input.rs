@@ -156,7 +156,7 @@ impl Record<'_> {
         }
         let r: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into_owned();
         let scale = r.determinant().cbrt();
-        if !(scale > 0.0) {
+        if scale.is_nan() || scale <= 0.0 {
             return Err(self.error(
                 field,
                 format!("rotation block has determinant {} (must be positive)", r.determinant()),

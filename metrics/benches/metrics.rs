@@ -4,6 +4,8 @@
 //! Run: `cargo bench -p posebench-metrics --bench metrics`. Figures are recorded in
 //! `reports/metrics-bench.md`.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use nalgebra::{Rotation3, Vector3};
 use posebench_core::{Axis, OrientedBox, Pose, SymmetryGroup};

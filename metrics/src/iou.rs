@@ -187,7 +187,7 @@ fn cap_polygon(points: &[Vector3<f64>], normal: Vector3<f64>, eps: f64, face: &m
             n += 1;
         }
     }
-    if n < 3 || n > MAX_FACE_VERTICES {
+    if !(3..=MAX_FACE_VERTICES).contains(&n) {
         return false;
     }
     let centroid = unique[..n].iter().sum::<Vector3<f64>>() / n as f64;

@@ -310,6 +310,9 @@ fn iou_matches(
     (pred_match, gt_match)
 }
 
+/// Pooled `(matched, score)` of one class's predictions at one threshold.
+type Entries = Vec<(bool, f64)>;
+
 /// `compute_degree_cm_mAP` over images.
 pub fn degree_cm_map(images: &[NocsImage], config: &NocsConfig) -> NocsResult {
     let names = &config.synset_names;
@@ -325,9 +328,9 @@ pub fn degree_cm_map(images: &[NocsImage], config: &NocsConfig) -> NocsResult {
         .or_else(|| ious.iter().position(|&t| (t - config.iou_pose_threshold).abs() < 1e-12));
 
     // Pooled per class: (matched, score) per prediction and GT count, per threshold.
-    let mut iou_preds: Vec<Vec<Vec<(bool, f64)>>> = vec![vec![Vec::new(); ious.len()]; n_classes];
+    let mut iou_preds: Vec<Vec<Entries>> = vec![vec![Vec::new(); ious.len()]; n_classes];
     let mut iou_gts: Vec<usize> = vec![0; n_classes];
-    let mut pose_preds: Vec<Vec<Vec<Vec<(bool, f64)>>>> =
+    let mut pose_preds: Vec<Vec<Vec<Entries>>> =
         vec![vec![vec![Vec::new(); shifts.len()]; degrees.len()]; n_classes];
     let mut pose_gts: Vec<usize> = vec![0; n_classes];
 
@@ -436,14 +439,15 @@ pub fn degree_cm_map(images: &[NocsImage], config: &NocsConfig) -> NocsResult {
         }
     }
     let real = (n_classes - 1) as f64;
-    for s in 0..ious.len() {
-        iou_3d_aps[n_classes][s] = (1..n_classes).map(|c| iou_3d_aps[c][s]).sum::<f64>() / real;
-    }
-    for d in 0..degrees.len() {
-        for s in 0..shifts.len() {
-            pose_aps[n_classes][d][s] = (1..n_classes).map(|c| pose_aps[c][d][s]).sum::<f64>() / real;
-        }
-    }
+    let mean_iou_row: Vec<f64> =
+        (0..ious.len()).map(|s| (1..n_classes).map(|c| iou_3d_aps[c][s]).sum::<f64>() / real).collect();
+    iou_3d_aps[n_classes] = mean_iou_row;
+    let mean_pose_rows: Vec<Vec<f64>> = (0..degrees.len())
+        .map(|d| {
+            (0..shifts.len()).map(|s| (1..n_classes).map(|c| pose_aps[c][d][s]).sum::<f64>() / real).collect()
+        })
+        .collect();
+    pose_aps[n_classes] = mean_pose_rows;
     NocsResult {
         degree_thresholds: degrees,
         shift_thresholds_cm: shifts,

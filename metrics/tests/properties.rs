@@ -2,6 +2,8 @@
 //! invariance under every element of the listed symmetries; IoU(a, a) = 1 and symmetric; AUC
 //! monotone in its thresholds.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use posebench_core::{OrientedBox, Pose, SymmetryGroup};
 use posebench_metrics::add::{ModelPoints, box_surface_lattice};

@@ -2,6 +2,8 @@
 //! original cutoop, bop_toolkit, VOCap and NOCS code; provenance and tolerances in its README).
 //! Each boundary has one `check`; every mismatch is collected and reported at once.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use nalgebra::{Matrix3, Matrix4, Rotation3, Vector3};
 use posebench_core::{OrientedBox, Pose, SymLabel};
 use posebench_metrics::add::{ModelPoints, bop_re_deg, bop_te_m, box_surface_lattice};
