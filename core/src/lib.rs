@@ -5,9 +5,15 @@
 //! OpenCV camera frame (x right, y down, z forward), z-depth in metres.
 
 pub mod camera;
+pub mod mesh;
 pub mod pose;
+pub mod scene;
 pub mod symmetry;
 
 pub use camera::CameraIntrinsics;
+pub use mesh::{Material, MeshError, TriMesh};
 pub use pose::{OrientedBox, Pose, RotationCheckError, check_rotation};
+pub use scene::{
+    Domain, Fixture, FixtureJoint, Light, ObjectInstance, RemovedObject, Scene, SettleQuality, Split,
+};
 pub use symmetry::{Axis, AxisSymmetry, SymLabel, SymmetryGroup, UnknownSymmetry};

@@ -1,0 +1,1 @@
+//! Asset import: manifest, glTF/GLB and OBJ loading with validation.

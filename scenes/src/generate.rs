@@ -1,0 +1,170 @@
+//! A scene spec to a settled [`Scene`]: plan the layout, build colliders, settle, record.
+
+use crate::catalog::Catalog;
+use crate::layout::plan;
+use crate::physics::{BodyInput, FixtureInput, SettleParams, settle, shape_from_parts};
+use crate::rng::Rng;
+use nalgebra::Vector3;
+use posebench_core::{Domain, Fixture, FixtureJoint, ObjectInstance, RemovedObject, Scene};
+use rapier3d::prelude::SharedShape;
+
+/// What to generate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneSpec {
+    /// Scene id.
+    pub scene_id: String,
+    /// Layout kind.
+    pub domain: Domain,
+    /// The suite seed.
+    pub seed: u64,
+    /// The scene's index in the suite (mixed into every stage's seed).
+    pub index: u64,
+    /// At most this many objects are placed.
+    pub max_objects: usize,
+    /// Category names to draw objects from.
+    pub categories: Vec<String>,
+}
+
+/// Why a scene could not be generated.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum GenerateError {
+    /// The category pool is empty or unknown.
+    #[error("scene {scene_id}: no usable category in the pool {pool:?}")]
+    NoCategories {
+        /// Scene.
+        scene_id: String,
+        /// The pool given.
+        pool: Vec<String>,
+    },
+    /// A model has no collider.
+    #[error("scene {scene_id}: model {model_id} has no collider (no convex hull could be built)")]
+    NoCollider {
+        /// Scene.
+        scene_id: String,
+        /// Model.
+        model_id: String,
+    },
+}
+
+/// The collider of a model: its convex pieces, a convex decomposition (concave assets), or its hull.
+pub fn collider_for(model: &crate::ObjectModel) -> Option<SharedShape> {
+    if !model.parts.is_empty() {
+        return shape_from_parts(&model.parts);
+    }
+    let verts: Vec<rapier3d::math::Vector> =
+        model.mesh.positions_m.iter().map(|p| rapier3d::math::Vector::new(p[0], p[1], p[2])).collect();
+    if model.decompose {
+        return Some(SharedShape::convex_decomposition(&verts, &model.mesh.triangles));
+    }
+    SharedShape::convex_hull(&verts)
+}
+
+/// Generates and settles one scene.
+pub fn generate_scene(
+    spec: &SceneSpec,
+    catalog: &Catalog,
+    params: &SettleParams,
+) -> Result<Scene, GenerateError> {
+    let known: Vec<String> = catalog.category_names().into_iter().map(|c| c.0).collect();
+    let pool: Vec<String> = spec.categories.iter().filter(|c| known.contains(c)).cloned().collect();
+    if pool.is_empty() {
+        return Err(GenerateError::NoCategories {
+            scene_id: spec.scene_id.clone(),
+            pool: spec.categories.clone(),
+        });
+    }
+    let layout_rng = Rng::for_stage(spec.seed, spec.index, "layout");
+    let planned = plan(spec.domain, layout_rng, catalog, &pool, spec.max_objects);
+
+    let mut cache: Vec<(String, SharedShape)> = Vec::new();
+    let mut bodies = Vec::with_capacity(planned.placements.len());
+    for p in &planned.placements {
+        let shape = match cache.iter().find(|(id, _)| *id == p.model.model_id) {
+            Some((_, s)) => s.clone(),
+            None => {
+                let s = catalog.collider(&p.model).ok_or_else(|| GenerateError::NoCollider {
+                    scene_id: spec.scene_id.clone(),
+                    model_id: p.model.model_id.clone(),
+                })?;
+                cache.push((p.model.model_id.clone(), s.clone()));
+                s
+            }
+        };
+        bodies.push(BodyInput {
+            shape,
+            world_from_object: p.world_from_object,
+            density_kg_m3: p.model.material.density_kg_m3,
+            friction: p.model.material.friction,
+            restitution: p.model.material.restitution,
+        });
+    }
+    let fixtures: Vec<FixtureInput> = planned
+        .fixtures
+        .iter()
+        .map(|f| FixtureInput {
+            world_from_fixture: f.world_from_fixture,
+            size_m: f.size_m,
+            joint: f.joint.clone(),
+        })
+        .collect();
+    let outcome = settle(&fixtures, &bodies, params, &planned.workspace);
+
+    let mut objects = Vec::new();
+    let mut removed = Vec::new();
+    for (p, o) in planned.placements.iter().zip(&outcome.bodies) {
+        if let Some((reason, detail)) = &o.removed {
+            removed.push(RemovedObject {
+                category: p.model.category.clone(),
+                model_id: p.model.model_id.clone(),
+                reason: reason.clone(),
+                detail: detail.clone(),
+            });
+            continue;
+        }
+        let s = p.model.size_m;
+        objects.push(ObjectInstance {
+            instance_id: objects.len() as u32 + 1,
+            category: p.model.category.clone(),
+            model_id: p.model.model_id.clone(),
+            world_from_object: o.world_from_object,
+            size_m: Vector3::new(f64::from(s[0]), f64::from(s[1]), f64::from(s[2])),
+            symmetry: p.model.symmetry,
+            split: p.model.split,
+            material: p.model.material.clone(),
+            mass_kg: o.mass_kg,
+            settle: o.quality,
+        });
+    }
+    let fixtures_out = planned
+        .fixtures
+        .iter()
+        .zip(&outcome.fixtures)
+        .zip(&outcome.joint_positions)
+        .map(|((f, pose), q)| Fixture {
+            name: f.name.clone(),
+            world_from_fixture: *pose,
+            size_m: f.size_m,
+            color_rgba: f.color_rgba,
+            joint: f.joint.as_ref().map(|j| FixtureJoint {
+                kind: if j.prismatic { "prismatic" } else { "revolute" }.into(),
+                parent: planned.fixtures[j.parent].name.clone(),
+                axis_world: j.axis_world,
+                anchor_world_m: j.anchor_world_m,
+                limits: j.limits,
+                position: q.unwrap_or(0.0),
+            }),
+        })
+        .collect();
+    tracing::debug!(scene_id = %spec.scene_id, objects = objects.len(), removed = removed.len(), steps = outcome.steps, "settled");
+    Ok(Scene {
+        scene_id: spec.scene_id.clone(),
+        domain: spec.domain,
+        seed: spec.seed,
+        objects,
+        fixtures: fixtures_out,
+        lights: planned.lights,
+        removed,
+        settle_steps: outcome.steps,
+        settled: outcome.settled,
+    })
+}
