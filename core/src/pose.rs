@@ -12,12 +12,41 @@ use serde::{Deserialize, Serialize};
 pub const ROTATION_TOLERANCE: f64 = 1e-6;
 
 /// A rigid transform `target_from_source` in metres.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+///
+/// Serialised as `{"R": [[r00, r01, r02], [r10, …], […]], "t_m": [x, y, z]}` (row-major rotation,
+/// as in the reference vectors and BOP files).
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose {
     /// Rotation part, a proper orthonormal matrix.
     pub rotation: Rotation3<f64>,
     /// Translation part in metres.
     pub translation_m: Vector3<f64>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PoseRepr {
+    #[serde(rename = "R")]
+    r: [[f64; 3]; 3],
+    t_m: [f64; 3],
+}
+
+impl Serialize for Pose {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let m = self.rotation.matrix();
+        let r = [0, 1, 2].map(|i| [m[(i, 0)], m[(i, 1)], m[(i, 2)]]);
+        let t = self.translation_m;
+        PoseRepr { r, t_m: [t.x, t.y, t.z] }.serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for Pose {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let repr = PoseRepr::deserialize(d)?;
+        let m = Matrix3::from_fn(|i, j| repr.r[i][j]);
+        let rotation = check_rotation(&m).map_err(serde::de::Error::custom)?;
+        Ok(Pose { rotation, translation_m: Vector3::from(repr.t_m) })
+    }
 }
 
 impl Pose {
@@ -124,6 +153,17 @@ pub fn check_rotation(m: &Matrix3<f64>) -> Result<Rotation3<f64>, RotationCheckE
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn serialises_row_major_and_round_trips() {
+        let p = Pose::new(Rotation3::from_euler_angles(0.1, 0.2, 0.3), Vector3::new(1.0, 2.0, 3.0));
+        let json = serde_json::to_string(&p).unwrap();
+        assert!(json.starts_with(r#"{"R":[["#) && json.contains(r#""t_m":[1.0,2.0,3.0]"#), "{json}");
+        let back: Pose = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, p);
+        let m = p.rotation.matrix();
+        assert!(json.contains(&format!("[{},{},{}]", m[(0, 0)], m[(0, 1)], m[(0, 2)])));
+    }
 
     #[test]
     fn inverse_composes_to_identity() {

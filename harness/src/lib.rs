@@ -2,9 +2,11 @@
 //!
 //! Modules: [`input`] (reading JSON input into validated types, with errors that name the file, the
 //! record and the field), [`score`] (the `posebench score` job: Omni6DPose cases and NOCS images),
-//! [`table`] (the headline table in the paper's column order), [`fsutil`] (atomic writes).
+//! [`suite`] (suite files, read and resolved), [`table`] (the headline table in the paper's column
+//! order), [`fsutil`] (atomic writes).
 
 pub mod fsutil;
 pub mod input;
 pub mod score;
+pub mod suite;
 pub mod table;

@@ -18,6 +18,10 @@ struct Cli {
 enum Command {
     /// Score pose predictions against ground truth (metrics only).
     Score(cmd::score::Args),
+    /// Generate and settle a suite's scenes.
+    Scenes(cmd::scenes::Args),
+    /// Load every object of an asset manifest and report triangles and size.
+    Assets(cmd::assets::Args),
 }
 
 fn main() -> ExitCode {
@@ -31,6 +35,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Score(args) => cmd::score::run(args),
+        Command::Scenes(args) => cmd::scenes::run(args),
+        Command::Assets(args) => cmd::assets::run(args),
     };
     match result {
         Ok(code) => code,

@@ -1188,7 +1188,7 @@ mod tests {
     fn every_category_builds_valid_distinct_centred_meshes() {
         let catalog = Catalog::builtin();
         for c in catalog.categories() {
-            let mut sizes = Vec::new();
+            let mut looks = Vec::new();
             for v in 0..5 {
                 let m = catalog.model(c.name, v).unwrap();
                 m.mesh.validate().unwrap_or_else(|e| panic!("{}: {e}", m.model_id));
@@ -1198,12 +1198,14 @@ mod tests {
                     assert!((lo[k] + hi[k]).abs() < 1e-4, "{}: not centred", m.model_id);
                     assert!(m.size_m[k] > 0.004 && m.size_m[k] < 0.7, "{}: size {:?}", m.model_id, m.size_m);
                 }
-                sizes.push(m.size_m);
+                looks.push((m.size_m, m.material.base_color_rgba));
             }
+            // Visibly different: 2 mm in some side, or a colour channel off by 0.05.
             for i in 0..5 {
                 for j in 0..i {
-                    let d: f32 = (0..3).map(|k| (sizes[i][k] - sizes[j][k]).abs()).sum();
-                    assert!(d > 1e-3, "{}: variants {i} and {j} look the same", c.name);
+                    let size = (0..3).any(|k| (looks[i].0[k] - looks[j].0[k]).abs() > 0.002);
+                    let colour = (0..3).any(|k| (looks[i].1[k] - looks[j].1[k]).abs() > 0.05);
+                    assert!(size || colour, "{}: variants {i} and {j} look the same", c.name);
                 }
             }
             // Same id, same mesh.

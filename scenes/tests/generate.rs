@@ -102,3 +102,45 @@ fn same_seed_gives_bitwise_identical_poses() {
     let c = generate_scene(&spec(Domain::Logistics, 2, 100, 20), &catalog, &SettleParams::default()).unwrap();
     assert_ne!(digest(&a), digest(&c), "a different seed must give a different scene");
 }
+
+/// Digests of settled poses for fixed seeds, committed. A change in the generator, the catalog, the
+/// settling parameters or rapier's trajectory shows up here; update the constants only on purpose,
+/// saying why in the commit.
+const PINNED_DIGESTS: [(Domain, u64); 3] = [
+    (Domain::Supermarket, 5934069267455659965),
+    (Domain::Household, 12037083762171287148),
+    (Domain::Logistics, 11098744758672586046),
+];
+
+#[test]
+fn settled_poses_match_the_pinned_digests() {
+    let catalog = Catalog::builtin();
+    let mut got = Vec::new();
+    for (i, (domain, _)) in PINNED_DIGESTS.iter().enumerate() {
+        let scene =
+            generate_scene(&spec(*domain, i as u64, 20261212, 25), &catalog, &SettleParams::default())
+                .unwrap();
+        got.push((*domain, digest(&scene)));
+    }
+    assert_eq!(got, PINNED_DIGESTS, "settled poses changed: {got:?}");
+}
+
+#[test]
+fn results_do_not_depend_on_threads() {
+    // The same scenes generated on two threads at once and one after the other.
+    let catalog = Catalog::builtin();
+    let specs: Vec<SceneSpec> =
+        Domain::ALL.iter().enumerate().map(|(i, d)| spec(*d, i as u64, 5, 15)).collect();
+    let sequential: Vec<u64> = specs
+        .iter()
+        .map(|s| digest(&generate_scene(s, &catalog, &SettleParams::default()).unwrap()))
+        .collect();
+    let parallel: Vec<u64> = std::thread::scope(|scope| {
+        let handles: Vec<_> = specs
+            .iter()
+            .map(|s| scope.spawn(|| digest(&generate_scene(s, &catalog, &SettleParams::default()).unwrap())))
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    assert_eq!(sequential, parallel);
+}

@@ -1,3 +1,5 @@
 //! One module per subcommand.
 
+pub mod assets;
+pub mod scenes;
 pub mod score;

@@ -1,0 +1,216 @@
+//! Suites: benchmark definitions in TOML, read in two stages (ripgrep's LowArgs → HiArgs): a serde
+//! [`SuiteConfig`] that is only validated, then a resolved [`SuitePlan`] that owns live objects (the
+//! catalog with any asset manifests loaded, one [`SceneSpec`] per scene). Only the resolver touches
+//! files besides the suite itself.
+//!
+//! ```toml
+//! name = "smoke"
+//! seed = 20261212
+//! split = "zero_shot"                 # zero_shot | train | all: which categories scenes draw from
+//! categories = []                     # optional explicit list (overrides split)
+//! asset_manifests = ["../../shared/assets/manifest.json"]   # relative to the suite file
+//!
+//! [[scenes]]
+//! domain = "supermarket"              # supermarket | household | logistics
+//! count = 1
+//! objects = 12
+//! ```
+//!
+//! Unknown keys are errors, as are unknown values; each message names the file, the key and what
+//! is allowed.
+
+use posebench_core::{Domain, Split};
+use posebench_scenes::assets::load_manifest;
+use posebench_scenes::{Catalog, SceneSpec};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Which categories a suite draws from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SplitChoice {
+    /// Held-out categories only (the benchmark setting).
+    ZeroShot,
+    /// Training categories only.
+    Train,
+    /// Everything.
+    All,
+}
+
+/// One group of scenes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenesConfig {
+    /// Layout kind.
+    pub domain: Domain,
+    /// How many scenes of this kind.
+    pub count: usize,
+    /// Objects per scene (at most; layouts may place fewer when space runs out).
+    pub objects: usize,
+}
+
+/// A suite file as written (validated, not resolved). No `Default`: the author chooses.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SuiteConfig {
+    /// Suite name.
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// The suite seed.
+    pub seed: u64,
+    /// Category split.
+    pub split: SplitChoice,
+    /// Explicit category list (overrides `split` when not empty).
+    #[serde(default)]
+    pub categories: Vec<String>,
+    /// Asset manifests, relative to the suite file.
+    #[serde(default)]
+    pub asset_manifests: Vec<PathBuf>,
+    /// Scene groups.
+    pub scenes: Vec<ScenesConfig>,
+}
+
+/// A bad suite.
+#[derive(Debug, thiserror::Error)]
+pub enum SuiteError {
+    /// Cannot read.
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        /// File.
+        path: PathBuf,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// Not valid TOML for a suite (unknown key, bad value, missing key).
+    #[error("{path}: {message}")]
+    Parse {
+        /// File.
+        path: PathBuf,
+        /// The parser's message (key, line and allowed values).
+        message: String,
+    },
+    /// A semantic problem.
+    #[error("{path}: key `{key}`: {problem}")]
+    Invalid {
+        /// File.
+        path: PathBuf,
+        /// Key.
+        key: String,
+        /// What is wrong.
+        problem: String,
+    },
+    /// An asset manifest failed to load.
+    #[error("{path}: key `asset_manifests`: {source}")]
+    Assets {
+        /// Suite file.
+        path: PathBuf,
+        /// The asset error (names the asset file).
+        source: posebench_scenes::assets::AssetError,
+    },
+}
+
+/// A resolved suite: the catalog and the scenes to generate.
+pub struct SuitePlan {
+    /// The config as read.
+    pub config: SuiteConfig,
+    /// The suite file.
+    pub path: PathBuf,
+    /// The catalog (procedural + assets).
+    pub catalog: Catalog,
+    /// One spec per scene, in order.
+    pub scenes: Vec<SceneSpec>,
+    /// Warnings from asset loading.
+    pub warnings: Vec<String>,
+}
+
+/// Reads and validates a suite file (stage one).
+pub fn read_suite(path: &Path) -> Result<SuiteConfig, SuiteError> {
+    let text =
+        std::fs::read_to_string(path).map_err(|source| SuiteError::Io { path: path.to_owned(), source })?;
+    let config: SuiteConfig = toml::from_str(&text).map_err(|e| SuiteError::Parse {
+        path: path.to_owned(),
+        message: e.to_string().trim_end().to_owned(),
+    })?;
+    let invalid = |key: &str, problem: String| SuiteError::Invalid {
+        path: path.to_owned(),
+        key: key.to_owned(),
+        problem,
+    };
+    if config.scenes.is_empty() {
+        return Err(invalid("scenes", "at least one [[scenes]] group is required".into()));
+    }
+    for (i, s) in config.scenes.iter().enumerate() {
+        if s.count == 0 || s.count > 1000 {
+            return Err(invalid(
+                &format!("scenes[{i}].count"),
+                format!("{} is out of range 1..=1000", s.count),
+            ));
+        }
+        if s.objects == 0 || s.objects > 200 {
+            return Err(invalid(
+                &format!("scenes[{i}].objects"),
+                format!("{} is out of range 1..=200", s.objects),
+            ));
+        }
+    }
+    Ok(config)
+}
+
+/// Resolves a suite (stage two): loads manifests, builds the catalog and the scene specs.
+pub fn resolve_suite(path: &Path) -> Result<SuitePlan, SuiteError> {
+    let config = read_suite(path)?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut catalog = Catalog::builtin();
+    let mut warnings = Vec::new();
+    for m in &config.asset_manifests {
+        let (models, w) = load_manifest(&dir.join(m))
+            .map_err(|source| SuiteError::Assets { path: path.to_owned(), source })?;
+        catalog.add_assets(models);
+        warnings.extend(w);
+    }
+    let names = catalog.category_names();
+    let pool: Vec<String> = if config.categories.is_empty() {
+        names
+            .iter()
+            .filter(|(_, _, split)| match config.split {
+                SplitChoice::ZeroShot => *split == Split::ZeroShot,
+                SplitChoice::Train => *split == Split::Train,
+                SplitChoice::All => true,
+            })
+            .map(|(n, _, _)| n.clone())
+            .collect()
+    } else {
+        for (i, c) in config.categories.iter().enumerate() {
+            if !names.iter().any(|(n, _, _)| n == c) {
+                let known: Vec<&str> = names.iter().map(|(n, _, _)| n.as_str()).collect();
+                return Err(SuiteError::Invalid {
+                    path: path.to_owned(),
+                    key: format!("categories[{i}]"),
+                    problem: format!("unknown category {c:?}; known: {}", known.join(", ")),
+                });
+            }
+        }
+        config.categories.clone()
+    };
+    let mut scenes = Vec::new();
+    let mut index = 0u64;
+    let mut per_domain = std::collections::BTreeMap::<Domain, usize>::new();
+    for group in &config.scenes {
+        for _ in 0..group.count {
+            let k = per_domain.entry(group.domain).or_default();
+            scenes.push(SceneSpec {
+                scene_id: format!("{}-{:02}", group.domain, k),
+                domain: group.domain,
+                seed: config.seed,
+                index,
+                max_objects: group.objects,
+                categories: pool.clone(),
+            });
+            *k += 1;
+            index += 1;
+        }
+    }
+    Ok(SuitePlan { config, path: path.to_owned(), catalog, scenes, warnings })
+}

@@ -1,0 +1,171 @@
+//! End-to-end tests of `posebench scenes` and `posebench assets`: byte-identical scene files for the
+//! same suite, the zero-shot-20 suite's shape, strict suite files, and the asset report.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use serde_json::Value;
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn posebench(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_posebench"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn tempdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("posebench-scenes-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn scene_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir.join("scenes"))
+        .unwrap()
+        .map(|e| {
+            let p = e.unwrap().path().join("scene.json");
+            (p.display().to_string().replace(&dir.display().to_string(), ""), std::fs::read(&p).unwrap())
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+#[test]
+fn smoke_scenes_are_byte_identical_across_runs() {
+    let (a, b) = (tempdir("a"), tempdir("b"));
+    for d in [&a, &b] {
+        let (code, stdout, stderr) =
+            posebench(&["scenes", "suites/smoke.toml", "--out", d.to_str().unwrap()]);
+        assert_eq!(code, 0, "{stdout}{stderr}");
+    }
+    let (fa, fb) = (scene_files(&a), scene_files(&b));
+    assert_eq!(fa.len(), 3);
+    assert!(fa == fb, "scene files differ between two runs of the same suite");
+    for (name, bytes) in &fa {
+        let s: Value = serde_json::from_slice(bytes).unwrap();
+        assert!(s["domain"].is_string(), "{name}");
+        let obj = &s["objects"][0];
+        for key in ["category", "instance_id", "world_from_object", "size_m", "symmetry", "settle"] {
+            assert!(!obj[key].is_null(), "{name}: objects[0].{key}");
+        }
+        assert!(s["fixtures"].as_array().unwrap().len() > 3 && s["lights"].as_array().unwrap().len() == 3);
+    }
+    let summary: Value = serde_json::from_slice(&std::fs::read(a.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["n_failed"], 0);
+}
+
+#[test]
+fn zero_shot_20_has_the_benchmark_shape() {
+    let out = tempdir("zs20");
+    let (code, stdout, stderr) =
+        posebench(&["scenes", "suites/zero-shot-20.toml", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    let files = scene_files(&out);
+    assert_eq!(files.len(), 20);
+    let mut domains = std::collections::BTreeMap::<String, usize>::new();
+    let mut categories = BTreeSet::new();
+    for (name, bytes) in &files {
+        let s: Value = serde_json::from_slice(bytes).unwrap();
+        *domains.entry(s["domain"].as_str().unwrap().to_owned()).or_default() += 1;
+        for o in s["objects"].as_array().unwrap() {
+            assert_eq!(o["split"], "zero_shot", "{name}: {} is not zero-shot", o["category"]);
+            categories.insert(o["category"].as_str().unwrap().to_owned());
+        }
+    }
+    assert_eq!(domains["supermarket"], 7);
+    assert_eq!(domains["household"], 7);
+    assert_eq!(domains["logistics"], 6);
+    assert!(categories.len() >= 30, "only {} categories: {categories:?}", categories.len());
+}
+
+#[test]
+fn bad_suite_files_name_the_key_and_allowed_values() {
+    let d = tempdir("bad");
+    let cases: [(&str, &str, &[&str]); 5] = [
+        (
+            "unknown_key",
+            "name='x'\nseed=1\nsplit='zero_shot'\ncolour='red'\n[[scenes]]\ndomain='household'\ncount=1\nobjects=3\n",
+            &["colour", "unknown field"],
+        ),
+        (
+            "bad_domain",
+            "name='x'\nseed=1\nsplit='zero_shot'\n[[scenes]]\ndomain='garage'\ncount=1\nobjects=3\n",
+            &["garage", "supermarket"],
+        ),
+        (
+            "bad_split",
+            "name='x'\nseed=1\nsplit='some'\n[[scenes]]\ndomain='household'\ncount=1\nobjects=3\n",
+            &["some", "zero_shot"],
+        ),
+        (
+            "bad_count",
+            "name='x'\nseed=1\nsplit='all'\n[[scenes]]\ndomain='household'\ncount=0\nobjects=3\n",
+            &["scenes[0].count", "1..=1000"],
+        ),
+        (
+            "bad_category",
+            "name='x'\nseed=1\nsplit='all'\ncategories=['unicorn']\n[[scenes]]\ndomain='household'\ncount=1\nobjects=3\n",
+            &["categories[0]", "unicorn", "known:"],
+        ),
+    ];
+    for (name, text, needles) in cases {
+        let path = d.join(format!("{name}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let out = d.join(format!("{name}-out"));
+        let (code, _, stderr) =
+            posebench(&["scenes", path.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert_eq!(code, 2, "{name}: {stderr}");
+        assert!(stderr.contains(&format!("{name}.toml")), "{name}: must name the file: {stderr}");
+        for n in needles {
+            assert!(stderr.contains(n), "{name}: must contain {n:?}: {stderr}");
+        }
+        assert!(!out.exists(), "{name}: nothing may be written");
+    }
+}
+
+#[test]
+fn assets_reports_every_entry_and_fails_on_a_bad_one() {
+    let manifest = root().join("../shared/assets/manifest.json");
+    let (code, stdout, stderr) = posebench(&["assets", manifest.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let report: Value = serde_json::from_str(&stdout).unwrap();
+    let arr = report.as_array().unwrap();
+    assert_eq!(arr.len(), 24);
+    for r in arr {
+        assert!(
+            r["id"].is_string()
+                && r["triangles"].as_u64().unwrap() > 0
+                && r["size_m"].as_array().unwrap().len() == 3
+        );
+    }
+    // A manifest whose second entry points at a missing file: exit 2, naming that entry.
+    let d = tempdir("assets");
+    let bad = d.join("manifest.json");
+    let entries: Vec<Value> =
+        serde_json::from_str::<Vec<Value>>(&std::fs::read_to_string(&manifest).unwrap()).unwrap();
+    let mut two = vec![entries[0].clone(), entries[1].clone()];
+    two[0]["path"] = Value::String(format!(
+        "{}/{}",
+        root().join("../shared/assets").display(),
+        two[0]["path"].as_str().unwrap()
+    ));
+    two[1]["path"] = Value::String("nowhere/missing.gltf".into());
+    std::fs::write(&bad, serde_json::to_vec(&two).unwrap()).unwrap();
+    let (code, _, stderr) = posebench(&["assets", bad.to_str().unwrap()]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("P02") && stderr.contains("missing.gltf"), "{stderr}");
+}
