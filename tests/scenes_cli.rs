@@ -169,3 +169,49 @@ fn assets_reports_every_entry_and_fails_on_a_bad_one() {
     assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("P02") && stderr.contains("missing.gltf"), "{stderr}");
 }
+
+#[test]
+fn render_writes_every_image_with_consistent_depth() {
+    let out = tempdir("render");
+    let (code, stdout, stderr) = posebench(&[
+        "scenes",
+        "suites/smoke.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--render",
+        "--depth-model",
+        "kinect",
+    ]);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    assert!(stdout.contains("render adapter:"), "{stdout}");
+    let dir = out.join("scenes/household-00");
+    let cameras: Value = serde_json::from_slice(&std::fs::read(dir.join("cameras.json")).unwrap()).unwrap();
+    let name = cameras[0]["name"].as_str().unwrap().to_owned();
+    for suffix in
+        ["rgb.png", "depth.png", "depth.npy", "mask.png", "nocs.png", "depth_kinect.png", "depth_kinect.npy"]
+    {
+        assert!(dir.join(format!("{name}_{suffix}")).is_file(), "missing {name}_{suffix}");
+    }
+    // The .npy is a (480, 640) little-endian f32 array; the 16-bit PNG holds the same depth in mm.
+    let npy = std::fs::read(dir.join(format!("{name}_depth.npy"))).unwrap();
+    assert_eq!(&npy[..6], b"\x93NUMPY");
+    let header_len = u16::from_le_bytes([npy[8], npy[9]]) as usize;
+    let header = std::str::from_utf8(&npy[10..10 + header_len]).unwrap();
+    assert!(header.contains("'descr': '<f4'") && header.contains("(480, 640)"), "{header}");
+    let depth: Vec<f32> =
+        npy[10 + header_len..].chunks(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+    assert_eq!(depth.len(), 480 * 640);
+    let png = std::fs::File::open(dir.join(format!("{name}_depth.png"))).unwrap();
+    let mut reader = png::Decoder::new(std::io::BufReader::new(png)).read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    reader.next_frame(&mut buf).unwrap();
+    let mm: Vec<u16> = buf.chunks(2).map(|b| u16::from_be_bytes([b[0], b[1]])).collect();
+    let worst = depth
+        .iter()
+        .zip(&mm)
+        .map(|(d, m)| (f64::from(*d) * 1000.0 - f64::from(*m)).abs())
+        .fold(0.0, f64::max);
+    assert!(worst <= 0.5 + 1e-6, "depth PNG (mm) and NPY (m) disagree by {worst} mm");
+    let valid = depth.iter().filter(|&&d| d > 0.3 && d < 5.0).count();
+    assert!(valid > 480 * 640 / 2, "the camera sees the scene");
+}

@@ -7,6 +7,7 @@
 pub mod camera;
 pub mod mesh;
 pub mod pose;
+pub mod rng;
 pub mod scene;
 pub mod symmetry;
 

@@ -606,3 +606,42 @@ pub fn load_manifest(path: &Path) -> Result<(Vec<ObjectModel>, Vec<String>), Ass
     }
     Ok((models, warnings))
 }
+
+/// The encoded bytes (PNG or JPEG) of the first base-colour image of a glTF/GLB file: from the GLB
+/// blob, a data: URI or a file next to it. For the renderer, which does not read glTF itself.
+pub fn gltf_base_color_image(path: &Path) -> Result<Vec<u8>, AssetError> {
+    let bytes = std::fs::read(path).map_err(io(path))?;
+    let gltf = gltf::Gltf::from_slice(&bytes)
+        .map_err(|e| AssetError::Gltf { path: path.to_owned(), message: e.to_string() })?;
+    let image = gltf
+        .materials()
+        .find_map(|m| m.pbr_metallic_roughness().base_color_texture())
+        .map(|info| info.texture().source())
+        .ok_or_else(|| AssetError::Gltf {
+            path: path.to_owned(),
+            message: "no base-colour texture".into(),
+        })?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    match image.source() {
+        gltf::image::Source::View { view, .. } => {
+            let missing = || AssetError::Gltf {
+                path: path.to_owned(),
+                message: "image buffer view out of range".into(),
+            };
+            let data = match view.buffer().source() {
+                gltf::buffer::Source::Bin => gltf.blob.clone().ok_or_else(missing)?,
+                gltf::buffer::Source::Uri(uri) => {
+                    read_uri(path, dir, uri).map_err(|problem| AssetError::Buffer {
+                        path: path.to_owned(),
+                        index: view.buffer().index(),
+                        uri: uri.chars().take(60).collect(),
+                        problem,
+                    })?
+                }
+            };
+            data.get(view.offset()..view.offset() + view.length()).map(<[u8]>::to_vec).ok_or_else(missing)
+        }
+        gltf::image::Source::Uri { uri, .. } => read_uri(path, dir, uri)
+            .map_err(|problem| AssetError::Gltf { path: path.to_owned(), message: problem }),
+    }
+}

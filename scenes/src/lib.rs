@@ -1,6 +1,6 @@
 #![doc = include_str!("../README.md")]
 //!
-//! Modules: [`rng`] (portable seeded randomness), [`shapes`] (mesh builders with convex collider
+//! Modules: [`shapes`] (mesh builders with convex collider
 //! pieces), [`catalog`] (categories and models), [`assets`] (manifest, glTF and OBJ import with
 //! validation), [`layout`] (the three domain generators), [`physics`] (rapier settling), [`generate`]
 //! (a scene spec to a settled [`posebench_core::Scene`]).
@@ -10,9 +10,10 @@ pub mod catalog;
 pub mod generate;
 pub mod layout;
 pub mod physics;
-pub mod rng;
 pub mod shapes;
 
 pub use catalog::{Catalog, ObjectModel};
 pub use generate::{GenerateError, SceneSpec, generate_scene};
 pub use physics::SettleParams;
+/// Portable seeded randomness (re-exported from `posebench-core`).
+pub use posebench_core::rng;

@@ -173,3 +173,15 @@ fn malformed_gltf_files_fail_clearly() {
     std::fs::write(&garbage, "{ this is not json").unwrap();
     expect_err(load_gltf(&garbage, 0.1), &garbage, &["invalid glTF"]);
 }
+
+#[test]
+fn embedded_textures_are_extracted_from_glb_and_data_uris() {
+    use posebench_scenes::assets::gltf_base_color_image;
+    let dir = assets_dir().join("assimp-testmodels/glTF2");
+    let glb = gltf_base_color_image(&dir.join("BoxTextured-glTF-Binary/BoxTextured.glb")).unwrap();
+    let embedded = gltf_base_color_image(&dir.join("BoxTextured-glTF-Embedded/BoxTextured.gltf")).unwrap();
+    let file = std::fs::read(dir.join("BoxTextured-glTF/CesiumLogoFlat.png")).unwrap();
+    assert!(glb.starts_with(b"\x89PNG"));
+    assert_eq!(glb, file, "the GLB's image is the same PNG as the separate file");
+    assert_eq!(embedded, file, "so is the data: URI's");
+}

@@ -4,8 +4,13 @@
 
 use anyhow::Context;
 use posebench::fsutil::write_atomic;
+use posebench::images::{depth_to_mm, write_npy_f32, write_rgb_png, write_u16_png};
+use posebench::render_scene::{SceneAssets, render_scene};
 use posebench::suite::resolve_suite;
-use posebench_scenes::{SettleParams, generate_scene};
+use posebench_core::Scene;
+use posebench_render::sensor::DepthModel;
+use posebench_render::{BackendChoice, RenderParams, Renderer};
+use posebench_scenes::{Catalog, SettleParams, generate_scene};
 use serde_json::json;
 use std::collections::BTreeSet;
 use std::path::PathBuf;
@@ -19,6 +24,24 @@ pub struct Args {
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
+    /// Also render every camera of every scene: `<view>_rgb.png`, `<view>_depth.png` (16-bit mm),
+    /// `<view>_depth.npy` (f32 m), `<view>_mask.png` (16-bit instance ids), `<view>_nocs.png`, and
+    /// `cameras.json` (intrinsics, poses, visible fractions).
+    #[arg(long)]
+    render: bool,
+    /// Depth-sensor model for the extra `<view>_depth_<model>.*` files (with --render).
+    #[arg(long, value_enum, default_value = "perfect")]
+    depth_model: DepthArg,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DepthArg {
+    /// Rendered z-depth only.
+    Perfect,
+    /// Kinect-style noise and dropout.
+    Kinect,
+    /// Active stereo with a dot pattern and block matching.
+    Stereo,
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
@@ -27,6 +50,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         tracing::warn!("{w}");
     }
     let params = SettleParams::default();
+    let mut renderer = if args.render { Some(Renderer::new(BackendChoice::from_env()?)?) } else { None };
+    if let Some(r) = &renderer {
+        println!("render adapter: {}", r.adapter_name());
+    }
+    let depth_model = match args.depth_model {
+        DepthArg::Perfect => DepthModel::Perfect,
+        DepthArg::Kinect => DepthModel::Kinect(Default::default()),
+        DepthArg::Stereo => DepthModel::Stereo(Default::default()),
+    };
     let started = Instant::now();
     let mut rows = Vec::new();
     let mut failures = 0;
@@ -41,6 +73,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 let bytes = serde_json::to_vec_pretty(&scene).context("serialising a scene")?;
                 write_atomic(&file, &bytes).with_context(|| format!("{}: cannot write", file.display()))?;
                 categories.extend(scene.objects.iter().map(|o| o.category.clone()));
+                let mut render_ms = 0.0;
+                if let Some(r) = renderer.as_mut() {
+                    let t = Instant::now();
+                    let dir = args.out.join("scenes").join(&scene.scene_id);
+                    write_renders(r, &scene, &plan.catalog, &depth_model, args.depth_model, &dir)?;
+                    render_ms = t.elapsed().as_secs_f64() * 1e3;
+                }
                 println!(
                     "{:<16} {:>3} objects  {:>2} removed  {:>4} steps  {}  {:>7.1} ms",
                     scene.scene_id,
@@ -53,7 +92,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 rows.push(json!({
                     "scene_id": scene.scene_id, "domain": scene.domain, "objects": scene.objects.len(),
                     "removed": scene.removed.len(), "settle_steps": scene.settle_steps, "settled": scene.settled,
-                    "time_ms": ms,
+                    "time_ms": ms, "render_ms": render_ms,
                 }));
             }
             Err(e) => {
@@ -89,4 +128,52 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         total_ms / 1e3
     );
     Ok(if failures > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
+}
+
+fn write_renders(
+    renderer: &mut Renderer,
+    scene: &Scene,
+    catalog: &Catalog,
+    depth_model: &DepthModel,
+    arg: DepthArg,
+    dir: &std::path::Path,
+) -> anyhow::Result<()> {
+    let assets = SceneAssets::resolve(scene, catalog).map_err(anyhow::Error::msg)?;
+    let views = render_scene(renderer, scene, &assets, &RenderParams::default(), depth_model)?;
+    let mut cameras = Vec::new();
+    for v in &views {
+        let (w, h) = (v.view.width, v.view.height);
+        let name = &v.camera.name;
+        let path = |suffix: &str| dir.join(format!("{name}_{suffix}"));
+        let io = |p: std::path::PathBuf| move |e| anyhow::anyhow!("{}: cannot write: {e}", p.display());
+        write_rgb_png(&path("rgb.png"), w, h, &v.view.rgb_hxwx3).map_err(io(path("rgb.png")))?;
+        write_u16_png(&path("depth.png"), w, h, &depth_to_mm(&v.view.depth_hxw_m))
+            .map_err(io(path("depth.png")))?;
+        write_npy_f32(&path("depth.npy"), h as usize, w as usize, &v.view.depth_hxw_m)
+            .map_err(io(path("depth.npy")))?;
+        let ids: Vec<u16> = v.view.instance_hxw.iter().map(|&i| i.min(u32::from(u16::MAX)) as u16).collect();
+        write_u16_png(&path("mask.png"), w, h, &ids).map_err(io(path("mask.png")))?;
+        write_rgb_png(&path("nocs.png"), w, h, &v.view.nocs_hxwx3).map_err(io(path("nocs.png")))?;
+        if let Some(d) = &v.sensor_depth_m {
+            let model = match arg {
+                DepthArg::Kinect => "kinect",
+                DepthArg::Stereo => "stereo",
+                DepthArg::Perfect => "perfect",
+            };
+            let (png, npy) = (format!("depth_{model}.png"), format!("depth_{model}.npy"));
+            write_u16_png(&path(&png), w, h, &depth_to_mm(d)).map_err(io(path(&png)))?;
+            write_npy_f32(&path(&npy), h as usize, w as usize, d).map_err(io(path(&npy)))?;
+        }
+        cameras.push(json!({
+            "name": name,
+            "intrinsics": v.camera.intrinsics,
+            "world_from_camera": v.camera.world_from_camera,
+            "visib_fract": v.view.visib_fract,
+            "adapter": renderer.adapter_name(),
+        }));
+    }
+    let file = dir.join("cameras.json");
+    write_atomic(&file, &serde_json::to_vec_pretty(&cameras)?)
+        .with_context(|| format!("{}: cannot write", file.display()))?;
+    Ok(())
 }

@@ -1,0 +1,60 @@
+//! Image and array files: RGB PNG, 16-bit PNG (depth in mm as BOP expects, instance ids), and NumPy
+//! `.npy` (f32 depth in metres). Written atomically.
+
+use crate::fsutil::write_atomic;
+use std::path::Path;
+
+fn png_bytes(
+    w: u32,
+    h: u32,
+    color: png::ColorType,
+    depth: png::BitDepth,
+    data: &[u8],
+) -> std::io::Result<Vec<u8>> {
+    let mut out = Vec::new();
+    {
+        let mut e = png::Encoder::new(&mut out, w, h);
+        e.set_color(color);
+        e.set_depth(depth);
+        e.set_compression(png::Compression::Fast);
+        let mut writer = e.write_header().map_err(std::io::Error::other)?;
+        writer.write_image_data(data).map_err(std::io::Error::other)?;
+    }
+    Ok(out)
+}
+
+/// Writes an RGB8 PNG.
+pub fn write_rgb_png(path: &Path, w: u32, h: u32, rgb: &[u8]) -> std::io::Result<()> {
+    write_atomic(path, &png_bytes(w, h, png::ColorType::Rgb, png::BitDepth::Eight, rgb)?)
+}
+
+/// Writes a 16-bit greyscale PNG (big-endian samples, as PNG requires).
+pub fn write_u16_png(path: &Path, w: u32, h: u32, values: &[u16]) -> std::io::Result<()> {
+    let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_be_bytes()).collect();
+    write_atomic(path, &png_bytes(w, h, png::ColorType::Grayscale, png::BitDepth::Sixteen, &bytes)?)
+}
+
+/// Depth in metres → BOP's 16-bit millimetres (0 = no data; saturates at 65.535 m).
+pub fn depth_to_mm(depth_m: &[f32]) -> Vec<u16> {
+    depth_m
+        .iter()
+        .map(|&d| if d > 0.0 { (f64::from(d) * 1000.0).round().min(65535.0) as u16 } else { 0 })
+        .collect()
+}
+
+/// Writes a little-endian f32 array of shape `(h, w)` as NumPy `.npy` (format 1.0).
+pub fn write_npy_f32(path: &Path, h: usize, w: usize, values: &[f32]) -> std::io::Result<()> {
+    let mut header = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': ({h}, {w}), }}");
+    // Pad so that magic (6) + version (2) + length (2) + header + newline is a multiple of 64.
+    let unpadded = 10 + header.len() + 1;
+    header.push_str(&" ".repeat((64 - unpadded % 64) % 64));
+    header.push('\n');
+    let mut out = Vec::with_capacity(10 + header.len() + values.len() * 4);
+    out.extend_from_slice(b"\x93NUMPY\x01\x00");
+    out.extend_from_slice(&(header.len() as u16).to_le_bytes());
+    out.extend_from_slice(header.as_bytes());
+    for v in values {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    write_atomic(path, &out)
+}

@@ -1,0 +1,163 @@
+//! A settled scene through the renderer: every camera view of the scene (objects with their meshes,
+//! materials and textures; fixtures as boxes), optionally with a depth-sensor model.
+
+use posebench_core::{Pose, Scene, TriMesh};
+use posebench_render::sensor::{DepthModel, block_match, ir_pair, kinect};
+use posebench_render::texture::{RgbaImage, decode_any, load_texture};
+use posebench_render::views::{CameraView, views_for};
+use posebench_render::{RenderError, RenderItem, RenderParams, RenderedView, Renderer};
+use posebench_scenes::Catalog;
+use posebench_scenes::assets::gltf_base_color_image;
+use posebench_scenes::shapes::cuboid;
+use std::collections::BTreeMap;
+
+/// Loads a material's texture: a PNG/JPEG file, or the image embedded in a glTF/GLB file.
+fn load_model_texture(path: &std::path::Path) -> Result<RgbaImage, String> {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    if ext == "glb" || ext == "gltf" {
+        let bytes = gltf_base_color_image(path).map_err(|e| e.to_string())?;
+        decode_any(&bytes, path).map_err(|e| e.to_string())
+    } else {
+        load_texture(path).map_err(|e| e.to_string())
+    }
+}
+
+/// One rendered camera of a scene.
+pub struct SceneView {
+    /// The camera.
+    pub camera: CameraView,
+    /// What the renderer produced (perfect depth).
+    pub view: RenderedView,
+    /// Depth after the sensor model (`None` for perfect depth).
+    pub sensor_depth_m: Option<Vec<f32>>,
+}
+
+/// Meshes and textures for a scene, resolved once.
+pub struct SceneAssets {
+    meshes: BTreeMap<String, TriMesh>,
+    textures: BTreeMap<String, RgbaImage>,
+    fixtures: Vec<(TriMesh, Pose, [f32; 4])>,
+}
+
+impl SceneAssets {
+    /// Rebuilds every object's mesh from the catalog and decodes textures (a texture that fails to
+    /// decode falls back to the base colour, with a warning).
+    pub fn resolve(scene: &Scene, catalog: &Catalog) -> Result<Self, String> {
+        let mut meshes = BTreeMap::new();
+        let mut textures = BTreeMap::new();
+        for o in &scene.objects {
+            if meshes.contains_key(&o.model_id) {
+                continue;
+            }
+            let model =
+                catalog.model_by_id(&o.model_id).map_err(|e| format!("scene {}: {e}", scene.scene_id))?;
+            if let Some(path) = &model.material.base_color_texture
+                && let std::collections::btree_map::Entry::Vacant(slot) =
+                    textures.entry(path.display().to_string())
+            {
+                match load_model_texture(path) {
+                    Ok(t) => {
+                        slot.insert(t);
+                    }
+                    Err(e) => tracing::warn!("{e}: using the base colour"),
+                }
+            }
+            meshes.insert(o.model_id.clone(), model.mesh);
+        }
+        let fixtures = scene
+            .fixtures
+            .iter()
+            .map(|f| {
+                let h = f.size_m / 2.0;
+                (
+                    cuboid([h.x as f32, h.y as f32, h.z as f32], [0.0; 3]).mesh,
+                    f.world_from_fixture,
+                    f.color_rgba,
+                )
+            })
+            .collect();
+        Ok(SceneAssets { meshes, textures, fixtures })
+    }
+
+    fn items<'a>(&'a self, scene: &'a Scene) -> Vec<RenderItem<'a>> {
+        let mut items: Vec<RenderItem<'a>> = self
+            .fixtures
+            .iter()
+            .map(|(mesh, pose, color)| RenderItem {
+                mesh_key: None,
+                mesh,
+                world_from_object: *pose,
+                color_rgba: *color,
+                texture: None,
+                instance_id: 0,
+                size_m: [0.0; 3],
+            })
+            .collect();
+        for o in &scene.objects {
+            let texture = o.material.base_color_texture.as_ref().and_then(|p| {
+                let key = p.display().to_string();
+                self.textures.get_key_value(&key).map(|(k, t)| (k.as_str(), t))
+            });
+            items.push(RenderItem {
+                mesh_key: Some(o.model_id.as_str()),
+                mesh: &self.meshes[&o.model_id],
+                world_from_object: o.world_from_object,
+                color_rgba: o.material.base_color_rgba,
+                texture,
+                instance_id: o.instance_id,
+                size_m: [o.size_m.x as f32, o.size_m.y as f32, o.size_m.z as f32],
+            });
+        }
+        items
+    }
+}
+
+/// Renders every camera of a scene.
+pub fn render_scene(
+    renderer: &mut Renderer,
+    scene: &Scene,
+    assets: &SceneAssets,
+    params: &RenderParams,
+    depth_model: &DepthModel,
+) -> Result<Vec<SceneView>, RenderError> {
+    let items = assets.items(scene);
+    let mut out = Vec::new();
+    for (k, camera) in views_for(scene).into_iter().enumerate() {
+        let view =
+            renderer.render(&items, &camera.intrinsics, &camera.world_from_camera, &scene.lights, params)?;
+        let seed = scene.seed ^ ((k as u64) << 32);
+        let sensor_depth_m = match depth_model {
+            DepthModel::Perfect => None,
+            DepthModel::Kinect(p) => {
+                Some(kinect(&view.depth_hxw_m, &view.rgb_hxwx3, &camera.intrinsics, p, seed))
+            }
+            DepthModel::Stereo(p) => {
+                let left_from_right = Pose::new(
+                    nalgebra::Rotation3::identity(),
+                    nalgebra::Vector3::new(p.baseline_m, 0.0, 0.0),
+                );
+                let world_from_right = camera.world_from_camera.compose(&left_from_right);
+                let no_amodal = RenderParams { amodal: false, ..params.clone() };
+                let right = renderer.render(
+                    &items,
+                    &camera.intrinsics,
+                    &world_from_right,
+                    &scene.lights,
+                    &no_amodal,
+                )?;
+                let (l, r) = ir_pair(
+                    &view.depth_hxw_m,
+                    &right.depth_hxw_m,
+                    &view.rgb_hxwx3,
+                    &right.rgb_hxwx3,
+                    &camera.intrinsics,
+                    p,
+                    seed,
+                );
+                Some(block_match(&l, &r, &camera.intrinsics, p))
+            }
+        };
+        out.push(SceneView { camera, view, sensor_depth_m });
+    }
+    Ok(out)
+}

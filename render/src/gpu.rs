@@ -1,0 +1,761 @@
+//! The wgpu renderer: one pass writes colour, instance id, linear depth and NOCS into four targets;
+//! per-object passes (on request) give amodal masks. Everything is read back to the CPU.
+
+use crate::texture::RgbaImage;
+use nalgebra::{Matrix4, Vector3};
+use posebench_core::{CameraIntrinsics, Light, Pose, TriMesh};
+use std::collections::BTreeMap;
+use wgpu::util::DeviceExt;
+
+/// Which graphics API to use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BackendChoice {
+    /// Vulkan if an adapter exists, else GL.
+    Auto,
+    /// Vulkan only (lavapipe on a CPU).
+    Vulkan,
+    /// GL through EGL only (llvmpipe on a CPU).
+    Gl,
+}
+
+impl BackendChoice {
+    /// From `POSEBENCH_RENDER_BACKEND` (`auto`, `vulkan`, `gl`); `Auto` when unset.
+    pub fn from_env() -> Result<Self, RenderError> {
+        match std::env::var("POSEBENCH_RENDER_BACKEND").ok().as_deref() {
+            None | Some("") | Some("auto") => Ok(BackendChoice::Auto),
+            Some("vulkan") => Ok(BackendChoice::Vulkan),
+            Some("gl") => Ok(BackendChoice::Gl),
+            Some(other) => Err(RenderError::BadBackend(other.to_owned())),
+        }
+    }
+}
+
+/// Rendering failures.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// No adapter.
+    #[error(
+        "no usable graphics adapter for {wanted} (found: {found}). On Debian/Ubuntu install Mesa's CPU Vulkan driver with `apt-get install mesa-vulkan-drivers libvulkan1`, or the GL fallback with `apt-get install libegl-mesa0 libgl1-mesa-dri`; choose with POSEBENCH_RENDER_BACKEND=vulkan|gl"
+    )]
+    NoAdapter {
+        /// What was asked for.
+        wanted: String,
+        /// What exists.
+        found: String,
+    },
+    /// Bad backend name.
+    #[error("POSEBENCH_RENDER_BACKEND={0:?}: allowed values are auto, vulkan, gl")]
+    BadBackend(String),
+    /// Device creation or a GPU operation failed.
+    #[error("render device: {0}")]
+    Device(String),
+}
+
+/// Rendering options. `Default` is the benchmark's.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderParams {
+    /// Near plane, m. Default 0.05.
+    pub near_m: f32,
+    /// Far plane, m. Default 20.
+    pub far_m: f32,
+    /// Background colour (linear RGB). Default mid grey.
+    pub background_rgb: [f32; 3],
+    /// Render per-object amodal masks and visible fractions. Default true.
+    pub amodal: bool,
+}
+
+impl Default for RenderParams {
+    fn default() -> Self {
+        RenderParams { near_m: 0.05, far_m: 20.0, background_rgb: [0.45, 0.47, 0.5], amodal: true }
+    }
+}
+
+/// One thing to draw.
+pub struct RenderItem<'a> {
+    /// A key under which the uploaded mesh is cached (the model id); `None` uploads every time.
+    pub mesh_key: Option<&'a str>,
+    /// The mesh, object frame.
+    pub mesh: &'a TriMesh,
+    /// Pose.
+    pub world_from_object: Pose,
+    /// Base colour (linear RGBA).
+    pub color_rgba: [f32; 4],
+    /// Base-colour texture and its cache key.
+    pub texture: Option<(&'a str, &'a RgbaImage)>,
+    /// Instance id (0: background, not in masks).
+    pub instance_id: u32,
+    /// Full box sides (object frame) for NOCS; zero for none.
+    pub size_m: [f32; 3],
+}
+
+/// An amodal (unoccluded) mask of one instance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AmodalMask {
+    /// Pixels covered if nothing occluded the object.
+    pub pixels: usize,
+    /// Row-major H×W bitmap.
+    pub mask_hxw: Vec<bool>,
+}
+
+/// What one camera sees.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderedView {
+    /// Width, px.
+    pub width: u32,
+    /// Height, px.
+    pub height: u32,
+    /// Row-major RGB8.
+    pub rgb_hxwx3: Vec<u8>,
+    /// Metric z-depth, m; 0 where nothing was hit.
+    pub depth_hxw_m: Vec<f32>,
+    /// Visible instance id per pixel (0: background or fixture).
+    pub instance_hxw: Vec<u32>,
+    /// NOCS map, RGB8 (object coordinates / size + ½), 0 outside objects.
+    pub nocs_hxwx3: Vec<u8>,
+    /// Amodal masks by instance id (when requested).
+    pub amodal: BTreeMap<u32, AmodalMask>,
+    /// Visible fraction by instance id (BOP `visib_fract`): visible / amodal pixels.
+    pub visib_fract: BTreeMap<u32, f64>,
+}
+
+struct GpuMesh {
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    count: u32,
+}
+
+/// A headless renderer bound to one adapter.
+pub struct Renderer {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    info: wgpu::AdapterInfo,
+    pipeline: wgpu::RenderPipeline,
+    id_pipeline: wgpu::RenderPipeline,
+    camera_layout: wgpu::BindGroupLayout,
+    object_layout: wgpu::BindGroupLayout,
+    texture_layout: wgpu::BindGroupLayout,
+    sampler: wgpu::Sampler,
+    white: wgpu::BindGroup,
+    meshes: BTreeMap<String, GpuMesh>,
+    textures: BTreeMap<String, wgpu::BindGroup>,
+}
+
+const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+const OBJECT_STRIDE: u64 = 256;
+
+fn vertex_bytes(mesh: &TriMesh) -> Vec<u8> {
+    let mut out = Vec::with_capacity(mesh.positions_m.len() * 32);
+    for (i, p) in mesh.positions_m.iter().enumerate() {
+        let n = mesh.normals.get(i).copied().unwrap_or([0.0, 1.0, 0.0]);
+        let uv = mesh.uvs.get(i).copied().unwrap_or([0.0, 0.0]);
+        for x in p.iter().chain(n.iter()).chain(uv.iter()) {
+            out.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    out
+}
+
+fn f32_bytes(values: &[f32]) -> Vec<u8> {
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+fn u32_bytes(values: &[u32]) -> Vec<u8> {
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+/// Column-major 4×4 as 16 floats.
+fn mat_f32(m: &Matrix4<f64>) -> [f32; 16] {
+    let mut out = [0.0f32; 16];
+    for (k, v) in m.iter().enumerate() {
+        out[k] = *v as f32;
+    }
+    out
+}
+
+/// The OpenCV pinhole projection as a wgpu clip matrix (z in [0, 1], y up in NDC).
+pub fn projection(k: &CameraIntrinsics, near: f32, far: f32) -> Matrix4<f64> {
+    let (w, h) = (f64::from(k.width_px), f64::from(k.height_px));
+    let (n, f) = (f64::from(near), f64::from(far));
+    // u = fx·x/z + cx with pixel centres at integers; framebuffer centre of pixel u is u + ½.
+    Matrix4::new(
+        2.0 * k.fx_px / w,
+        0.0,
+        2.0 * (k.cx_px + 0.5) / w - 1.0,
+        0.0,
+        0.0,
+        -2.0 * k.fy_px / h,
+        1.0 - 2.0 * (k.cy_px + 0.5) / h,
+        0.0,
+        0.0,
+        0.0,
+        f / (f - n),
+        -f * n / (f - n),
+        0.0,
+        0.0,
+        1.0,
+        0.0,
+    )
+}
+
+fn pose_matrix(p: &Pose) -> Matrix4<f64> {
+    let mut m = Matrix4::identity();
+    m.fixed_view_mut::<3, 3>(0, 0).copy_from(p.rotation.matrix());
+    m.fixed_view_mut::<3, 1>(0, 3).copy_from(&p.translation_m);
+    m
+}
+
+fn texture_bind_group(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    layout: &wgpu::BindGroupLayout,
+    sampler: &wgpu::Sampler,
+    image: &RgbaImage,
+) -> wgpu::BindGroup {
+    let size = wgpu::Extent3d { width: image.width, height: image.height, depth_or_array_layers: 1 };
+    let texture = device.create_texture_with_data(
+        queue,
+        &wgpu::TextureDescriptor {
+            label: Some("base colour"),
+            size,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8Unorm,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        },
+        wgpu::util::TextureDataOrder::LayerMajor,
+        &image.pixels,
+    );
+    let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("texture"),
+        layout,
+        entries: &[
+            wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&view) },
+            wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(sampler) },
+        ],
+    })
+}
+
+impl Renderer {
+    /// Opens an adapter and builds the pipelines.
+    pub fn new(choice: BackendChoice) -> Result<Self, RenderError> {
+        let tries: &[(wgpu::Backends, &str)] = match choice {
+            BackendChoice::Auto => &[(wgpu::Backends::VULKAN, "vulkan"), (wgpu::Backends::GL, "gl")],
+            BackendChoice::Vulkan => &[(wgpu::Backends::VULKAN, "vulkan")],
+            BackendChoice::Gl => &[(wgpu::Backends::GL, "gl")],
+        };
+        let mut found = Vec::new();
+        for (backends, name) in tries {
+            let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+            desc.backends = *backends;
+            let instance = wgpu::Instance::new(desc);
+            let adapters = pollster::block_on(instance.enumerate_adapters(*backends));
+            found.extend(
+                adapters.iter().map(|a| format!("{} ({:?})", a.get_info().name, a.get_info().backend)),
+            );
+            let options = wgpu::RequestAdapterOptions {
+                power_preference: wgpu::PowerPreference::HighPerformance,
+                force_fallback_adapter: false,
+                compatible_surface: None,
+                apply_limit_buckets: false,
+            };
+            let Ok(adapter) = pollster::block_on(instance.request_adapter(&options)) else {
+                tracing::debug!("no {name} adapter");
+                continue;
+            };
+            return Self::with_adapter(adapter);
+        }
+        Err(RenderError::NoAdapter {
+            wanted: format!("{choice:?}"),
+            found: if found.is_empty() { "nothing".into() } else { found.join(", ") },
+        })
+    }
+
+    fn with_adapter(adapter: wgpu::Adapter) -> Result<Self, RenderError> {
+        let info = adapter.get_info();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("posebench"),
+            required_features: wgpu::Features::empty(),
+            required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
+            ..Default::default()
+        }))
+        .map_err(|e| RenderError::Device(e.to_string()))?;
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("posebench shader"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
+        });
+        let uniform_entry = |dynamic: bool| wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: dynamic,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let camera_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("camera"),
+            entries: &[uniform_entry(false)],
+        });
+        let object_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("object"),
+            entries: &[uniform_entry(true)],
+        });
+        let texture_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("texture"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("posebench layout"),
+            bind_group_layouts: &[Some(&camera_layout), Some(&object_layout), Some(&texture_layout)],
+            immediate_size: 0,
+        });
+        let vertex_layout = Some(wgpu::VertexBufferLayout {
+            array_stride: 32,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2],
+        });
+        let depth = Some(wgpu::DepthStencilState {
+            format: DEPTH_FORMAT,
+            depth_write_enabled: Some(true),
+            depth_compare: Some(wgpu::CompareFunction::Less),
+            stencil: wgpu::StencilState::default(),
+            bias: wgpu::DepthBiasState::default(),
+        });
+        let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
+        let target =
+            |format| Some(wgpu::ColorTargetState { format, blend: None, write_mask: wgpu::ColorWrites::ALL });
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("main"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs"),
+                compilation_options: Default::default(),
+                buffers: std::slice::from_ref(&vertex_layout),
+            },
+            primitive,
+            depth_stencil: depth.clone(),
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some("fs"),
+                compilation_options: Default::default(),
+                targets: &[target(COLOR_FORMAT), target(ID_FORMAT), target(ID_FORMAT), target(COLOR_FORMAT)],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let id_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("amodal"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs"),
+                compilation_options: Default::default(),
+                buffers: std::slice::from_ref(&vertex_layout),
+            },
+            primitive,
+            depth_stencil: depth,
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some("fs_id"),
+                compilation_options: Default::default(),
+                targets: &[target(ID_FORMAT)],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            address_mode_u: wgpu::AddressMode::Repeat,
+            address_mode_v: wgpu::AddressMode::Repeat,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        let white = texture_bind_group(
+            &device,
+            &queue,
+            &texture_layout,
+            &sampler,
+            &RgbaImage { width: 1, height: 1, pixels: vec![255; 4] },
+        );
+        Ok(Renderer {
+            device,
+            queue,
+            info,
+            pipeline,
+            id_pipeline,
+            camera_layout,
+            object_layout,
+            texture_layout,
+            sampler,
+            white,
+            meshes: BTreeMap::new(),
+            textures: BTreeMap::new(),
+        })
+    }
+
+    /// The adapter's name and backend, e.g. `llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan)`.
+    pub fn adapter_name(&self) -> String {
+        format!("{} ({:?})", self.info.name, self.info.backend)
+    }
+
+    fn texture_bind_group(&self, image: &RgbaImage) -> wgpu::BindGroup {
+        texture_bind_group(&self.device, &self.queue, &self.texture_layout, &self.sampler, image)
+    }
+
+    fn upload_mesh(&self, mesh: &TriMesh) -> GpuMesh {
+        let vertices = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("vertices"),
+            contents: &vertex_bytes(mesh),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        let flat: Vec<u32> = mesh.triangles.iter().flatten().copied().collect();
+        let indices = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("indices"),
+            contents: &u32_bytes(&flat),
+            usage: wgpu::BufferUsages::INDEX,
+        });
+        GpuMesh { vertices, indices, count: flat.len() as u32 }
+    }
+
+    fn target(&self, w: u32, h: u32, format: wgpu::TextureFormat) -> wgpu::Texture {
+        self.device.create_texture(&wgpu::TextureDescriptor {
+            label: None,
+            size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        })
+    }
+
+    /// Renders the items from a camera. Lights are in the world frame.
+    pub fn render(
+        &mut self,
+        items: &[RenderItem<'_>],
+        intrinsics: &CameraIntrinsics,
+        world_from_camera: &Pose,
+        lights: &[Light],
+        params: &RenderParams,
+    ) -> Result<RenderedView, RenderError> {
+        let (w, h) = (intrinsics.width_px, intrinsics.height_px);
+        let camera_from_world = world_from_camera.inverse();
+        // Uploads (cached by key).
+        let mut transient: Vec<GpuMesh> = Vec::new();
+        for item in items {
+            match item.mesh_key {
+                Some(key) if !self.meshes.contains_key(key) => {
+                    let m = self.upload_mesh(item.mesh);
+                    self.meshes.insert(key.to_owned(), m);
+                }
+                Some(_) => {}
+                None => transient.push(self.upload_mesh(item.mesh)),
+            }
+            if let Some((key, image)) = item.texture.filter(|(key, _)| !self.textures.contains_key(*key)) {
+                let bg = self.texture_bind_group(image);
+                self.textures.insert(key.to_owned(), bg);
+            }
+        }
+        // Camera uniform: projection and lights in the camera frame.
+        let light = |role: &str| lights.iter().find(|l| l.role == role);
+        let dir = |l: Option<&Light>| {
+            let d =
+                l.map_or(Vector3::new(0.0, 0.0, -1.0), |l| camera_from_world.rotation * l.direction_world);
+            [d.x as f32, d.y as f32, d.z as f32, 0.0]
+        };
+        let rgb = |l: Option<&Light>, default: f32| {
+            let c = l.map_or([default; 3], |l| l.intensity_rgb);
+            [c[0], c[1], c[2], 0.0]
+        };
+        let mut cam = Vec::with_capacity(36);
+        cam.extend_from_slice(&mat_f32(&projection(intrinsics, params.near_m, params.far_m)));
+        cam.extend_from_slice(&dir(light("key")));
+        cam.extend_from_slice(&rgb(light("key"), 0.8));
+        cam.extend_from_slice(&dir(light("fill")));
+        cam.extend_from_slice(&rgb(light("fill"), 0.3));
+        cam.extend_from_slice(&[0.0; 4]);
+        cam.extend_from_slice(&rgb(light("ambient"), 0.2));
+        let cam_buf = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("camera"),
+            contents: &f32_bytes(&cam[..16 + 8 + 8 + 4]),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let cam_bg = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("camera"),
+            layout: &self.camera_layout,
+            entries: &[wgpu::BindGroupEntry { binding: 0, resource: cam_buf.as_entire_binding() }],
+        });
+        // Object uniforms, one 256-byte slot each.
+        let mut obj_data = vec![0u8; (items.len().max(1) as u64 * OBJECT_STRIDE) as usize];
+        for (k, item) in items.iter().enumerate() {
+            let m = pose_matrix(&camera_from_world.compose(&item.world_from_object));
+            let inv = item.size_m.map(|s| if s > 0.0 { 1.0 / s } else { 0.0 });
+            let mut bytes = f32_bytes(&mat_f32(&m));
+            bytes.extend(f32_bytes(&item.color_rgba));
+            bytes.extend(f32_bytes(&[inv[0], inv[1], inv[2], 0.0]));
+            bytes.extend(u32_bytes(&[item.instance_id, u32::from(item.texture.is_some()), 0, 0]));
+            let at = k * OBJECT_STRIDE as usize;
+            obj_data[at..at + bytes.len()].copy_from_slice(&bytes);
+        }
+        let obj_buf = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("objects"),
+            contents: &obj_data,
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let obj_bg = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("objects"),
+            layout: &self.object_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &obj_buf,
+                    offset: 0,
+                    size: wgpu::BufferSize::new(OBJECT_STRIDE),
+                }),
+            }],
+        });
+
+        let color = self.target(w, h, COLOR_FORMAT);
+        let ids = self.target(w, h, ID_FORMAT);
+        let depth_bits = self.target(w, h, ID_FORMAT);
+        let nocs = self.target(w, h, COLOR_FORMAT);
+        let zbuf = self.target(w, h, DEPTH_FORMAT);
+        let views: Vec<wgpu::TextureView> = [&color, &ids, &depth_bits, &nocs, &zbuf]
+            .iter()
+            .map(|t| t.create_view(&Default::default()))
+            .collect();
+        let bg = params.background_rgb;
+        let mut encoder =
+            self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("render") });
+        {
+            let clear = |c: wgpu::Color| wgpu::Operations {
+                load: wgpu::LoadOp::Clear(c),
+                store: wgpu::StoreOp::Store,
+            };
+            let attach = |view, c| {
+                Some(wgpu::RenderPassColorAttachment {
+                    view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: clear(c),
+                })
+            };
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("main"),
+                color_attachments: &[
+                    attach(
+                        &views[0],
+                        wgpu::Color { r: f64::from(bg[0]), g: f64::from(bg[1]), b: f64::from(bg[2]), a: 1.0 },
+                    ),
+                    attach(&views[1], wgpu::Color::TRANSPARENT),
+                    attach(&views[2], wgpu::Color::TRANSPARENT),
+                    attach(&views[3], wgpu::Color::TRANSPARENT),
+                ],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &views[4],
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &cam_bg, &[]);
+            let mut t = 0;
+            for (k, item) in items.iter().enumerate() {
+                let mesh = match item.mesh_key {
+                    Some(key) => &self.meshes[key],
+                    None => {
+                        t += 1;
+                        &transient[t - 1]
+                    }
+                };
+                let tex = item.texture.map_or(&self.white, |(key, _)| &self.textures[key]);
+                pass.set_bind_group(1, &obj_bg, &[(k as u64 * OBJECT_STRIDE) as u32]);
+                pass.set_bind_group(2, tex, &[]);
+                pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+                pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..mesh.count, 0, 0..1);
+            }
+        }
+        let readback = [&color, &ids, &depth_bits, &nocs].map(|t| self.copy_out(&mut encoder, t, w, h));
+        self.queue.submit([encoder.finish()]);
+        let [rgba, id_raw, depth_raw, nocs_raw] = readback.map(|b| self.map(&b, w, h));
+        let n = (w * h) as usize;
+        let mut view = RenderedView {
+            width: w,
+            height: h,
+            rgb_hxwx3: rgba.chunks(4).flat_map(|p| [p[0], p[1], p[2]]).collect(),
+            depth_hxw_m: depth_raw.chunks(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect(),
+            instance_hxw: id_raw.chunks(4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect(),
+            nocs_hxwx3: Vec::with_capacity(n * 3),
+            amodal: BTreeMap::new(),
+            visib_fract: BTreeMap::new(),
+        };
+        for (i, p) in nocs_raw.chunks(4).enumerate() {
+            let inside = view.instance_hxw[i] != 0;
+            view.nocs_hxwx3.extend(if inside { [p[0], p[1], p[2]] } else { [0, 0, 0] });
+        }
+        if params.amodal {
+            self.amodal(items, &transient, &cam_bg, &obj_bg, &mut view)?;
+        }
+        Ok(view)
+    }
+
+    fn amodal(
+        &self,
+        items: &[RenderItem<'_>],
+        transient: &[GpuMesh],
+        cam_bg: &wgpu::BindGroup,
+        obj_bg: &wgpu::BindGroup,
+        view: &mut RenderedView,
+    ) -> Result<(), RenderError> {
+        let (w, h) = (view.width, view.height);
+        let ids = self.target(w, h, ID_FORMAT);
+        let zbuf = self.target(w, h, DEPTH_FORMAT);
+        let (id_view, z_view) = (ids.create_view(&Default::default()), zbuf.create_view(&Default::default()));
+        let mut visible = BTreeMap::<u32, usize>::new();
+        for &id in &view.instance_hxw {
+            if id != 0 {
+                *visible.entry(id).or_default() += 1;
+            }
+        }
+        let mut t = 0;
+        for (k, item) in items.iter().enumerate() {
+            let mesh = match item.mesh_key {
+                Some(key) => &self.meshes[key],
+                None => {
+                    t += 1;
+                    &transient[t - 1]
+                }
+            };
+            if item.instance_id == 0 {
+                continue;
+            }
+            let mut encoder = self.device.create_command_encoder(&Default::default());
+            {
+                let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("amodal"),
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                        view: &id_view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    })],
+                    depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                        view: &z_view,
+                        depth_ops: Some(wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(1.0),
+                            store: wgpu::StoreOp::Store,
+                        }),
+                        stencil_ops: None,
+                    }),
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                });
+                pass.set_pipeline(&self.id_pipeline);
+                pass.set_bind_group(0, cam_bg, &[]);
+                pass.set_bind_group(1, obj_bg, &[(k as u64 * OBJECT_STRIDE) as u32]);
+                pass.set_bind_group(2, &self.white, &[]);
+                pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+                pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..mesh.count, 0, 0..1);
+            }
+            let buf = self.copy_out(&mut encoder, &ids, w, h);
+            self.queue.submit([encoder.finish()]);
+            let raw = self.map(&buf, w, h);
+            let mask: Vec<bool> = raw.chunks(4).map(|b| b.iter().any(|&x| x != 0)).collect();
+            let pixels = mask.iter().filter(|&&m| m).count();
+            let vis = visible.get(&item.instance_id).copied().unwrap_or(0);
+            view.visib_fract
+                .insert(item.instance_id, if pixels > 0 { vis as f64 / pixels as f64 } else { 0.0 });
+            view.amodal.insert(item.instance_id, AmodalMask { pixels, mask_hxw: mask });
+        }
+        Ok(())
+    }
+
+    fn copy_out(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        texture: &wgpu::Texture,
+        w: u32,
+        h: u32,
+    ) -> wgpu::Buffer {
+        let row = (w * 4).div_ceil(256) * 256;
+        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: u64::from(row * h),
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buffer,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(row),
+                    rows_per_image: Some(h),
+                },
+            },
+            wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+        );
+        buffer
+    }
+
+    /// Maps a readback buffer and strips the row padding: W×H×4 bytes.
+    fn map(&self, buffer: &wgpu::Buffer, w: u32, h: u32) -> Vec<u8> {
+        let row = ((w * 4).div_ceil(256) * 256) as usize;
+        let slice = buffer.slice(..);
+        slice.map_async(wgpu::MapMode::Read, |_| {});
+        let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
+        let mut out = Vec::with_capacity((w * h * 4) as usize);
+        if let Ok(data) = slice.get_mapped_range() {
+            for y in 0..h as usize {
+                out.extend_from_slice(&data[y * row..y * row + (w * 4) as usize]);
+            }
+        }
+        buffer.unmap();
+        out
+    }
+}

@@ -1,0 +1,259 @@
+//! The renderer on a real adapter (lavapipe in CI, or GL on llvmpipe): exact depth, mask areas,
+//! back-projection, repeatability, a golden image, textures, visible fractions.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use nalgebra::{Rotation3, Vector3};
+use posebench_core::{CameraIntrinsics, Light, Pose, TriMesh};
+use posebench_render::texture::load_texture;
+use posebench_render::{BackendChoice, RenderItem, RenderParams, Renderer};
+use std::path::PathBuf;
+
+fn renderer() -> Renderer {
+    let r = Renderer::new(BackendChoice::from_env().unwrap())
+        .expect("a render adapter (CI installs mesa-vulkan-drivers)");
+    eprintln!("adapter: {}", r.adapter_name());
+    r
+}
+
+fn intrinsics() -> CameraIntrinsics {
+    CameraIntrinsics { width_px: 640, height_px: 480, fx_px: 600.0, fy_px: 600.0, cx_px: 319.5, cy_px: 239.5 }
+}
+
+/// Camera at the origin looking along world +z (world = camera frame).
+fn identity_camera() -> Pose {
+    Pose::identity()
+}
+
+fn lights() -> Vec<Light> {
+    vec![
+        Light {
+            role: "key".into(),
+            direction_world: Vector3::new(0.3, 0.5, 1.0).normalize(),
+            intensity_rgb: [0.8; 3],
+        },
+        Light { role: "ambient".into(), direction_world: Vector3::zeros(), intensity_rgb: [0.2; 3] },
+    ]
+}
+
+fn quad(half: f32) -> TriMesh {
+    // A square in the object's x-y plane, normal −z (towards the camera).
+    TriMesh {
+        positions_m: vec![[-half, -half, 0.0], [half, -half, 0.0], [half, half, 0.0], [-half, half, 0.0]],
+        normals: vec![[0.0, 0.0, -1.0]; 4],
+        uvs: vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+    }
+}
+
+fn sphere(r: f32, rings: usize, segments: usize) -> TriMesh {
+    let mut m = TriMesh::default();
+    for i in 0..=rings {
+        let th = std::f32::consts::PI * i as f32 / rings as f32;
+        for j in 0..segments {
+            let ph = std::f32::consts::TAU * j as f32 / segments as f32;
+            let p = [r * th.sin() * ph.cos(), r * th.cos(), r * th.sin() * ph.sin()];
+            m.positions_m.push(p);
+            m.normals.push([p[0] / r, p[1] / r, p[2] / r]);
+        }
+    }
+    for i in 0..rings {
+        for j in 0..segments {
+            let (a, b) = ((i * segments + j) as u32, (i * segments + (j + 1) % segments) as u32);
+            let (c, d) = (a + segments as u32, b + segments as u32);
+            m.triangles.extend([[a, c, b], [b, c, d]]);
+        }
+    }
+    m
+}
+
+fn item<'a>(mesh: &'a TriMesh, key: &'a str, t: [f64; 3], id: u32) -> RenderItem<'a> {
+    RenderItem {
+        mesh_key: Some(key),
+        mesh,
+        world_from_object: Pose::new(Rotation3::identity(), Vector3::from(t)),
+        color_rgba: [0.8, 0.5, 0.2, 1.0],
+        texture: None,
+        instance_id: id,
+        size_m: [0.2, 0.2, 0.2],
+    }
+}
+
+#[test]
+fn depth_of_a_plane_is_exact_and_back_projects_onto_it() {
+    let mut r = renderer();
+    let plane = quad(2.0);
+    let view = r
+        .render(
+            &[item(&plane, "plane", [0.0, 0.0, 1.25], 1)],
+            &intrinsics(),
+            &identity_camera(),
+            &lights(),
+            &RenderParams::default(),
+        )
+        .unwrap();
+    let k = intrinsics();
+    let mut worst = 0.0f32;
+    for v in 0..480 {
+        for u in 0..640 {
+            let d = view.depth_hxw_m[v * 640 + u];
+            worst = worst.max((d - 1.25).abs());
+            assert_eq!(view.instance_hxw[v * 640 + u], 1);
+        }
+    }
+    assert!(worst < 1e-4, "plane depth off by {worst} m");
+    // A tilted plane: z-depth (not ray length) of every pixel back-projects onto it.
+    let tilted = Pose::new(Rotation3::from_axis_angle(&Vector3::y_axis(), 0.5), Vector3::new(0.0, 0.0, 1.0));
+    let mut it = item(&plane, "plane", [0.0; 3], 1);
+    it.world_from_object = tilted;
+    let view = r.render(&[it], &k, &identity_camera(), &lights(), &RenderParams::default()).unwrap();
+    let normal = tilted.rotation * Vector3::z();
+    let (mut sum, mut n) = (0.0, 0);
+    for v in (0..480).step_by(3) {
+        for u in (0..640).step_by(3) {
+            let d = view.depth_hxw_m[v * 640 + u];
+            if d > 0.0 {
+                let p = k.backproject(u as f64, v as f64, f64::from(d));
+                sum += (p.coords - tilted.translation_m).dot(&normal).abs();
+                n += 1;
+            }
+        }
+    }
+    let mean = sum / f64::from(n);
+    assert!(mean < 1e-3, "mean back-projection error {mean} m");
+}
+
+#[test]
+fn a_sphere_covers_its_analytic_projection() {
+    let mut r = renderer();
+    let (radius, dist) = (0.1f64, 1.0f64);
+    let s = sphere(radius as f32, 96, 192);
+    let view = r
+        .render(
+            &[item(&s, "sphere", [0.0, 0.0, dist], 7)],
+            &intrinsics(),
+            &identity_camera(),
+            &lights(),
+            &RenderParams::default(),
+        )
+        .unwrap();
+    let area = view.instance_hxw.iter().filter(|&&i| i == 7).count() as f64;
+    // A sphere on the optical axis projects to a disc of radius f·R/√(d² − R²).
+    let r_px = 600.0 * radius / (dist * dist - radius * radius).sqrt();
+    let expected = std::f64::consts::PI * r_px * r_px;
+    assert!((area - expected).abs() / expected < 0.01, "mask area {area} px vs analytic {expected:.0} px");
+    // Back-projected points lie on the sphere: mean error under 1 mm at 1 m.
+    let k = intrinsics();
+    let (mut sum, mut n) = (0.0, 0);
+    for (i, &d) in view.depth_hxw_m.iter().enumerate() {
+        if view.instance_hxw[i] == 7 {
+            let p = k.backproject((i % 640) as f64, (i / 640) as f64, f64::from(d));
+            sum += ((p.coords - Vector3::new(0.0, 0.0, dist)).norm() - radius).abs();
+            n += 1;
+        }
+    }
+    assert!(sum / f64::from(n) < 1e-3, "mean error {} m", sum / f64::from(n));
+}
+
+#[test]
+fn renders_repeat_exactly_and_occlusion_gives_visible_fractions() {
+    let mut r = renderer();
+    let s = sphere(0.1, 32, 64);
+    let plane = quad(0.1);
+    let items = || vec![item(&s, "sphere", [0.0, 0.0, 1.0], 1), item(&plane, "quad", [0.1, 0.0, 0.8], 2)];
+    let a =
+        r.render(&items(), &intrinsics(), &identity_camera(), &lights(), &RenderParams::default()).unwrap();
+    let b =
+        r.render(&items(), &intrinsics(), &identity_camera(), &lights(), &RenderParams::default()).unwrap();
+    assert!(a == b, "two renders of the same scene differ");
+    let f1 = a.visib_fract[&1];
+    assert!(f1 > 0.2 && f1 < 0.9, "sphere half hidden by the quad: visib_fract {f1}");
+    assert!((a.visib_fract[&2] - 1.0).abs() < 1e-9, "the quad in front is fully visible");
+    assert!(a.amodal[&1].pixels > a.instance_hxw.iter().filter(|&&i| i == 1).count());
+}
+
+fn golden_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
+}
+
+fn write_png(path: &std::path::Path, w: u32, h: u32, rgb: &[u8]) {
+    let f = std::fs::File::create(path).unwrap();
+    let mut e = png::Encoder::new(std::io::BufWriter::new(f), w, h);
+    e.set_color(png::ColorType::Rgb);
+    e.set_depth(png::BitDepth::Eight);
+    e.write_header().unwrap().write_image_data(rgb).unwrap();
+}
+
+/// The golden image: a lit sphere and a quad at 160×120. Tolerance: mean absolute channel error ≤ 1.0
+/// and no more than 0.5 % of pixels off by more than 24 (driver rounding and rasterisation at edges
+/// differ slightly between lavapipe and llvmpipe-GL). On failure `-actual` and `-difference` PNGs are
+/// written next to the golden file. `POSEBENCH_BLESS=1` rewrites the golden file.
+#[test]
+fn golden_image_matches_within_tolerance() {
+    let mut r = renderer();
+    let k = CameraIntrinsics {
+        width_px: 160,
+        height_px: 120,
+        fx_px: 150.0,
+        fy_px: 150.0,
+        cx_px: 79.5,
+        cy_px: 59.5,
+    };
+    let s = sphere(0.1, 32, 64);
+    let plane = quad(0.08);
+    let mut q = item(&plane, "quad", [-0.12, 0.05, 0.9], 2);
+    q.color_rgba = [0.2, 0.6, 0.9, 1.0];
+    q.world_from_object.rotation = Rotation3::from_axis_angle(&Vector3::z_axis(), 0.4);
+    let view = r
+        .render(
+            &[item(&s, "sphere", [0.05, 0.0, 1.0], 1), q],
+            &k,
+            &identity_camera(),
+            &lights(),
+            &RenderParams::default(),
+        )
+        .unwrap();
+    let golden = golden_dir().join("sphere_quad.png");
+    if std::env::var_os("POSEBENCH_BLESS").is_some() {
+        std::fs::create_dir_all(golden_dir()).unwrap();
+        write_png(&golden, 160, 120, &view.rgb_hxwx3);
+    }
+    let want = load_texture(&golden).expect("golden image (bless with POSEBENCH_BLESS=1)");
+    let want_rgb: Vec<u8> = want.pixels.chunks(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
+    let diff: Vec<u8> = view.rgb_hxwx3.iter().zip(&want_rgb).map(|(a, b)| a.abs_diff(*b)).collect();
+    let mean = diff.iter().map(|&d| f64::from(d)).sum::<f64>() / diff.len() as f64;
+    let bad = diff.chunks(3).filter(|p| p.iter().any(|&d| d > 24)).count();
+    if mean > 1.0 || bad * 200 > 160 * 120 {
+        let out = std::env::temp_dir();
+        write_png(&out.join("sphere_quad-actual.png"), 160, 120, &view.rgb_hxwx3);
+        write_png(
+            &out.join("sphere_quad-difference.png"),
+            160,
+            120,
+            &diff.iter().map(|d| d.saturating_mul(8)).collect::<Vec<_>>(),
+        );
+        panic!(
+            "golden image differs: mean {mean:.2}, {bad} pixels > 24; wrote -actual and -difference PNGs to {}",
+            out.display()
+        );
+    }
+}
+
+#[test]
+fn a_textured_box_is_not_flat_grey() {
+    let assets = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/assets");
+    let tex = load_texture(&assets.join("assimp-testmodels/glTF2/BoxTextured-glTF/CesiumLogoFlat.png"))
+        .expect("shared asset pack");
+    let mut r = renderer();
+    let plane = quad(0.3);
+    let mut it = item(&plane, "quad", [0.0, 0.0, 1.0], 1);
+    it.color_rgba = [1.0; 4];
+    it.texture = Some(("box", &tex));
+    let view =
+        r.render(&[it], &intrinsics(), &identity_camera(), &lights(), &RenderParams::default()).unwrap();
+    let inside: Vec<&[u8]> =
+        view.rgb_hxwx3.chunks(3).zip(&view.instance_hxw).filter(|(_, i)| **i == 1).map(|(p, _)| p).collect();
+    let mean = |c: usize| inside.iter().map(|p| f64::from(p[c])).sum::<f64>() / inside.len() as f64;
+    let var = inside.iter().map(|p| (f64::from(p[0]) - mean(0)).powi(2)).sum::<f64>() / inside.len() as f64;
+    assert!(var.sqrt() > 10.0, "texture not visible: red std {:.1}", var.sqrt());
+}
