@@ -1110,16 +1110,17 @@ impl Catalog {
     }
 
     /// Builds the model `category#variant` (procedural) or returns an asset model of that category
-    /// (the variant picks among the category's assets).
+    /// (the variant picks among the category's assets). Where a category has both, one variant in
+    /// four is a real asset.
     pub fn model(&self, category: &str, variant: u64) -> Result<ObjectModel, UnknownCategory> {
-        if let Some(c) = self.categories.iter().find(|c| c.name == category) {
-            return Ok(build_procedural(c, variant));
-        }
         let of_category: Vec<&ObjectModel> = self.assets.iter().filter(|a| a.category == category).collect();
-        if of_category.is_empty() {
-            return Err(UnknownCategory(category.to_owned()));
+        let procedural = self.categories.iter().find(|c| c.name == category);
+        match (procedural, of_category.is_empty()) {
+            (Some(c), true) => Ok(build_procedural(c, variant)),
+            (Some(c), false) if variant % 4 != 0 => Ok(build_procedural(c, variant)),
+            (_, false) => Ok(of_category[((variant / 4) % of_category.len() as u64) as usize].clone()),
+            (None, true) => Err(UnknownCategory(category.to_owned())),
         }
-        Ok(of_category[(variant % of_category.len() as u64) as usize].clone())
     }
 
     /// Rebuilds a model from its id (`category#variant`, or an asset's id).
