@@ -6,6 +6,7 @@
 
 pub mod camera;
 pub mod mesh;
+pub mod observation;
 pub mod pose;
 pub mod rng;
 pub mod scene;
@@ -13,6 +14,7 @@ pub mod symmetry;
 
 pub use camera::CameraIntrinsics;
 pub use mesh::{Material, MeshError, TriMesh};
+pub use observation::{ObjectQuery, Observation, PoseEstimate};
 pub use pose::{OrientedBox, Pose, RotationCheckError, check_rotation};
 pub use scene::{
     Domain, Fixture, FixtureJoint, Light, ObjectInstance, RemovedObject, Scene, SettleQuality, Split,

@@ -16,6 +16,10 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run the whole benchmark: scenes, settle, render, segment, predict, metrics, report.
+    Run(cmd::run::Args),
+    /// List predictor ids.
+    Predictors,
     /// Score pose predictions against ground truth (metrics only).
     Score(cmd::score::Args),
     /// Generate and settle a suite's scenes.
@@ -34,6 +38,8 @@ fn main() -> ExitCode {
         .init();
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Run(args) => cmd::run::run_cmd(args),
+        Command::Predictors => cmd::predictors::run(),
         Command::Score(args) => cmd::score::run(args),
         Command::Scenes(args) => cmd::scenes::run(args),
         Command::Assets(args) => cmd::assets::run(args),

@@ -1117,7 +1117,7 @@ impl Catalog {
         let procedural = self.categories.iter().find(|c| c.name == category);
         match (procedural, of_category.is_empty()) {
             (Some(c), true) => Ok(build_procedural(c, variant)),
-            (Some(c), false) if variant % 4 != 0 => Ok(build_procedural(c, variant)),
+            (Some(c), false) if !variant.is_multiple_of(4) => Ok(build_procedural(c, variant)),
             (_, false) => Ok(of_category[((variant / 4) % of_category.len() as u64) as usize].clone()),
             (None, true) => Err(UnknownCategory(category.to_owned())),
         }

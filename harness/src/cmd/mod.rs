@@ -1,5 +1,7 @@
 //! One module per subcommand.
 
 pub mod assets;
+pub mod predictors;
+pub mod run;
 pub mod scenes;
 pub mod score;

@@ -1,0 +1,314 @@
+//! `posebench run`: scenes → settle → render → segment → predict → metrics → report, for one suite
+//! and one predictor. A failed scene is recorded with its error and the run goes on.
+
+use crate::render_scene::{SceneAssets, render_scene};
+use crate::suite::SuitePlan;
+use posebench_core::{Domain, ObjectQuery, Observation, Scene};
+use posebench_metrics::aggregate::PoseErrors;
+use posebench_metrics::{
+    AggregateOptions, InstanceRecord, MissingPolicy, RotErrorKind, Summary, aggregate, instance_errors,
+};
+use posebench_predictor::oracle::{GroundTruth, Oracle, OracleNoise};
+use posebench_predictor::{PosePredictor, PredictError, validate};
+use posebench_render::segmenter::{SegmenterModel, segment};
+use posebench_render::sensor::DepthModel;
+use posebench_render::{RenderParams, Renderer};
+use posebench_scenes::{SettleParams, generate_scene};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+/// Fewest visible pixels for an object to be evaluated in a view.
+pub const MIN_VISIBLE_PIXELS: usize = 100;
+/// Smallest visible fraction for an object to be evaluated in a view (Omni6DPose-style "valid").
+pub const MIN_VISIB_FRACT: f64 = 0.1;
+
+/// Which predictor runs.
+pub enum PredictorChoice {
+    /// The oracle with its noise (labelled oracle in every output).
+    Oracle(OracleNoise),
+    /// A registry predictor.
+    Registry(Box<dyn PosePredictor>),
+}
+
+/// Options of a run.
+pub struct RunOptions {
+    /// The predictor.
+    pub predictor: PredictorChoice,
+    /// Depth-sensor model.
+    pub depth_model: DepthModel,
+    /// Segmenter model.
+    pub segmenter: SegmenterModel,
+    /// Missing-prediction policy.
+    pub missing: MissingPolicy,
+}
+
+/// One evaluated object in one view.
+#[derive(Clone, Debug, Serialize)]
+pub struct ObjectResult {
+    /// Scene.
+    pub scene_id: String,
+    /// Domain.
+    pub domain: Domain,
+    /// Camera.
+    pub view: String,
+    /// Instance.
+    pub instance_id: u32,
+    /// Category.
+    pub category: String,
+    /// Visible fraction.
+    pub visib_fract: f64,
+    /// Errors, or `None` when the prediction is missing.
+    pub rot_err_deg: Option<f64>,
+    /// Translation error, cm.
+    pub trans_err_cm: Option<f64>,
+    /// IoU.
+    pub iou: Option<f64>,
+    /// Why the prediction is missing.
+    pub failure: Option<String>,
+}
+
+/// Everything a run produced, before it is written.
+pub struct RunResult {
+    /// Per object and view.
+    pub objects: Vec<ObjectResult>,
+    /// Scenes that failed, with the error.
+    pub failed_scenes: Vec<(String, String)>,
+    /// Predictions the predictor returned but that were not poses (NaN, not a rotation…).
+    pub invalid_predictions: usize,
+    /// Stage timings, ms.
+    pub stage_ms: BTreeMap<&'static str, f64>,
+    /// Predictor time per object, ms.
+    pub time_ms_per_object: f64,
+    /// The render adapter.
+    pub adapter: String,
+    /// Settled scenes.
+    pub scenes: Vec<Scene>,
+}
+
+fn bbox(mask: &[bool], w: usize) -> [u32; 4] {
+    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+    for (i, &m) in mask.iter().enumerate() {
+        if m {
+            let (x, y) = (i % w, i / w);
+            x0 = x0.min(x);
+            y0 = y0.min(y);
+            x1 = x1.max(x);
+            y1 = y1.max(y);
+        }
+    }
+    if x0 == usize::MAX { [0; 4] } else { [x0 as u32, y0 as u32, (x1 - x0 + 1) as u32, (y1 - y0 + 1) as u32] }
+}
+
+/// Runs the suite. `on_scene` is called after each scene (progress).
+pub fn run(
+    plan: &SuitePlan,
+    renderer: &mut Renderer,
+    options: &mut RunOptions,
+    on_scene: &mut dyn FnMut(&str, usize, usize),
+) -> RunResult {
+    let mut stage_ms: BTreeMap<&'static str, f64> = BTreeMap::new();
+    let mut add = |stage: &'static str, t: Instant| {
+        *stage_ms.entry(stage).or_default() += t.elapsed().as_secs_f64() * 1e3
+    };
+    let mut objects = Vec::new();
+    let mut failed_scenes = Vec::new();
+    let mut invalid_predictions = 0;
+    let mut predict_ms = 0.0;
+    let mut predicted_objects = 0usize;
+    let mut scenes = Vec::new();
+    for (k, spec) in plan.scenes.iter().enumerate() {
+        let t = Instant::now();
+        let scene = match generate_scene(spec, &plan.catalog, &SettleParams::default()) {
+            Ok(s) => s,
+            Err(e) => {
+                failed_scenes.push((spec.scene_id.clone(), e.to_string()));
+                continue;
+            }
+        };
+        add("scenes+settle", t);
+        let t = Instant::now();
+        let assets = match SceneAssets::resolve(&scene, &plan.catalog) {
+            Ok(a) => a,
+            Err(e) => {
+                failed_scenes.push((spec.scene_id.clone(), e));
+                continue;
+            }
+        };
+        let views =
+            match render_scene(renderer, &scene, &assets, &RenderParams::default(), &options.depth_model) {
+                Ok(v) => v,
+                Err(e) => {
+                    failed_scenes.push((spec.scene_id.clone(), e.to_string()));
+                    continue;
+                }
+            };
+        add("render", t);
+        for (vi, v) in views.iter().enumerate() {
+            let t = Instant::now();
+            let (w, h) = (v.view.width as usize, v.view.height as usize);
+            let seed = scene.seed ^ ((k as u64) << 20) ^ vi as u64;
+            let masks = segment(&v.view.instance_hxw, w, h, &v.view.visib_fract, &options.segmenter, seed);
+            let by_id: BTreeMap<u32, &posebench_core::ObjectInstance> =
+                scene.objects.iter().map(|o| (o.instance_id, o)).collect();
+            let queries: Vec<ObjectQuery> = masks
+                .iter()
+                .filter(|(_, m)| m.iter().filter(|&&x| x).count() >= 20)
+                .filter_map(|(id, m)| {
+                    by_id.get(id).map(|o| ObjectQuery {
+                        instance_id: *id,
+                        category: o.category.clone(),
+                        bbox_xywh: bbox(m, w),
+                        mask_hxw: m.clone(),
+                    })
+                })
+                .collect();
+            let observation = Observation {
+                scene_id: scene.scene_id.clone(),
+                view: v.camera.name.clone(),
+                intrinsics: v.camera.intrinsics,
+                world_from_camera: v.camera.world_from_camera,
+                rgb_hxwx3: v.view.rgb_hxwx3.clone(),
+                depth_hxw_m: v.sensor_depth_m.clone().unwrap_or_else(|| v.view.depth_hxw_m.clone()),
+                objects: queries,
+            };
+            add("segment", t);
+            let camera_from_world = v.camera.world_from_camera.inverse();
+            let gt: GroundTruth = scene
+                .objects
+                .iter()
+                .map(|o| (o.instance_id, (camera_from_world.compose(&o.world_from_object), o.size_m)))
+                .collect();
+            let t = Instant::now();
+            let predictions = match &mut options.predictor {
+                PredictorChoice::Oracle(noise) => Oracle::new(gt.clone(), *noise, seed).predict(&observation),
+                PredictorChoice::Registry(p) => p.predict(&observation),
+            };
+            predict_ms += t.elapsed().as_secs_f64() * 1e3;
+            predicted_objects += observation.objects.len();
+            add("predict", t);
+            let t = Instant::now();
+            let mut by_query: BTreeMap<u32, Result<posebench_core::PoseEstimate, PredictError>> =
+                BTreeMap::new();
+            for (q, p) in observation.objects.iter().zip(predictions) {
+                let checked = p.and_then(|e| validate(&e).map(|()| e));
+                if matches!(checked, Err(PredictError::Invalid { .. })) {
+                    invalid_predictions += 1;
+                }
+                by_query.insert(q.instance_id, checked);
+            }
+            // Evaluate every sufficiently visible object; a missed one is a missing prediction.
+            let visible_px = |id: u32| v.view.instance_hxw.iter().filter(|&&i| i == id).count();
+            for o in &scene.objects {
+                let vf = v.view.visib_fract.get(&o.instance_id).copied().unwrap_or(0.0);
+                if vf < MIN_VISIB_FRACT || visible_px(o.instance_id) < MIN_VISIBLE_PIXELS {
+                    continue;
+                }
+                let (gt_pose, gt_size) = gt[&o.instance_id];
+                let gt_box = posebench_core::OrientedBox { pose: gt_pose, size_m: gt_size };
+                let (errors, failure) = match by_query.get(&o.instance_id) {
+                    Some(Ok(e)) => {
+                        let pred =
+                            posebench_core::OrientedBox { pose: e.camera_from_object, size_m: e.size_m };
+                        (Some(instance_errors(&gt_box, &pred, o.symmetry, RotErrorKind::Benchmark)), None)
+                    }
+                    Some(Err(e)) => (None, Some(e.to_string())),
+                    None => (None, Some("not segmented".to_owned())),
+                };
+                objects.push(ObjectResult {
+                    scene_id: scene.scene_id.clone(),
+                    domain: scene.domain,
+                    view: v.camera.name.clone(),
+                    instance_id: o.instance_id,
+                    category: o.category.clone(),
+                    visib_fract: vf,
+                    rot_err_deg: errors.map(|e| e.rot_err_deg),
+                    trans_err_cm: errors.map(|e| e.trans_err_cm),
+                    iou: errors.map(|e| e.iou),
+                    failure,
+                });
+            }
+            add("metrics", t);
+        }
+        on_scene(&scene.scene_id, k + 1, plan.scenes.len());
+        scenes.push(scene);
+    }
+    RunResult {
+        objects,
+        failed_scenes,
+        invalid_predictions,
+        stage_ms,
+        time_ms_per_object: if predicted_objects > 0 { predict_ms / predicted_objects as f64 } else { 0.0 },
+        adapter: renderer.adapter_name(),
+        scenes,
+    }
+}
+
+fn records<'a>(rows: impl Iterator<Item = &'a ObjectResult>) -> Vec<InstanceRecord<String>> {
+    rows.map(|r| InstanceRecord {
+        class: r.category.clone(),
+        errors: match (r.rot_err_deg, r.trans_err_cm, r.iou) {
+            (Some(d), Some(c), Some(i)) => Some(PoseErrors { rot_err_deg: d, trans_err_cm: c, iou: i }),
+            _ => None,
+        },
+        detect_score: None,
+    })
+    .collect()
+}
+
+/// `metrics.json`: `summary` (the score keys plus `time_ms_per_object`, `n_objects`, `n_missing`),
+/// `per_domain` and `per_category` (each a map to the same keys).
+pub fn metrics_json(result: &RunResult, missing: MissingPolicy) -> serde_json::Value {
+    let opts = AggregateOptions { missing, gt_counts: None };
+    let with_counts = |summary: &Summary, n: usize, n_missing: usize, time: f64| {
+        let mut v = serde_json::to_value(summary).unwrap_or_default();
+        if let Some(o) = v.as_object_mut() {
+            o.insert("time_ms_per_object".into(), time.into());
+            o.insert("n_objects".into(), n.into());
+            o.insert("n_missing".into(), n_missing.into());
+        }
+        v
+    };
+    let all = records(result.objects.iter());
+    let overall = aggregate(&all, &opts);
+    let n_missing = |rs: &[InstanceRecord<String>]| rs.iter().filter(|r| r.errors.is_none()).count();
+    let mut per_domain = serde_json::Map::new();
+    for d in Domain::ALL {
+        let rs = records(result.objects.iter().filter(|o| o.domain == d));
+        if rs.is_empty() {
+            continue;
+        }
+        let a = aggregate(&rs, &opts);
+        per_domain.insert(
+            d.to_string(),
+            with_counts(&Summary::from(&a.class_means), rs.len(), n_missing(&rs), result.time_ms_per_object),
+        );
+    }
+    let mut per_category = serde_json::Map::new();
+    for (cat, m) in &overall.per_class {
+        let rs: Vec<_> = all.iter().filter(|r| &r.class == cat).cloned().collect();
+        per_category.insert(
+            cat.clone(),
+            with_counts(&Summary::from(m), rs.len(), n_missing(&rs), result.time_ms_per_object),
+        );
+    }
+    serde_json::json!({
+        "summary": with_counts(&Summary::from(&overall.class_means), all.len(), n_missing(&all), result.time_ms_per_object),
+        "per_domain": per_domain,
+        "per_category": per_category,
+    })
+}
+
+/// Parses `--oracle-noise ROT_DEG,TRANS_M,SIZE_REL`.
+pub fn parse_noise(s: &str) -> Result<OracleNoise, String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let nums: Result<Vec<f64>, _> = parts.iter().map(|p| p.trim().parse::<f64>()).collect();
+    match nums.as_deref() {
+        Ok([r, t, sz]) if [*r, *t, *sz].iter().all(|x| x.is_finite() && *x >= 0.0) => {
+            Ok(OracleNoise { rot_sigma_deg: *r, trans_sigma_m: *t, size_sigma_rel: *sz })
+        }
+        _ => Err(format!(
+            "--oracle-noise {s:?}: expected ROT_DEG,TRANS_M,SIZE_REL, three non-negative numbers"
+        )),
+    }
+}

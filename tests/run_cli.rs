@@ -1,0 +1,141 @@
+//! End-to-end tests of `posebench run` on the smoke suite: the oracle scores perfectly, noise lowers
+//! scores monotonically, runs repeat exactly, and bad arguments stop everything with exit 2.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_posebench"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn tempdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("posebench-run-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn metrics(dir: &std::path::Path) -> Value {
+    serde_json::from_slice(&std::fs::read(dir.join("metrics.json")).unwrap()).unwrap()
+}
+
+fn smoke(predictor: &str, extra: &[&str], name: &str) -> (PathBuf, Value) {
+    let out = tempdir(name);
+    let mut args = vec!["run", "suites/smoke.toml", "--predictor", predictor, "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let (code, stdout, stderr) = run(&args);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    let m = metrics(&out);
+    (out, m)
+}
+
+#[test]
+fn the_oracle_scores_perfectly_and_every_output_is_there() {
+    let (out, m) = smoke("oracle", &[], "oracle");
+    let s = &m["summary"];
+    for key in ["AUC_IoU25", "AUC_IoU50", "AUC_IoU75", "VUS_5d2cm", "VUS_5d5cm"] {
+        assert!((s[key].as_f64().unwrap() - 1.0).abs() < 1e-9, "{key} = {}", s[key]);
+    }
+    assert!(s["deg_mean"].as_f64().unwrap() < 1e-3 && s["sht_mean"].as_f64().unwrap() < 1e-6);
+    assert!(s["n_objects"].as_u64().unwrap() >= 20, "{s}");
+    assert_eq!(s["n_missing"], 0);
+    assert!(s["time_ms_per_object"].is_number());
+    assert_eq!(m["predictor"]["oracle"], true);
+    assert_eq!(m["per_domain"].as_object().unwrap().len(), 3);
+    assert!(m["per_category"].as_object().unwrap().len() >= 5);
+    for f in [
+        "config.resolved.toml",
+        "manifest.json",
+        "metrics.json",
+        "report.md",
+        "objects.json",
+        "scenes/household-00/scene.json",
+    ] {
+        assert!(out.join(f).is_file(), "missing {f}");
+    }
+    let manifest: Value = serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+    assert!(manifest["render_adapter"].as_str().unwrap().contains('('), "{}", manifest["render_adapter"]);
+    assert!(manifest["stage_ms"]["render"].is_number());
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("ORACLE") && report.contains("AUC@25") && report.contains("Per domain"));
+    let resolved: toml::Value =
+        toml::from_str(&std::fs::read_to_string(out.join("config.resolved.toml")).unwrap()).unwrap();
+    assert_eq!(resolved["run"]["predictor"].as_str(), Some("oracle"));
+}
+
+#[test]
+fn more_oracle_noise_scores_lower() {
+    let mut vus = Vec::new();
+    for (k, noise) in ["1,0.002,0.02", "4,0.01,0.05", "12,0.03,0.1"].iter().enumerate() {
+        let (_, m) = smoke("oracle", &["--oracle-noise", noise], &format!("noise{k}"));
+        vus.push((m["summary"]["VUS_5d5cm"].as_f64().unwrap(), m["summary"]["AUC_IoU50"].as_f64().unwrap()));
+    }
+    assert!(vus[0].0 > vus[1].0 && vus[1].0 > vus[2].0, "VUS@5°5cm must fall with noise: {vus:?}");
+    assert!(vus[0].1 > vus[1].1 && vus[1].1 > vus[2].1, "AUC@50 must fall with noise: {vus:?}");
+}
+
+#[test]
+fn two_runs_give_identical_metrics_apart_from_timing() {
+    let strip = |mut m: Value| {
+        fn walk(v: &mut Value) {
+            match v {
+                Value::Object(o) => {
+                    o.remove("time_ms_per_object");
+                    o.values_mut().for_each(walk);
+                }
+                Value::Array(a) => a.iter_mut().for_each(walk),
+                _ => {}
+            }
+        }
+        walk(&mut m);
+        m
+    };
+    let (_, a) = smoke("geometric", &[], "rep-a");
+    let (_, b) = smoke("geometric", &[], "rep-b");
+    assert_eq!(strip(a.clone()), strip(b));
+    // The baseline is a real estimator: far from the oracle, far from nothing.
+    let auc25 = a["summary"]["AUC_IoU25"].as_f64().unwrap();
+    assert!(auc25 > 0.2 && auc25 < 0.95, "geometric AUC@25 = {auc25}");
+}
+
+#[test]
+fn bad_arguments_exit_2_before_anything_runs() {
+    let out = tempdir("bad");
+    let (code, _, stderr) =
+        run(&["run", "suites/smoke.toml", "--predictor", "psychic", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(
+        stderr.contains("psychic") && stderr.contains("geometric") && stderr.contains("oracle"),
+        "{stderr}"
+    );
+    let (code, _, stderr) = run(&[
+        "run",
+        "suites/smoke.toml",
+        "--predictor",
+        "oracle",
+        "--oracle-noise",
+        "1,2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(!out.exists(), "nothing may be written");
+    let (code, stdout, _) = run(&["predictors"]);
+    assert_eq!(code, 0);
+    assert!(stdout.contains("geometric") && stdout.contains("ORACLE"));
+}
