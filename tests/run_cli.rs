@@ -139,3 +139,42 @@ fn bad_arguments_exit_2_before_anything_runs() {
     assert_eq!(code, 0);
     assert!(stdout.contains("geometric") && stdout.contains("ORACLE"));
 }
+
+#[test]
+fn compare_flags_a_regression_past_its_tolerance() {
+    let base = root().join("reports/baseline/smoke-geometric.json");
+    let (code, stdout, stderr) = run(&["compare", base.to_str().unwrap(), base.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    assert!(stdout.contains("0 regression(s)"));
+    // Worse by 2 points on AUC@50 and 1° on Deg: two regressions; better elsewhere is not one.
+    let mut worse: Value = serde_json::from_slice(&std::fs::read(&base).unwrap()).unwrap();
+    let s = &mut worse["summary"];
+    s["AUC_IoU50"] = (s["AUC_IoU50"].as_f64().unwrap() - 0.02).into();
+    s["deg_mean"] = (s["deg_mean"].as_f64().unwrap() + 1.0).into();
+    s["AUC_IoU25"] = (s["AUC_IoU25"].as_f64().unwrap() + 0.05).into();
+    let dir = tempdir("compare");
+    std::fs::create_dir_all(&dir).unwrap();
+    let new = dir.join("new.json");
+    std::fs::write(&new, serde_json::to_vec(&worse).unwrap()).unwrap();
+    let (code, stdout, _) = run(&["compare", base.to_str().unwrap(), new.to_str().unwrap()]);
+    assert_eq!(code, 1, "{stdout}");
+    assert!(
+        stdout.contains("2 regression(s)")
+            && stdout.contains("summary.AUC_IoU50")
+            && stdout.contains("REGRESSED"),
+        "{stdout}"
+    );
+    // A looser tolerance file accepts it.
+    let tol = dir.join("tol.toml");
+    std::fs::write(&tol, "fraction = 0.03\ndeg_mean = 2.0\n").unwrap();
+    let (code, _, _) = run(&[
+        "compare",
+        base.to_str().unwrap(),
+        new.to_str().unwrap(),
+        "--tolerances",
+        tol.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0);
+    let (code, _, stderr) = run(&["compare", base.to_str().unwrap(), tol.to_str().unwrap()]);
+    assert_eq!(code, 2, "not a metrics file: {stderr}");
+}

@@ -1,11 +1,12 @@
 #![doc = include_str!("../README.md")]
 //!
-//! Modules: [`images`] (PNG and NPY files), [`render_scene`] (a scene through the renderer),
+//! Modules: [`compare`] (CI tracking), [`images`] (PNG and NPY files), [`render_scene`] (a scene through the renderer),
 //! [`pipeline`] (`posebench run`), [`input`] (reading JSON input into validated types, with errors that name the file, the
 //! record and the field), [`score`] (the `posebench score` job: Omni6DPose cases and NOCS images),
 //! [`suite`] (suite files, read and resolved), [`table`] (the headline table in the paper's column
 //! order), [`fsutil`] (atomic writes).
 
+pub mod compare;
 pub mod fsutil;
 pub mod images;
 pub mod input;

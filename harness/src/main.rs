@@ -20,6 +20,8 @@ enum Command {
     Run(cmd::run::Args),
     /// List predictor ids.
     Predictors,
+    /// Compare two metrics.json files (CI tracking); exit 1 on a regression.
+    Compare(cmd::compare::Args),
     /// Score pose predictions against ground truth (metrics only).
     Score(cmd::score::Args),
     /// Generate and settle a suite's scenes.
@@ -40,6 +42,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => cmd::run::run_cmd(args),
         Command::Predictors => cmd::predictors::run(),
+        Command::Compare(args) => cmd::compare::run(args),
         Command::Score(args) => cmd::score::run(args),
         Command::Scenes(args) => cmd::scenes::run(args),
         Command::Assets(args) => cmd::assets::run(args),

@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod assets;
+pub mod compare;
 pub mod predictors;
 pub mod run;
 pub mod scenes;
