@@ -1,26 +1,5 @@
 //! Atomic file writes: write to a temporary name beside the target, then rename, so an interrupted
-//! run never leaves a half-written file under the final name.
+//! run never leaves a half-written file under the final name. (The implementation lives with the
+//! image writers in `posebench-predictor::files`, which the external-process protocol also needs.)
 
-use std::io::Write;
-use std::path::Path;
-
-/// Writes `bytes` to `path` atomically (same-directory temporary file, fsync, rename).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&dir)?;
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
-}
+pub use posebench_predictor::files::write_atomic;

@@ -8,7 +8,8 @@
 
 pub mod compare;
 pub mod fsutil;
-pub mod images;
+/// PNG and NPY files (from `posebench-predictor`, shared with the process protocol).
+pub use posebench_predictor::files as images;
 pub mod input;
 pub mod pipeline;
 pub mod render_scene;

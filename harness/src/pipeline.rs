@@ -84,6 +84,8 @@ pub struct RunResult {
     pub adapter: String,
     /// Settled scenes.
     pub scenes: Vec<Scene>,
+    /// What the predictor recovered from (restarts, protocol errors).
+    pub predictor_events: Vec<String>,
 }
 
 fn bbox(mask: &[bool], w: usize) -> [u32; 4] {
@@ -233,7 +235,12 @@ pub fn run(
         on_scene(&scene.scene_id, k + 1, plan.scenes.len());
         scenes.push(scene);
     }
+    let predictor_events = match &options.predictor {
+        PredictorChoice::Registry(p) => p.events(),
+        PredictorChoice::Oracle(_) => Vec::new(),
+    };
     RunResult {
+        predictor_events,
         objects,
         failed_scenes,
         invalid_predictions,

@@ -1,7 +1,10 @@
 #![doc = include_str!("../README.md")]
 //!
-//! Modules: [`oracle`], [`geometric`] (with its plane and rectangle fitting in [`fit`]).
+//! Modules: [`oracle`], [`geometric`] (with its plane and rectangle fitting in [`fit`]), [`exec`]
+//! (external predictors over the JSON Lines process protocol, `docs/protocol.md`), [`files`] (PNG/NPY).
 
+pub mod exec;
+pub mod files;
 pub mod fit;
 pub mod geometric;
 pub mod oracle;
@@ -55,6 +58,11 @@ pub trait PosePredictor {
 
     /// Estimates every queried object of the observation.
     fn predict(&mut self, observation: &Observation) -> Vec<Prediction>;
+
+    /// Problems the predictor recovered from (restarts, protocol errors), for the run's record.
+    fn events(&self) -> Vec<String> {
+        Vec::new()
+    }
 }
 
 /// Checks a prediction before it is scored: finite, a proper rotation, positive size.

@@ -7,7 +7,12 @@ use posebench::pipeline::{PredictorChoice, RunOptions, metrics_json, parse_noise
 use posebench::suite::resolve_suite;
 use posebench::table::render;
 use posebench_metrics::MissingPolicy;
-use posebench_predictor::registry;
+use posebench_predictor::exec::{ExecOptions, ExecPredictor};
+use posebench_predictor::{Entry, registry};
+use std::time::Duration;
+
+/// The registry entry standing for `exec:` and `tcp:` predictors.
+static EXTERNAL: Entry = Entry { description: "external process", oracle: false, build: None };
 use posebench_render::segmenter::{DegradedParams, SegmenterModel};
 use posebench_render::sensor::DepthModel;
 use posebench_render::{BackendChoice, Renderer};
@@ -64,6 +69,9 @@ pub struct Args {
     /// What a missing prediction counts as.
     #[arg(long, value_enum, default_value = "fail")]
     missing: MissingArg,
+    /// Timeout of one call to an external predictor (`exec:` / `tcp:`), seconds.
+    #[arg(long, default_value_t = 60.0)]
+    predictor_timeout_s: f64,
 }
 
 fn cell(v: &Value, key: &str, times_100: bool) -> String {
@@ -112,14 +120,30 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
     let started = Instant::now();
     // Everything that can be wrong with the arguments is checked before anything runs (exit 2).
     let reg = registry();
-    let entry = reg.get(args.predictor.as_str()).ok_or_else(|| {
-        anyhow::anyhow!(
-            "--predictor {:?}: unknown; available: {}",
+    let external = ExecPredictor::parse_id(&args.predictor);
+    let entry = match (reg.get(args.predictor.as_str()), &external) {
+        (Some(e), _) => e,
+        (None, Some(_)) => &EXTERNAL,
+        (None, None) => anyhow::bail!(
+            "--predictor {:?}: unknown; available: {}, exec:<command>, tcp:<host>:<port>",
             args.predictor,
             reg.keys().copied().collect::<Vec<_>>().join(", ")
-        )
-    })?;
-    let predictor = if entry.oracle {
+        ),
+    };
+    if !(args.predictor_timeout_s.is_finite() && args.predictor_timeout_s > 0.0) {
+        anyhow::bail!(
+            "--predictor-timeout-s {}: must be a positive number of seconds",
+            args.predictor_timeout_s
+        );
+    }
+    let predictor = if let Some(endpoint) = external {
+        let options = ExecOptions {
+            timeout: Duration::from_secs_f64(args.predictor_timeout_s),
+            max_restarts: 3,
+            work_dir: args.out.join("predictor_io"),
+        };
+        PredictorChoice::Registry(Box::new(ExecPredictor::new(&args.predictor, endpoint, options)))
+    } else if entry.oracle {
         let noise = match &args.oracle_noise {
             Some(s) => parse_noise(s).map_err(anyhow::Error::msg)?,
             None => Default::default(),
@@ -192,6 +216,7 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
         "total_ms": total_ms,
         "failed_scenes": result.failed_scenes,
         "invalid_predictions": result.invalid_predictions,
+        "predictor_events": result.predictor_events,
     });
     write("manifest.json", serde_json::to_vec_pretty(&manifest)?)?;
     let resolved = toml::to_string_pretty(&json!({
@@ -246,14 +271,21 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
             f.failure.as_deref().unwrap_or("")
         ));
     }
+    if !result.predictor_events.is_empty() {
+        report.push_str("\nThe predictor recovered from:\n");
+        for e in &result.predictor_events {
+            report.push_str(&format!("- {e}\n"));
+        }
+    }
     report.push_str(&format!("\nRender adapter: {}. Wall time {:.1} s.\n", result.adapter, total_ms / 1e3));
     write("report.md", report.into_bytes())?;
 
     print!("{}", render(&[header(""), row(&label, &metrics["summary"])]));
     println!("\nwrote {}", out.display());
-    Ok(if result.failed_scenes.is_empty() && result.invalid_predictions == 0 {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    // Exit 1 when anything failed along the way (all of it recorded above); a predictor's own
+    // "cannot estimate this object" is a result (n_missing), not a failure of the run.
+    let clean = result.failed_scenes.is_empty()
+        && result.invalid_predictions == 0
+        && result.predictor_events.is_empty();
+    Ok(if clean { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }

@@ -1,8 +1,30 @@
-//! Image and array files: RGB PNG, 16-bit PNG (depth in mm as BOP expects, instance ids), and NumPy
-//! `.npy` (f32 depth in metres). Written atomically.
+//! Image and array files: RGB PNG, 8- and 16-bit PNG (depth in mm as BOP expects, instance ids,
+//! masks), and NumPy `.npy` (f32 depth in metres). Written atomically (temporary name, then rename).
+//! Used by the external-process protocol and by the harness's scene and export files.
 
-use crate::fsutil::write_atomic;
+use std::io::Write;
 use std::path::Path;
+
+/// Writes `bytes` to `path` atomically (same-directory temporary file, fsync, rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&dir)?;
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
 
 fn png_bytes(
     w: u32,
@@ -32,6 +54,12 @@ pub fn write_rgb_png(path: &Path, w: u32, h: u32, rgb: &[u8]) -> std::io::Result
 pub fn write_u16_png(path: &Path, w: u32, h: u32, values: &[u16]) -> std::io::Result<()> {
     let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_be_bytes()).collect();
     write_atomic(path, &png_bytes(w, h, png::ColorType::Grayscale, png::BitDepth::Sixteen, &bytes)?)
+}
+
+/// Writes an 8-bit greyscale PNG (a mask: 255 inside, 0 outside).
+pub fn write_mask_png(path: &Path, w: u32, h: u32, mask: &[bool]) -> std::io::Result<()> {
+    let bytes: Vec<u8> = mask.iter().map(|&m| if m { 255 } else { 0 }).collect();
+    write_atomic(path, &png_bytes(w, h, png::ColorType::Grayscale, png::BitDepth::Eight, &bytes)?)
 }
 
 /// Depth in metres → BOP's 16-bit millimetres (0 = no data; saturates at 65.535 m).

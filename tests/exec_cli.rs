@@ -1,0 +1,139 @@
+//! External predictors through the process protocol, tested against real separate processes: the
+//! numpy reference client (over stdin/stdout and over TCP), an unruly predictor that misbehaves in
+//! every documented way, and one that never starts.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use serde_json::Value;
+use std::io::BufRead;
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_posebench"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn tempdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("posebench-exec-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn json(path: PathBuf) -> Value {
+    serde_json::from_slice(&std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
+        .unwrap()
+}
+
+#[test]
+fn the_numpy_reference_client_runs_the_smoke_benchmark() {
+    let out = tempdir("numpy");
+    let (code, stdout, stderr) = run(&[
+        "run",
+        "suites/smoke.toml",
+        "--predictor",
+        "exec:python3 examples/python/posebench_client.py",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    let m = json(out.join("metrics.json"));
+    let auc = m["summary"]["AUC_IoU25"].as_f64().unwrap();
+    assert!(auc > 0.1, "a real baseline: AUC@25 = {auc}");
+    assert!(m["summary"]["n_objects"].as_u64().unwrap() > 20);
+    assert!(
+        out.join("predictor_io/frame_000001/depth.npy").is_file(),
+        "frame files are written for the client"
+    );
+}
+
+#[test]
+fn the_same_client_as_a_tcp_server_gives_the_same_numbers() {
+    let mut server = Command::new("python3")
+        .args(["examples/python/posebench_client.py", "--tcp", "0"])
+        .current_dir(root())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut port = String::new();
+    std::io::BufReader::new(server.stdout.as_mut().unwrap()).read_line(&mut port).unwrap();
+    let (a, b) = (tempdir("tcp"), tempdir("tcp-exec"));
+    let id = format!("tcp:127.0.0.1:{}", port.trim());
+    let (code, stdout, stderr) =
+        run(&["run", "suites/smoke.toml", "--predictor", &id, "--out", a.to_str().unwrap()]);
+    let _ = server.kill();
+    let _ = server.wait();
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    let (code, _, stderr) = run(&[
+        "run",
+        "suites/smoke.toml",
+        "--predictor",
+        "exec:python3 examples/python/posebench_client.py",
+        "--out",
+        b.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let (ma, mb) = (json(a.join("metrics.json")), json(b.join("metrics.json")));
+    assert_eq!(ma["summary"]["AUC_IoU50"], mb["summary"]["AUC_IoU50"]);
+    assert_eq!(ma["summary"]["deg_mean"], mb["summary"]["deg_mean"]);
+}
+
+#[test]
+fn an_unruly_predictor_is_recorded_restarted_and_the_run_goes_on() {
+    let out = tempdir("unruly");
+    std::fs::create_dir_all(&out).unwrap();
+    let counter = out.join("calls.txt");
+    let cmd = format!("exec:python3 tests/fixtures/unruly_predictor.py {}", counter.display());
+    let (code, stdout, stderr) = run(&[
+        "run",
+        "suites/smoke.toml",
+        "--predictor",
+        &cmd,
+        "--predictor-timeout-s",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "finished, with failures recorded: {stdout}{stderr}");
+    let objects = json(out.join("objects.json"));
+    let reasons: Vec<String> =
+        objects.as_array().unwrap().iter().filter_map(|o| o["failure"].as_str().map(str::to_owned)).collect();
+    for needle in
+        ["garbage reply", "NaN", "not a rotation", "no prediction for this instance", "no reply within 2.0 s"]
+    {
+        assert!(reasons.iter().any(|r| r.contains(needle)), "no failure mentions {needle:?}: {reasons:?}");
+    }
+    let manifest = json(out.join("manifest.json"));
+    let events = manifest["predictor_events"].as_array().unwrap();
+    assert!(events.iter().any(|e| e.as_str().unwrap().contains("closed its output")), "{events:?}");
+    assert!(events.iter().any(|e| e.as_str().unwrap().contains("unknown instance ids")), "{events:?}");
+    assert_eq!(manifest["failed_scenes"].as_array().unwrap().len(), 0, "every scene ran");
+    let log = std::fs::read_to_string(out.join("predictor_io/predictor.stderr.log")).unwrap();
+    assert!(log.contains("call 1"), "stderr goes to the run log");
+}
+
+#[test]
+fn a_predictor_that_never_starts_gives_up_after_bounded_restarts() {
+    let out = tempdir("dead");
+    let t = std::time::Instant::now();
+    let (code, stdout, stderr) =
+        run(&["run", "suites/smoke.toml", "--predictor", "exec:exit 7", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 1, "{stdout}{stderr}");
+    assert!(t.elapsed().as_secs() < 30, "bounded restarts, no hang");
+    let objects = json(out.join("objects.json"));
+    assert!(objects.as_array().unwrap().iter().all(|o| o["failure"].is_string()));
+    let manifest = json(out.join("manifest.json"));
+    assert!(manifest["predictor_events"].as_array().unwrap().len() <= 8, "restarts are bounded");
+}
