@@ -35,9 +35,7 @@ impl Oracle {
     }
 
     fn gauss(&mut self) -> f64 {
-        let u1 = self.rng.unit().max(1e-12);
-        let u2 = self.rng.unit();
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        self.rng.gauss()
     }
 }
 

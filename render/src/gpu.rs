@@ -347,48 +347,35 @@ impl Renderer {
         let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
         let target =
             |format| Some(wgpu::ColorTargetState { format, blend: None, write_mask: wgpu::ColorWrites::ALL });
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("main"),
-            layout: Some(&layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs"),
-                compilation_options: Default::default(),
-                buffers: std::slice::from_ref(&vertex_layout),
-            },
-            primitive,
-            depth_stencil: depth.clone(),
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs"),
-                compilation_options: Default::default(),
-                targets: &[target(COLOR_FORMAT), target(ID_FORMAT), target(ID_FORMAT), target(COLOR_FORMAT)],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
-        let id_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("amodal"),
-            layout: Some(&layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs"),
-                compilation_options: Default::default(),
-                buffers: std::slice::from_ref(&vertex_layout),
-            },
-            primitive,
-            depth_stencil: depth,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs_id"),
-                compilation_options: Default::default(),
-                targets: &[target(ID_FORMAT)],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let make_pipeline = |label: &str, entry: &str, targets: &[Option<wgpu::ColorTargetState>]| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(&layout),
+                vertex: wgpu::VertexState {
+                    module: &shader,
+                    entry_point: Some("vs"),
+                    compilation_options: Default::default(),
+                    buffers: std::slice::from_ref(&vertex_layout),
+                },
+                primitive,
+                depth_stencil: depth.clone(),
+                multisample: wgpu::MultisampleState::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &shader,
+                    entry_point: Some(entry),
+                    compilation_options: Default::default(),
+                    targets,
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let pipeline = make_pipeline(
+            "main",
+            "fs",
+            &[target(COLOR_FORMAT), target(ID_FORMAT), target(ID_FORMAT), target(COLOR_FORMAT)],
+        );
+        let id_pipeline = make_pipeline("amodal", "fs_id", &[target(ID_FORMAT)]);
         let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             address_mode_u: wgpu::AddressMode::Repeat,
             address_mode_v: wgpu::AddressMode::Repeat,

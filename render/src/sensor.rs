@@ -97,13 +97,6 @@ pub enum DepthModel {
     Stereo(StereoParams),
 }
 
-fn gauss(rng: &mut Rng) -> f64 {
-    // Box–Muller.
-    let u1 = rng.unit().max(1e-12);
-    let u2 = rng.unit();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
-
 /// Luminance in [0, 1] of an RGB8 pixel.
 fn luminance(rgb: &[u8]) -> f64 {
     (0.2126 * f64::from(rgb[0]) + 0.7152 * f64::from(rgb[1]) + 0.0722 * f64::from(rgb[2])) / 255.0
@@ -129,12 +122,12 @@ pub fn kinect(
     let mut out = vec![0.0f32; w * h];
     for v in 0..h {
         for u in 0..w {
-            let su = (u as f64 + p.lateral_sigma_px * gauss(&mut rng)).round() as isize;
-            let sv = (v as f64 + p.lateral_sigma_px * gauss(&mut rng)).round() as isize;
+            let su = (u as f64 + p.lateral_sigma_px * rng.gauss()).round() as isize;
+            let sv = (v as f64 + p.lateral_sigma_px * rng.gauss()).round() as isize;
             let z = at(su, sv);
             let edge_roll = rng.unit();
             let dark_roll = rng.unit();
-            let noise = gauss(&mut rng);
+            let noise = rng.gauss();
             if z <= 0.0 || z < p.range_m[0] || z > p.range_m[1] {
                 continue;
             }
@@ -216,7 +209,7 @@ pub fn ir_pair(
             // The projector shares the left camera's centre and pixel grid: the dot lands on this pixel.
             left[i] = ((p.ambient + f64::from(dots[i])) * a.max(0.05) / z.max(0.2).powi(2) * 0.25) as f32;
         }
-        left[i] += (p.noise_sigma * gauss(&mut rng)) as f32;
+        left[i] += (p.noise_sigma * rng.gauss()) as f32;
     }
     for v in 0..h {
         for u in 0..w {
@@ -237,7 +230,7 @@ pub fn ir_pair(
                 let dot = if seen { f64::from(sample(pu, pv)) } else { 0.0 };
                 right[i] = ((p.ambient + dot) * a.max(0.05) / z.max(0.2).powi(2) * 0.25) as f32;
             }
-            right[i] += (p.noise_sigma * gauss(&mut rng)) as f32;
+            right[i] += (p.noise_sigma * rng.gauss()) as f32;
         }
     }
     (left, right)

@@ -1,0 +1,45 @@
+//! Helpers shared by the end-to-end tests: the repository root, the shared folder, running the real
+//! `posebench` binary, and fresh temporary folders.
+
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+use std::process::Command;
+
+/// The repository root.
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// The `shared/` folder beside the repository (or `POSEBENCH_SHARED`).
+pub fn shared() -> PathBuf {
+    std::env::var_os("POSEBENCH_SHARED").map(PathBuf::from).unwrap_or_else(|| root().join("../shared"))
+}
+
+/// Runs the binary from the repository root: `(exit code, stdout, stderr)`.
+pub fn posebench(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_posebench"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// A fresh (removed, not created) temporary folder unique to this test process.
+pub fn fresh_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("posebench-e2e-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// A fresh temporary folder, created.
+pub fn tempdir(name: &str) -> PathBuf {
+    let d = fresh_dir(name);
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
