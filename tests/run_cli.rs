@@ -157,3 +157,67 @@ fn compare_flags_a_regression_past_its_tolerance() {
     let (code, _, stderr) = run(&["compare", base.to_str().unwrap(), tol.to_str().unwrap()]);
     assert_eq!(code, 2, "not a metrics file: {stderr}");
 }
+
+#[test]
+fn a_run_exports_as_a_consistent_bop_dataset() {
+    let (run_dir, _) = smoke("oracle", &[], "export-run");
+    let out = tempdir("bop");
+    let (code, stdout, stderr) =
+        run(&["export", run_dir.to_str().unwrap(), "--format", "bop", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    let read = |p: PathBuf| -> Value {
+        serde_json::from_slice(&std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))).unwrap()
+    };
+    let scene: Value = read(run_dir.join("scenes/household-00/scene.json"));
+    let dir = out.join("test/000001");
+    let (cams, gts, infos) = (
+        read(dir.join("scene_camera.json")),
+        read(dir.join("scene_gt.json")),
+        read(dir.join("scene_gt_info.json")),
+    );
+    let ids = read(out.join("obj_ids.json"));
+    let cam = &cams["0"];
+    let r: Vec<f64> = cam["cam_R_w2c"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let t: Vec<f64> = cam["cam_t_w2c"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    for (gi, (gt, obj)) in
+        gts["0"].as_array().unwrap().iter().zip(scene["objects"].as_array().unwrap()).enumerate()
+    {
+        // t_m2c (mm) = R_w2c · t_world (m → mm) + t_w2c.
+        let tw: Vec<f64> = obj["world_from_object"]["t_m"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap() * 1000.0)
+            .collect();
+        let got: Vec<f64> = gt["cam_t_m2c"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        for i in 0..3 {
+            let want = r[3 * i] * tw[0] + r[3 * i + 1] * tw[1] + r[3 * i + 2] * tw[2] + t[i];
+            assert!((got[i] - want).abs() < 1e-6, "object {gi} axis {i}: {} vs {want}", got[i]);
+        }
+        let id = gt["obj_id"].as_u64().unwrap().to_string();
+        assert_eq!(ids[&id]["model_id"], obj["model_id"]);
+        let info = &infos["0"][gi];
+        let vf = info["visib_fract"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&vf));
+        assert!(info["px_count_visib"].as_u64() <= info["px_count_all"].as_u64());
+        // The visible mask on disk has exactly px_count_visib pixels.
+        let f = std::fs::File::open(dir.join(format!("mask_visib/000000_{gi:06}.png"))).unwrap();
+        let mut reader = png::Decoder::new(std::io::BufReader::new(f)).read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        reader.next_frame(&mut buf).unwrap();
+        assert_eq!(
+            buf.iter().filter(|&&b| b == 255).count() as u64,
+            info["px_count_visib"].as_u64().unwrap()
+        );
+    }
+    let ply = std::fs::read_to_string(out.join("models/obj_000001.ply")).unwrap();
+    assert!(ply.starts_with("ply\nformat ascii 1.0") && ply.contains("end_header"));
+    let info = read(out.join("models/models_info.json"));
+    assert!(info["1"]["diameter"].as_f64().unwrap() > 10.0, "diameters in mm");
+    assert!(
+        info.as_object()
+            .unwrap()
+            .values()
+            .any(|m| m.get("symmetries_continuous").is_some() || m.get("symmetries_discrete").is_some())
+    );
+}

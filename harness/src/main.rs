@@ -22,6 +22,8 @@ enum Command {
     Predictors,
     /// Compare two metrics.json files (CI tracking); exit 1 on a regression.
     Compare(cmd::compare::Args),
+    /// Export a run's scenes as a dataset (BOP layout).
+    Export(cmd::export::Args),
     /// Score pose predictions against ground truth (metrics only).
     Score(cmd::score::Args),
     /// Generate and settle a suite's scenes.
@@ -43,6 +45,7 @@ fn main() -> ExitCode {
         Command::Run(args) => cmd::run::run_cmd(args),
         Command::Predictors => cmd::predictors::run(),
         Command::Compare(args) => cmd::compare::run(args),
+        Command::Export(args) => cmd::export::run(args),
         Command::Score(args) => cmd::score::run(args),
         Command::Scenes(args) => cmd::scenes::run(args),
         Command::Assets(args) => cmd::assets::run(args),

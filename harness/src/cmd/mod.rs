@@ -2,6 +2,7 @@
 
 pub mod assets;
 pub mod compare;
+pub mod export;
 pub mod predictors;
 pub mod run;
 pub mod scenes;

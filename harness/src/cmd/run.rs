@@ -207,6 +207,7 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
         "code_version": std::process::Command::new("git").args(["rev-parse", "HEAD"]).output().ok()
             .filter(|o| o.status.success()).map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned()),
         "suite": plan.config.name,
+        "suite_path": std::fs::canonicalize(&plan.path).unwrap_or_else(|_| plan.path.clone()),
         "seed": plan.config.seed,
         "predictor": args.predictor,
         "oracle": entry.oracle,
