@@ -8,6 +8,7 @@ mod common;
 use common::{fresh_dir as tempdir, posebench as run, root};
 use serde_json::Value;
 use std::path::PathBuf;
+use std::process::Command;
 
 fn metrics(dir: &std::path::Path) -> Value {
     serde_json::from_slice(&std::fs::read(dir.join("metrics.json")).unwrap()).unwrap()
@@ -220,4 +221,84 @@ fn a_run_exports_as_a_consistent_bop_dataset() {
             .values()
             .any(|m| m.get("symmetries_continuous").is_some() || m.get("symmetries_discrete").is_some())
     );
+}
+
+fn strip_timing(mut m: Value) -> Value {
+    fn walk(v: &mut Value) {
+        match v {
+            Value::Object(o) => {
+                o.remove("time_ms_per_object");
+                o.values_mut().for_each(walk);
+            }
+            Value::Array(a) => a.iter_mut().for_each(walk),
+            _ => {}
+        }
+    }
+    walk(&mut m);
+    m
+}
+
+#[test]
+fn three_shards_merge_to_the_unsharded_metrics() {
+    let (_, full) = smoke("geometric", &[], "unsharded");
+    let mut dirs = Vec::new();
+    // Shards listed out of order: merging must not care.
+    for i in [2, 0, 1] {
+        let (dir, _) = smoke("geometric", &["--shard", &format!("{i}/3")], &format!("shard{i}"));
+        dirs.push(dir);
+    }
+    let out = tempdir("merged");
+    let mut args = vec!["merge".to_owned()];
+    args.extend(dirs.iter().map(|d| d.display().to_string()));
+    args.extend(["--out".to_owned(), out.display().to_string()]);
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    let (code, stdout, stderr) = run(&refs);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    assert_eq!(strip_timing(metrics(&out)), strip_timing(full));
+    let (code, _, stderr) = run(&[
+        "run",
+        "suites/smoke.toml",
+        "--predictor",
+        "geometric",
+        "--shard",
+        "3/3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{stderr}");
+}
+
+#[test]
+fn an_interrupted_run_resumes_without_redoing_finished_scenes() {
+    let (dir, first) = smoke("geometric", &[], "resume");
+    // Simulate an interruption after two scenes: the third scene's result is gone.
+    std::fs::remove_file(dir.join("scenes/logistics-00/result.json")).unwrap();
+    std::fs::remove_file(dir.join("metrics.json")).unwrap();
+    let (code, stdout, stderr) = run(&[
+        "run",
+        "suites/smoke.toml",
+        "--predictor",
+        "geometric",
+        "--resume",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    let manifest: Value = serde_json::from_slice(&std::fs::read(dir.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["resumed_scenes"], 2);
+    assert_eq!(strip_timing(metrics(&dir)), strip_timing(first));
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let one = tempdir("threads1");
+    let out = Command::new(env!("CARGO_BIN_EXE_posebench"))
+        .args(["run", "suites/smoke.toml", "--predictor", "geometric", "--out", one.to_str().unwrap()])
+        .env("RAYON_NUM_THREADS", "1")
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let (_, many) = smoke("geometric", &[], "threads-n");
+    assert_eq!(strip_timing(metrics(&one)), strip_timing(many));
 }

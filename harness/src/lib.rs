@@ -1,7 +1,7 @@
 #![doc = include_str!("../README.md")]
 //!
 //! Modules: [`compare`] (CI tracking), [`export`] (BOP datasets), [`images`] (PNG and NPY files), [`render_scene`] (a scene through the renderer),
-//! [`pipeline`] (`posebench run`), [`input`] (reading JSON input into validated types, with errors that name the file, the
+//! [`pipeline`] (`posebench run`), [`outputs`] (the run folder's files), [`input`] (reading JSON input into validated types, with errors that name the file, the
 //! record and the field), [`score`] (the `posebench score` job: Omni6DPose cases and NOCS images),
 //! [`suite`] (suite files, read and resolved), [`table`] (the headline table in the paper's column
 //! order), [`fsutil`] (atomic writes).
@@ -12,6 +12,7 @@ pub mod fsutil;
 /// PNG and NPY files (from `posebench-predictor`, shared with the process protocol).
 pub use posebench_predictor::files as images;
 pub mod input;
+pub mod outputs;
 pub mod pipeline;
 pub mod render_scene;
 pub mod score;

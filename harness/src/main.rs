@@ -24,6 +24,8 @@ enum Command {
     Compare(cmd::compare::Args),
     /// Export a run's scenes as a dataset (BOP layout).
     Export(cmd::export::Args),
+    /// Join the run folders of a suite's shards into one.
+    Merge(cmd::merge::Args),
     /// Score pose predictions against ground truth (metrics only).
     Score(cmd::score::Args),
     /// Generate and settle a suite's scenes.
@@ -46,6 +48,7 @@ fn main() -> ExitCode {
         Command::Predictors => cmd::predictors::run(),
         Command::Compare(args) => cmd::compare::run(args),
         Command::Export(args) => cmd::export::run(args),
+        Command::Merge(args) => cmd::merge::run(args),
         Command::Score(args) => cmd::score::run(args),
         Command::Scenes(args) => cmd::scenes::run(args),
         Command::Assets(args) => cmd::assets::run(args),

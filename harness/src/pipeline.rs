@@ -14,8 +14,10 @@ use posebench_render::segmenter::{SegmenterModel, segment};
 use posebench_render::sensor::DepthModel;
 use posebench_render::{RenderParams, Renderer};
 use posebench_scenes::{SettleParams, generate_scene};
-use serde::Serialize;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::path::Path;
 use std::time::Instant;
 
 /// Fewest visible pixels for an object to be evaluated in a view.
@@ -41,11 +43,39 @@ pub struct RunOptions {
     pub segmenter: SegmenterModel,
     /// Missing-prediction policy.
     pub missing: MissingPolicy,
+    /// `(i, n)`: run only the scenes whose suite index is `i` modulo `n`.
+    pub shard: Option<(u64, u64)>,
+    /// Reuse the per-scene results already in the output folder (`--resume`).
+    pub resume: bool,
+}
+
+/// What one scene produced, saved as `scenes/<id>/result.json` as soon as the scene is done, so that
+/// an interrupted run resumes and shards merge.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SceneResult {
+    /// Scene id.
+    pub scene_id: String,
+    /// Suite index.
+    pub scene_index: u64,
+    /// Evaluated objects.
+    pub objects: Vec<ObjectResult>,
+    /// Objects sent to the predictor.
+    pub n_queries: usize,
+    /// Predictor time, ms.
+    pub predict_ms: f64,
+    /// Invalid predictions.
+    pub invalid_predictions: usize,
+    /// The error, when the scene failed.
+    pub error: Option<String>,
 }
 
 /// One evaluated object in one view.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ObjectResult {
+    /// The scene's index in the suite (orders results deterministically across shards).
+    pub scene_index: u64,
+    /// The view's index in the scene.
+    pub view_index: usize,
     /// Scene.
     pub scene_id: String,
     /// Domain.
@@ -82,10 +112,12 @@ pub struct RunResult {
     pub time_ms_per_object: f64,
     /// The render adapter.
     pub adapter: String,
-    /// Settled scenes.
-    pub scenes: Vec<Scene>,
+    /// The scenes in this result, in suite order.
+    pub scene_ids: Vec<String>,
     /// What the predictor recovered from (restarts, protocol errors).
     pub predictor_events: Vec<String>,
+    /// Scenes taken from an earlier, interrupted run (`--resume`).
+    pub resumed_scenes: usize,
 }
 
 fn bbox(mask: &[bool], w: usize) -> [u32; 4] {
@@ -102,153 +134,235 @@ fn bbox(mask: &[bool], w: usize) -> [u32; 4] {
     if x0 == usize::MAX { [0; 4] } else { [x0 as u32, y0 as u32, (x1 - x0 + 1) as u32, (y1 - y0 + 1) as u32] }
 }
 
-/// Runs the suite. `on_scene` is called after each scene (progress).
+/// Runs the suite (or its shard), writing `scenes/<id>/scene.json` and `result.json` into `out` as each
+/// scene finishes. Scene generation and settling run in parallel on all cores (rayon); rendering and
+/// prediction then go scene by scene on the one adapter. Results are independent of the thread count:
+/// every scene has its own seed, and results are ordered by suite index.
 pub fn run(
     plan: &SuitePlan,
     renderer: &mut Renderer,
     options: &mut RunOptions,
+    out: &Path,
     on_scene: &mut dyn FnMut(&str, usize, usize),
 ) -> RunResult {
     let mut stage_ms: BTreeMap<&'static str, f64> = BTreeMap::new();
-    let mut add = |stage: &'static str, t: Instant| {
-        *stage_ms.entry(stage).or_default() += t.elapsed().as_secs_f64() * 1e3
+    let specs: Vec<&posebench_scenes::SceneSpec> =
+        plan.scenes.iter().filter(|s| options.shard.is_none_or(|(i, n)| s.index % n == i)).collect();
+    let result_path = |id: &str| out.join("scenes").join(id).join("result.json");
+    let scene_path = |id: &str| out.join("scenes").join(id).join("scene.json");
+    let load = |id: &str| -> Option<(SceneResult, Scene)> {
+        let r = serde_json::from_slice(&std::fs::read(result_path(id)).ok()?).ok()?;
+        let s = serde_json::from_slice(&std::fs::read(scene_path(id)).ok()?).ok()?;
+        Some((r, s))
     };
-    let mut objects = Vec::new();
-    let mut failed_scenes = Vec::new();
-    let mut invalid_predictions = 0;
-    let mut predict_ms = 0.0;
-    let mut predicted_objects = 0usize;
-    let mut scenes = Vec::new();
-    for (k, spec) in plan.scenes.iter().enumerate() {
-        let t = Instant::now();
-        let scene = match generate_scene(spec, &plan.catalog, &SettleParams::default()) {
-            Ok(s) => s,
-            Err(e) => {
-                failed_scenes.push((spec.scene_id.clone(), e.to_string()));
-                continue;
+    let mut done: BTreeMap<u64, (SceneResult, Option<Scene>)> = BTreeMap::new();
+    if options.resume {
+        for spec in &specs {
+            if let Some((r, s)) = load(&spec.scene_id).filter(|(r, _)| r.error.is_none()) {
+                done.insert(spec.index, (r, Some(s)));
             }
-        };
-        add("scenes+settle", t);
-        let t = Instant::now();
-        let assets = match SceneAssets::resolve(&scene, &plan.catalog) {
-            Ok(a) => a,
-            Err(e) => {
-                failed_scenes.push((spec.scene_id.clone(), e));
-                continue;
-            }
-        };
-        let views =
-            match render_scene(renderer, &scene, &assets, &RenderParams::default(), &options.depth_model) {
-                Ok(v) => v,
-                Err(e) => {
-                    failed_scenes.push((spec.scene_id.clone(), e.to_string()));
-                    continue;
-                }
-            };
-        add("render", t);
-        for (vi, v) in views.iter().enumerate() {
-            let t = Instant::now();
-            let (w, h) = (v.view.width as usize, v.view.height as usize);
-            let seed = scene.seed ^ ((k as u64) << 20) ^ vi as u64;
-            let masks = segment(&v.view.instance_hxw, w, h, &v.view.visib_fract, &options.segmenter, seed);
-            let by_id: BTreeMap<u32, &posebench_core::ObjectInstance> =
-                scene.objects.iter().map(|o| (o.instance_id, o)).collect();
-            let queries: Vec<ObjectQuery> = masks
-                .iter()
-                .filter(|(_, m)| m.iter().filter(|&&x| x).count() >= 20)
-                .filter_map(|(id, m)| {
-                    by_id.get(id).map(|o| ObjectQuery {
-                        instance_id: *id,
-                        category: o.category.clone(),
-                        bbox_xywh: bbox(m, w),
-                        mask_hxw: m.clone(),
-                    })
-                })
-                .collect();
-            let observation = Observation {
-                scene_id: scene.scene_id.clone(),
-                view: v.camera.name.clone(),
-                intrinsics: v.camera.intrinsics,
-                world_from_camera: v.camera.world_from_camera,
-                rgb_hxwx3: v.view.rgb_hxwx3.clone(),
-                depth_hxw_m: v.sensor_depth_m.clone().unwrap_or_else(|| v.view.depth_hxw_m.clone()),
-                objects: queries,
-            };
-            add("segment", t);
-            let camera_from_world = v.camera.world_from_camera.inverse();
-            let gt: GroundTruth = scene
-                .objects
-                .iter()
-                .map(|o| (o.instance_id, (camera_from_world.compose(&o.world_from_object), o.size_m)))
-                .collect();
-            let t = Instant::now();
-            let predictions = match &mut options.predictor {
-                PredictorChoice::Oracle(noise) => Oracle::new(gt.clone(), *noise, seed).predict(&observation),
-                PredictorChoice::Registry(p) => p.predict(&observation),
-            };
-            predict_ms += t.elapsed().as_secs_f64() * 1e3;
-            predicted_objects += observation.objects.len();
-            add("predict", t);
-            let t = Instant::now();
-            let mut by_query: BTreeMap<u32, Result<posebench_core::PoseEstimate, PredictError>> =
-                BTreeMap::new();
-            for (q, p) in observation.objects.iter().zip(predictions) {
-                let checked = p.and_then(|e| validate(&e).map(|()| e));
-                if matches!(checked, Err(PredictError::Invalid { .. })) {
-                    invalid_predictions += 1;
-                }
-                by_query.insert(q.instance_id, checked);
-            }
-            // Evaluate every sufficiently visible object; a missed one is a missing prediction.
-            let visible_px = |id: u32| v.view.instance_hxw.iter().filter(|&&i| i == id).count();
-            for o in &scene.objects {
-                let vf = v.view.visib_fract.get(&o.instance_id).copied().unwrap_or(0.0);
-                if vf < MIN_VISIB_FRACT || visible_px(o.instance_id) < MIN_VISIBLE_PIXELS {
-                    continue;
-                }
-                let (gt_pose, gt_size) = gt[&o.instance_id];
-                let gt_box = posebench_core::OrientedBox { pose: gt_pose, size_m: gt_size };
-                let (errors, failure) = match by_query.get(&o.instance_id) {
-                    Some(Ok(e)) => {
-                        let pred =
-                            posebench_core::OrientedBox { pose: e.camera_from_object, size_m: e.size_m };
-                        (Some(instance_errors(&gt_box, &pred, o.symmetry, RotErrorKind::Benchmark)), None)
-                    }
-                    Some(Err(e)) => (None, Some(e.to_string())),
-                    None => (None, Some("not segmented".to_owned())),
-                };
-                objects.push(ObjectResult {
-                    scene_id: scene.scene_id.clone(),
-                    domain: scene.domain,
-                    view: v.camera.name.clone(),
-                    instance_id: o.instance_id,
-                    category: o.category.clone(),
-                    visib_fract: vf,
-                    rot_err_deg: errors.map(|e| e.rot_err_deg),
-                    trans_err_cm: errors.map(|e| e.trans_err_cm),
-                    iou: errors.map(|e| e.iou),
-                    failure,
-                });
-            }
-            add("metrics", t);
         }
-        on_scene(&scene.scene_id, k + 1, plan.scenes.len());
-        scenes.push(scene);
+    }
+    let resumed = done.len();
+    let todo: Vec<&&posebench_scenes::SceneSpec> =
+        specs.iter().filter(|s| !done.contains_key(&s.index)).collect();
+    let t = Instant::now();
+    let generated: Vec<Result<Scene, String>> = todo
+        .par_iter()
+        .map(|spec| generate_scene(spec, &plan.catalog, &SettleParams::default()).map_err(|e| e.to_string()))
+        .collect();
+    *stage_ms.entry("scenes+settle").or_default() += t.elapsed().as_secs_f64() * 1e3;
+    for (k, (spec, scene)) in todo.iter().zip(generated).enumerate() {
+        let result = match scene {
+            Ok(scene) => {
+                let r = run_scene(plan, renderer, options, spec, &scene, &mut stage_ms);
+                let _ = crate::fsutil::write_atomic(
+                    &scene_path(&scene.scene_id),
+                    &serde_json::to_vec_pretty(&scene).unwrap_or_default(),
+                );
+                (r, Some(scene))
+            }
+            Err(e) => (
+                SceneResult {
+                    scene_id: spec.scene_id.clone(),
+                    scene_index: spec.index,
+                    objects: Vec::new(),
+                    n_queries: 0,
+                    predict_ms: 0.0,
+                    invalid_predictions: 0,
+                    error: Some(e),
+                },
+                None,
+            ),
+        };
+        let _ = crate::fsutil::write_atomic(
+            &result_path(&spec.scene_id),
+            &serde_json::to_vec_pretty(&result.0).unwrap_or_default(),
+        );
+        on_scene(&spec.scene_id, resumed + k + 1, specs.len());
+        done.insert(spec.index, result);
     }
     let predictor_events = match &options.predictor {
         PredictorChoice::Registry(p) => p.events(),
         PredictorChoice::Oracle(_) => Vec::new(),
     };
+    let mut result = combine(done.into_values().map(|(r, _)| r).collect(), renderer.adapter_name());
+    result.stage_ms.extend(stage_ms);
+    result.predictor_events = predictor_events;
+    result.resumed_scenes = resumed;
+    result
+}
+
+/// Joins per-scene results (from one run, a resumed run, or several shards) in suite order.
+pub fn combine(mut scenes: Vec<SceneResult>, adapter: String) -> RunResult {
+    scenes.sort_by_key(|s| s.scene_index);
+    let mut objects: Vec<ObjectResult> = scenes.iter().flat_map(|s| s.objects.iter().cloned()).collect();
+    objects.sort_by(|a, b| {
+        (a.scene_index, a.view_index, a.instance_id).cmp(&(b.scene_index, b.view_index, b.instance_id))
+    });
+    let (queries, ms): (usize, f64) =
+        scenes.iter().fold((0, 0.0), |(q, m), s| (q + s.n_queries, m + s.predict_ms));
     RunResult {
-        predictor_events,
         objects,
-        failed_scenes,
-        invalid_predictions,
-        stage_ms,
-        time_ms_per_object: if predicted_objects > 0 { predict_ms / predicted_objects as f64 } else { 0.0 },
-        adapter: renderer.adapter_name(),
-        scenes,
+        failed_scenes: scenes
+            .iter()
+            .filter_map(|s| s.error.clone().map(|e| (s.scene_id.clone(), e)))
+            .collect(),
+        invalid_predictions: scenes.iter().map(|s| s.invalid_predictions).sum(),
+        stage_ms: BTreeMap::new(),
+        time_ms_per_object: if queries > 0 { ms / queries as f64 } else { 0.0 },
+        adapter,
+        scene_ids: scenes.iter().map(|s| s.scene_id.clone()).collect(),
+        predictor_events: Vec::new(),
+        resumed_scenes: 0,
     }
+}
+
+fn run_scene(
+    plan: &SuitePlan,
+    renderer: &mut Renderer,
+    options: &mut RunOptions,
+    spec: &posebench_scenes::SceneSpec,
+    scene: &Scene,
+    stage_ms: &mut BTreeMap<&'static str, f64>,
+) -> SceneResult {
+    let mut add = |stage: &'static str, t: Instant| {
+        *stage_ms.entry(stage).or_default() += t.elapsed().as_secs_f64() * 1e3
+    };
+    let mut out = SceneResult {
+        scene_id: scene.scene_id.clone(),
+        scene_index: spec.index,
+        objects: Vec::new(),
+        n_queries: 0,
+        predict_ms: 0.0,
+        invalid_predictions: 0,
+        error: None,
+    };
+    let t = Instant::now();
+    let views = SceneAssets::resolve(scene, &plan.catalog).and_then(|assets| {
+        render_scene(renderer, scene, &assets, &RenderParams::default(), &options.depth_model)
+            .map_err(|e| e.to_string())
+    });
+    add("render", t);
+    let views = match views {
+        Ok(v) => v,
+        Err(e) => {
+            out.error = Some(e);
+            return out;
+        }
+    };
+    let by_id: BTreeMap<u32, &posebench_core::ObjectInstance> =
+        scene.objects.iter().map(|o| (o.instance_id, o)).collect();
+    for (vi, v) in views.iter().enumerate() {
+        let t = Instant::now();
+        let (w, h) = (v.view.width as usize, v.view.height as usize);
+        let seed = scene.seed ^ (spec.index << 20) ^ vi as u64;
+        let masks = segment(&v.view.instance_hxw, w, h, &v.view.visib_fract, &options.segmenter, seed);
+        let queries: Vec<ObjectQuery> = masks
+            .iter()
+            .filter(|(_, m)| m.iter().filter(|&&x| x).count() >= 20)
+            .filter_map(|(id, m)| {
+                by_id.get(id).map(|o| ObjectQuery {
+                    instance_id: *id,
+                    category: o.category.clone(),
+                    bbox_xywh: bbox(m, w),
+                    mask_hxw: m.clone(),
+                })
+            })
+            .collect();
+        let observation = Observation {
+            scene_id: scene.scene_id.clone(),
+            view: v.camera.name.clone(),
+            intrinsics: v.camera.intrinsics,
+            world_from_camera: v.camera.world_from_camera,
+            rgb_hxwx3: v.view.rgb_hxwx3.clone(),
+            depth_hxw_m: v.sensor_depth_m.clone().unwrap_or_else(|| v.view.depth_hxw_m.clone()),
+            objects: queries,
+        };
+        add("segment", t);
+        let camera_from_world = v.camera.world_from_camera.inverse();
+        let gt: GroundTruth = scene
+            .objects
+            .iter()
+            .map(|o| (o.instance_id, (camera_from_world.compose(&o.world_from_object), o.size_m)))
+            .collect();
+        let t = Instant::now();
+        let predictions = match &mut options.predictor {
+            PredictorChoice::Oracle(noise) => Oracle::new(gt.clone(), *noise, seed).predict(&observation),
+            PredictorChoice::Registry(p) => p.predict(&observation),
+        };
+        out.predict_ms += t.elapsed().as_secs_f64() * 1e3;
+        out.n_queries += observation.objects.len();
+        add("predict", t);
+        let t = Instant::now();
+        let mut by_query: BTreeMap<u32, Result<posebench_core::PoseEstimate, PredictError>> = BTreeMap::new();
+        for (q, p) in observation.objects.iter().zip(predictions) {
+            let checked = p.and_then(|e| validate(&e).map(|()| e));
+            if matches!(checked, Err(PredictError::Invalid { .. })) {
+                out.invalid_predictions += 1;
+            }
+            by_query.insert(q.instance_id, checked);
+        }
+        // Evaluate every sufficiently visible object; a missed one is a missing prediction.
+        let mut visible_px = BTreeMap::<u32, usize>::new();
+        for &i in &v.view.instance_hxw {
+            *visible_px.entry(i).or_default() += 1;
+        }
+        for o in &scene.objects {
+            let vf = v.view.visib_fract.get(&o.instance_id).copied().unwrap_or(0.0);
+            if vf < MIN_VISIB_FRACT
+                || visible_px.get(&o.instance_id).copied().unwrap_or(0) < MIN_VISIBLE_PIXELS
+            {
+                continue;
+            }
+            let (gt_pose, gt_size) = gt[&o.instance_id];
+            let gt_box = posebench_core::OrientedBox { pose: gt_pose, size_m: gt_size };
+            let (errors, failure) = match by_query.get(&o.instance_id) {
+                Some(Ok(e)) => {
+                    let pred = posebench_core::OrientedBox { pose: e.camera_from_object, size_m: e.size_m };
+                    (Some(instance_errors(&gt_box, &pred, o.symmetry, RotErrorKind::Benchmark)), None)
+                }
+                Some(Err(e)) => (None, Some(e.to_string())),
+                None => (None, Some("not segmented".to_owned())),
+            };
+            out.objects.push(ObjectResult {
+                scene_index: spec.index,
+                view_index: vi,
+                scene_id: scene.scene_id.clone(),
+                domain: scene.domain,
+                view: v.camera.name.clone(),
+                instance_id: o.instance_id,
+                category: o.category.clone(),
+                visib_fract: vf,
+                rot_err_deg: errors.map(|e| e.rot_err_deg),
+                trans_err_cm: errors.map(|e| e.trans_err_cm),
+                iou: errors.map(|e| e.iou),
+                failure,
+            });
+        }
+        add("metrics", t);
+    }
+    out
 }
 
 fn records<'a>(rows: impl Iterator<Item = &'a ObjectResult>) -> Vec<InstanceRecord<String>> {
@@ -318,4 +432,15 @@ pub fn parse_noise(s: &str) -> Result<OracleNoise, String> {
             "--oracle-noise {s:?}: expected ROT_DEG,TRANS_M,SIZE_REL, three non-negative numbers"
         )),
     }
+}
+
+/// Parses `--shard I/N` (0 ≤ I < N).
+pub fn parse_shard(s: &str) -> Result<(u64, u64), String> {
+    let bad = || format!("--shard {s:?}: expected I/N with 0 <= I < N, e.g. 0/3");
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let (i, n): (u64, u64) = (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
 }

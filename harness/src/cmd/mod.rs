@@ -3,6 +3,7 @@
 pub mod assets;
 pub mod compare;
 pub mod export;
+pub mod merge;
 pub mod predictors;
 pub mod run;
 pub mod scenes;

@@ -1,0 +1,182 @@
+//! The files of a run folder, written from a [`RunResult`] by `posebench run` and `posebench merge`:
+//! `metrics.json`, `objects.json`, `manifest.json`, `config.resolved.toml`, `report.md`.
+
+use crate::fsutil::write_atomic;
+use crate::pipeline::{ObjectResult, RunResult, metrics_json};
+use crate::table::render;
+use anyhow::Context;
+use posebench_metrics::MissingPolicy;
+use serde_json::{Value, json};
+use std::path::{Path, PathBuf};
+
+/// What the outputs say about the run besides its results.
+pub struct RunInfo {
+    /// Suite name.
+    pub suite: String,
+    /// Absolute suite path (export and merge re-resolve it).
+    pub suite_path: PathBuf,
+    /// Suite seed.
+    pub seed: u64,
+    /// Predictor id.
+    pub predictor: String,
+    /// Whether it is the oracle.
+    pub oracle: bool,
+    /// The resolved configuration, as TOML.
+    pub resolved_toml: String,
+    /// Missing-prediction policy.
+    pub missing: MissingPolicy,
+    /// Wall time, ms.
+    pub total_ms: f64,
+    /// `(i, n)` when this is a shard.
+    pub shard: Option<(u64, u64)>,
+}
+
+impl RunInfo {
+    /// The predictor as reports name it (the oracle is always labelled).
+    pub fn label(&self) -> String {
+        if self.oracle {
+            format!("{} (ORACLE: sees ground truth)", self.predictor)
+        } else {
+            self.predictor.clone()
+        }
+    }
+}
+
+fn cell(v: &Value, key: &str, times_100: bool) -> String {
+    match v[key].as_f64() {
+        Some(x) if times_100 => format!("{:.2}", x * 100.0),
+        Some(x) => format!("{x:.2}"),
+        None => "—".into(),
+    }
+}
+
+/// A headline row: the paper's columns, then time and counts.
+pub fn row(label: &str, s: &Value) -> Vec<String> {
+    vec![
+        label.to_owned(),
+        cell(s, "AUC_IoU25", true),
+        cell(s, "AUC_IoU50", true),
+        cell(s, "AUC_IoU75", true),
+        cell(s, "VUS_5d2cm", true),
+        cell(s, "VUS_5d5cm", true),
+        cell(s, "deg_mean", false),
+        cell(s, "sht_mean", false),
+        cell(s, "time_ms_per_object", false),
+        format!("{}", s["n_objects"].as_u64().unwrap_or(0)),
+        format!("{}", s["n_missing"].as_u64().unwrap_or(0)),
+    ]
+}
+
+/// The header of [`row`].
+pub fn header(first: &str) -> Vec<String> {
+    [
+        first,
+        "AUC@25",
+        "AUC@50",
+        "AUC@75",
+        "VUS@5°2cm",
+        "VUS@5°5cm",
+        "Deg",
+        "Sht (cm)",
+        "Time (ms)",
+        "n",
+        "missing",
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
+/// Writes every output file; returns the metrics and the headline table.
+pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::Result<(Value, String)> {
+    let metrics = metrics_json(result, info.missing);
+    let write = |name: &str, bytes: Vec<u8>| -> anyhow::Result<()> {
+        let p = out.join(name);
+        write_atomic(&p, &bytes).with_context(|| format!("{}: cannot write", p.display()))
+    };
+    write("objects.json", serde_json::to_vec_pretty(&result.objects)?)?;
+    let mut metrics_out = metrics.clone();
+    metrics_out["predictor"] = json!({ "id": info.predictor, "oracle": info.oracle });
+    write("metrics.json", serde_json::to_vec_pretty(&metrics_out)?)?;
+    let manifest = json!({
+        "posebench_version": env!("CARGO_PKG_VERSION"),
+        "code_version": std::process::Command::new("git").args(["rev-parse", "HEAD"]).output().ok()
+            .filter(|o| o.status.success()).map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned()),
+        "suite": info.suite,
+        "suite_path": info.suite_path,
+        "seed": info.seed,
+        "predictor": info.predictor,
+        "oracle": info.oracle,
+        "shard": info.shard.map(|(i, n)| format!("{i}/{n}")),
+        "scenes": result.scene_ids,
+        "resumed_scenes": result.resumed_scenes,
+        "render_adapter": result.adapter,
+        "machine": { "cpus": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1), "os": std::env::consts::OS, "arch": std::env::consts::ARCH },
+        "stage_ms": result.stage_ms,
+        "total_ms": info.total_ms,
+        "failed_scenes": result.failed_scenes,
+        "invalid_predictions": result.invalid_predictions,
+        "predictor_events": result.predictor_events,
+    });
+    write("manifest.json", serde_json::to_vec_pretty(&manifest)?)?;
+    write("config.resolved.toml", info.resolved_toml.clone().into_bytes())?;
+
+    let label = info.label();
+    let mut report = format!("# posebench run — suite `{}`, predictor `{label}`\n\n", info.suite);
+    report.push_str(&render(&[header(""), row("all (macro mean over categories)", &metrics["summary"])]));
+    report.push_str("\n## Per domain\n\n");
+    let mut rows = vec![header("domain")];
+    for (d, s) in metrics["per_domain"].as_object().into_iter().flatten() {
+        rows.push(row(d, s));
+    }
+    report.push_str(&render(&rows));
+    report.push_str("\n## Per category\n\n");
+    let mut rows = vec![header("category")];
+    for (c, s) in metrics["per_category"].as_object().into_iter().flatten() {
+        rows.push(row(c, s));
+    }
+    report.push_str(&render(&rows));
+    report.push_str("\n## What failed\n\n");
+    if result.failed_scenes.is_empty() {
+        report.push_str("No scene failed.\n");
+    }
+    for (id, e) in &result.failed_scenes {
+        report.push_str(&format!("- scene `{id}`: {e}\n"));
+    }
+    let failures: Vec<&ObjectResult> = result.objects.iter().filter(|o| o.failure.is_some()).collect();
+    report.push_str(&format!(
+        "\n{} of {} evaluated objects have no prediction",
+        failures.len(),
+        result.objects.len()
+    ));
+    report.push_str(&format!("; {} predictions were invalid (not a pose).\n", result.invalid_predictions));
+    for f in failures.iter().take(50) {
+        report.push_str(&format!(
+            "- `{}` / `{}` / instance {} ({}): {}\n",
+            f.scene_id,
+            f.view,
+            f.instance_id,
+            f.category,
+            f.failure.as_deref().unwrap_or("")
+        ));
+    }
+    if !result.predictor_events.is_empty() {
+        report.push_str("\nThe predictor recovered from:\n");
+        for e in &result.predictor_events {
+            report.push_str(&format!("- {e}\n"));
+        }
+    }
+    report.push_str(&format!(
+        "\nRender adapter: {}. Wall time {:.1} s.\n",
+        result.adapter,
+        info.total_ms / 1e3
+    ));
+    write("report.md", report.into_bytes())?;
+    let table = render(&[header(""), row(&label, &metrics["summary"])]);
+    Ok((metrics, table))
+}
+
+/// Whether the run had no failure worth exit code 1 (a predictor's own "cannot estimate this object"
+/// is a result, counted in `n_missing`, not a failure of the run).
+pub fn clean(result: &RunResult) -> bool {
+    result.failed_scenes.is_empty() && result.invalid_predictions == 0 && result.predictor_events.is_empty()
+}
