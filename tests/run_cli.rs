@@ -51,6 +51,15 @@ fn the_oracle_scores_perfectly_and_every_output_is_there() {
     let manifest: Value = serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
     assert!(manifest["render_adapter"].as_str().unwrap().contains('('), "{}", manifest["render_adapter"]);
     assert!(manifest["stage_ms"]["render"].is_number());
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(
+        html.contains("<svg")
+            && html.contains("data:image/png;base64,")
+            && !html.contains("http://")
+            && !html.contains("https://"),
+        "self-contained HTML with charts and thumbnails"
+    );
+    assert!(out.join("scenes/household-00/table_thumb.png").is_file());
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("ORACLE") && report.contains("AUC@25") && report.contains("Per domain"));
     let resolved: toml::Value =

@@ -1,6 +1,6 @@
 #![doc = include_str!("../README.md")]
 //!
-//! Modules: [`compare`] (CI tracking), [`export`] (BOP datasets), [`images`] (PNG and NPY files), [`render_scene`] (a scene through the renderer),
+//! Modules: [`html`] (report.html), [`compare`] (CI tracking), [`export`] (BOP datasets), [`images`] (PNG and NPY files), [`render_scene`] (a scene through the renderer),
 //! [`pipeline`] (`posebench run`), [`outputs`] (the run folder's files), [`input`] (reading JSON input into validated types, with errors that name the file, the
 //! record and the field), [`score`] (the `posebench score` job: Omni6DPose cases and NOCS images),
 //! [`suite`] (suite files, read and resolved), [`table`] (the headline table in the paper's column
@@ -9,6 +9,7 @@
 pub mod compare;
 pub mod export;
 pub mod fsutil;
+pub mod html;
 /// PNG and NPY files (from `posebench-predictor`, shared with the process protocol).
 pub use posebench_predictor::files as images;
 pub mod input;

@@ -29,6 +29,8 @@ pub struct RunInfo {
     pub total_ms: f64,
     /// `(i, n)` when this is a shard.
     pub shard: Option<(u64, u64)>,
+    /// A history file (JSON Lines) to append this run's summary to; the HTML plots its trend.
+    pub history: Option<PathBuf>,
 }
 
 impl RunInfo {
@@ -171,6 +173,59 @@ pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::
         info.total_ms / 1e3
     ));
     write("report.md", report.into_bytes())?;
+
+    let mut history = Vec::new();
+    if let Some(h) = &info.history {
+        let mut line = metrics["summary"].clone();
+        line["suite"] = json!(info.suite);
+        line["predictor"] = json!(info.predictor);
+        line["code_version"] = manifest["code_version"].clone();
+        line["recorded_unix_s"] = json!(
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map(|d| d.as_secs())
+                .unwrap_or(0)
+        );
+        let mut text = std::fs::read_to_string(h).unwrap_or_default();
+        text.push_str(&format!("{line}\n"));
+        write_atomic(h, text.as_bytes()).with_context(|| format!("{}: cannot write", h.display()))?;
+        history = text
+            .lines()
+            .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+            .filter(|v| v["suite"] == json!(info.suite) && v["predictor"] == json!(info.predictor))
+            .collect();
+    }
+    let mut thumbnails = Vec::new();
+    for id in &result.scene_ids {
+        let dir = out.join("scenes").join(id);
+        let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .map(|d| {
+                d.filter_map(|e| e.ok().map(|e| e.path()))
+                    .filter(|p| p.to_string_lossy().ends_with("_thumb.png"))
+                    .collect()
+            })
+            .unwrap_or_default();
+        files.sort();
+        for f in files {
+            let view = f
+                .file_name()
+                .map(|n| n.to_string_lossy().trim_end_matches("_thumb.png").to_owned())
+                .unwrap_or_default();
+            if let Ok(bytes) = std::fs::read(&f) {
+                thumbnails.push((id.clone(), view, bytes));
+            }
+        }
+    }
+    let headline = render(&[header(""), row("all (macro mean over categories)", &metrics["summary"])]);
+    let html = crate::html::report_html(
+        &format!("posebench — suite {}, predictor {label}", info.suite),
+        &headline,
+        &metrics,
+        &result.objects,
+        &thumbnails,
+        &history,
+    );
+    write("report.html", html.into_bytes())?;
     let table = render(&[header(""), row(&label, &metrics["summary"])]);
     Ok((metrics, table))
 }

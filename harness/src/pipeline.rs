@@ -175,7 +175,7 @@ pub fn run(
     for (k, (spec, scene)) in todo.iter().zip(generated).enumerate() {
         let result = match scene {
             Ok(scene) => {
-                let r = run_scene(plan, renderer, options, spec, &scene, &mut stage_ms);
+                let r = run_scene(plan, renderer, options, spec, &scene, out, &mut stage_ms);
                 let _ = crate::fsutil::write_atomic(
                     &scene_path(&scene.scene_id),
                     &serde_json::to_vec_pretty(&scene).unwrap_or_default(),
@@ -244,6 +244,7 @@ fn run_scene(
     options: &mut RunOptions,
     spec: &posebench_scenes::SceneSpec,
     scene: &Scene,
+    out_dir: &Path,
     stage_ms: &mut BTreeMap<&'static str, f64>,
 ) -> SceneResult {
     let mut add = |stage: &'static str, t: Instant| {
@@ -322,6 +323,29 @@ fn run_scene(
                 out.invalid_predictions += 1;
             }
             by_query.insert(q.instance_id, checked);
+        }
+        // A thumbnail for the HTML report: ground truth green, predictions red.
+        let mut picture = v.view.rgb_hxwx3.clone();
+        for o in &scene.objects {
+            if v.view.visib_fract.get(&o.instance_id).copied().unwrap_or(0.0) >= MIN_VISIB_FRACT {
+                let (p, sz) = gt[&o.instance_id];
+                crate::html::draw_box(&mut picture, &v.camera.intrinsics, &p, &sz, [40, 220, 60]);
+            }
+        }
+        for e in by_query.values().flatten() {
+            crate::html::draw_box(
+                &mut picture,
+                &v.camera.intrinsics,
+                &e.camera_from_object,
+                &e.size_m,
+                [230, 40, 40],
+            );
+        }
+        let (small, sw, sh) = crate::html::downscale(&picture, w, h, 4);
+        if let Ok(bytes) = crate::images::rgb_png_bytes(sw as u32, sh as u32, &small) {
+            let file =
+                out_dir.join("scenes").join(&scene.scene_id).join(format!("{}_thumb.png", v.camera.name));
+            let _ = crate::fsutil::write_atomic(&file, &bytes);
         }
         // Evaluate every sufficiently visible object; a missed one is a missing prediction.
         let mut visible_px = BTreeMap::<u32, usize>::new();

@@ -45,6 +45,11 @@ fn png_bytes(
     Ok(out)
 }
 
+/// An RGB8 image encoded as PNG.
+pub fn rgb_png_bytes(w: u32, h: u32, rgb: &[u8]) -> std::io::Result<Vec<u8>> {
+    png_bytes(w, h, png::ColorType::Rgb, png::BitDepth::Eight, rgb)
+}
+
 /// Writes an RGB8 PNG.
 pub fn write_rgb_png(path: &Path, w: u32, h: u32, rgb: &[u8]) -> std::io::Result<()> {
     write_atomic(path, &png_bytes(w, h, png::ColorType::Rgb, png::BitDepth::Eight, rgb)?)

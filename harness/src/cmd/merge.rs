@@ -88,6 +88,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             .filter_map(|m| m["total_ms"].as_f64())
             .sum(),
         shard: None,
+        history: None,
     };
     let (_, table) = write_outputs(&args.out, &info, &result)?;
     print!("{table}");

@@ -72,6 +72,10 @@ pub struct Args {
     /// Run only shard `i` of `n` (scenes whose suite index is i mod n); join shards with `posebench merge`.
     #[arg(long, value_name = "I/N")]
     shard: Option<String>,
+    /// Append this run's summary to a history file (JSON Lines, e.g. reports/history.jsonl); the HTML
+    /// report plots the trend of the runs recorded there for the same suite and predictor.
+    #[arg(long, value_name = "FILE")]
+    history: Option<PathBuf>,
     /// Keep the scenes an interrupted run into the same `--out` already finished.
     #[arg(long)]
     resume: bool,
@@ -191,6 +195,7 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
         missing,
         total_ms: started.elapsed().as_secs_f64() * 1e3,
         shard: options.shard,
+        history: args.history.clone(),
     };
     let (_, table) = write_outputs(&args.out, &info, &result)?;
     print!("{table}");

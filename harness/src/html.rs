@@ -1,0 +1,269 @@
+//! `report.html`: one self-contained file (no network, images inlined): the headline table, accuracy
+//! curves (IoU, rotation, translation), per-category bars, thumbnails of every view with ground-truth
+//! (green) and predicted (red) boxes, and the trend of recorded runs when a history file exists.
+
+use crate::pipeline::ObjectResult;
+use base64::Engine;
+use posebench_core::{CameraIntrinsics, Pose};
+use serde_json::Value;
+use std::fmt::Write as _;
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+/// An SVG line chart of accuracy curves: `(name, colour, points)` with x in `[0, x_max]`, y in [0, 1].
+/// One chart series: name, colour, points.
+type Series<'a> = (&'a str, &'a str, Vec<(f64, f64)>);
+
+fn curve_svg(title: &str, x_label: &str, x_max: f64, series: &[Series<'_>]) -> String {
+    let (w, h, l, b) = (360.0, 220.0, 40.0, 30.0);
+    let px = |x: f64| l + x / x_max * (w - l - 10.0);
+    let py = |y: f64| h - b - y * (h - b - 20.0);
+    let mut s = format!(r#"<svg width="{w}" height="{h}" role="img"><title>{}</title>"#, esc(title));
+    let _ = write!(
+        s,
+        r#"<text x="{}" y="14" font-size="13" text-anchor="middle">{}</text>"#,
+        w / 2.0,
+        esc(title)
+    );
+    let _ = write!(
+        s,
+        r##"<line x1="{l}" y1="{}" x2="{}" y2="{}" stroke="#333"/><line x1="{l}" y1="20" x2="{l}" y2="{}" stroke="#333"/>"##,
+        py(0.0),
+        w - 10.0,
+        py(0.0),
+        py(0.0)
+    );
+    for k in 0..=4 {
+        let y = k as f64 / 4.0;
+        let _ = write!(
+            s,
+            r##"<text x="{}" y="{}" font-size="10" text-anchor="end">{y:.2}</text><line x1="{l}" y1="{}" x2="{}" y2="{}" stroke="#ddd"/>"##,
+            l - 4.0,
+            py(y) + 3.0,
+            py(y),
+            w - 10.0,
+            py(y)
+        );
+        let x = x_max * k as f64 / 4.0;
+        let _ = write!(
+            s,
+            r#"<text x="{}" y="{}" font-size="10" text-anchor="middle">{x:.1}</text>"#,
+            px(x),
+            h - b + 14.0
+        );
+    }
+    let _ = write!(
+        s,
+        r#"<text x="{}" y="{}" font-size="11" text-anchor="middle">{}</text>"#,
+        w / 2.0,
+        h - 2.0,
+        esc(x_label)
+    );
+    for (i, (name, color, pts)) in series.iter().enumerate() {
+        let path: Vec<String> = pts.iter().map(|(x, y)| format!("{:.1},{:.1}", px(*x), py(*y))).collect();
+        let _ = write!(
+            s,
+            r#"<polyline fill="none" stroke="{color}" stroke-width="2" points="{}"/>"#,
+            path.join(" ")
+        );
+        let _ = write!(
+            s,
+            r#"<text x="{}" y="{}" font-size="11" fill="{color}">{}</text>"#,
+            w - 120.0,
+            34.0 + 14.0 * i as f64,
+            esc(name)
+        );
+    }
+    s.push_str("</svg>");
+    s
+}
+
+/// Fraction of objects passing at each threshold (missing predictions never pass).
+fn accuracy(
+    objects: &[ObjectResult],
+    x_max: f64,
+    pass: impl Fn(&ObjectResult, f64) -> bool,
+) -> Vec<(f64, f64)> {
+    let n = objects.len().max(1) as f64;
+    (0..=100)
+        .map(|k| {
+            let x = x_max * k as f64 / 100.0;
+            (x, objects.iter().filter(|o| pass(o, x)).count() as f64 / n)
+        })
+        .collect()
+}
+
+/// Horizontal bars per category for two metrics (×100).
+fn bars_svg(per_category: &serde_json::Map<String, Value>) -> String {
+    let rows = per_category.len();
+    let (w, row_h, l) = (560.0, 18.0, 150.0);
+    let h = 40.0 + rows as f64 * row_h;
+    let mut s = format!(r#"<svg width="{w}" height="{h}" role="img"><title>per-category scores</title>"#);
+    s.push_str(r##"<text x="10" y="14" font-size="13">Per category: AUC@50 (blue) and VUS@5°5cm (orange), ×100</text>"##);
+    for (i, (cat, m)) in per_category.iter().enumerate() {
+        let y = 28.0 + i as f64 * row_h;
+        let a = m["AUC_IoU50"].as_f64().unwrap_or(0.0);
+        let v = m["VUS_5d5cm"].as_f64().unwrap_or(0.0);
+        let span = w - l - 60.0;
+        let _ = write!(
+            s,
+            r##"<text x="{}" y="{}" font-size="11" text-anchor="end">{}</text><rect x="{l}" y="{y}" width="{:.1}" height="7" fill="#3b6fd4"/><rect x="{l}" y="{}" width="{:.1}" height="7" fill="#e8893a"/><text x="{}" y="{}" font-size="10">{:.1} / {:.1}</text>"##,
+            l - 6.0,
+            y + 11.0,
+            esc(cat),
+            a * span,
+            y + 8.0,
+            v * span,
+            l + span + 4.0,
+            y + 11.0,
+            a * 100.0,
+            v * 100.0
+        );
+    }
+    s.push_str("</svg>");
+    s
+}
+
+/// Draws the 12 edges of a box into an RGB8 image.
+pub fn draw_box(
+    rgb: &mut [u8],
+    k: &CameraIntrinsics,
+    camera_from_object: &Pose,
+    size_m: &nalgebra::Vector3<f64>,
+    color: [u8; 3],
+) {
+    let (w, h) = (k.width_px as i64, k.height_px as i64);
+    let h2 = size_m / 2.0;
+    let corner = |i: usize| {
+        let s = |b: usize| if i & b != 0 { 1.0 } else { -1.0 };
+        let p = nalgebra::Point3::new(s(1) * h2.x, s(2) * h2.y, s(4) * h2.z);
+        k.project(&camera_from_object.transform_point(&p))
+    };
+    let corners: Vec<Option<nalgebra::Point2<f64>>> = (0..8).map(corner).collect();
+    for a in 0..8usize {
+        for bit in [1usize, 2, 4] {
+            let b = a | bit;
+            if b == a {
+                continue;
+            }
+            let (Some(p), Some(q)) = (corners[a], corners[b]) else { continue };
+            let steps = ((q - p).norm().ceil() as usize).clamp(1, 4000);
+            for t in 0..=steps {
+                let x = p + (q - p) * (t as f64 / steps as f64);
+                for (dx, dy) in [(0, 0), (1, 0), (0, 1)] {
+                    let (u, v) = (x.x.round() as i64 + dx, x.y.round() as i64 + dy);
+                    if u >= 0 && v >= 0 && u < w && v < h {
+                        let i = 3 * (v * w + u) as usize;
+                        rgb[i..i + 3].copy_from_slice(&color);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Downscales an RGB8 image by an integer factor (box filter).
+pub fn downscale(rgb: &[u8], w: usize, h: usize, f: usize) -> (Vec<u8>, usize, usize) {
+    let (ow, oh) = (w / f, h / f);
+    let mut out = vec![0u8; ow * oh * 3];
+    for y in 0..oh {
+        for x in 0..ow {
+            for c in 0..3 {
+                let mut sum = 0u32;
+                for dy in 0..f {
+                    for dx in 0..f {
+                        sum += u32::from(rgb[3 * ((y * f + dy) * w + x * f + dx) + c]);
+                    }
+                }
+                out[3 * (y * ow + x) + c] = (sum / (f * f) as u32) as u8;
+            }
+        }
+    }
+    (out, ow, oh)
+}
+
+/// The report. `thumbnails`: `(scene, view, PNG bytes)`; `history`: recorded summaries, oldest first.
+pub fn report_html(
+    title: &str,
+    headline_md: &str,
+    metrics: &Value,
+    objects: &[ObjectResult],
+    thumbnails: &[(String, String, Vec<u8>)],
+    history: &[Value],
+) -> String {
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        "<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title><style>body{{font-family:sans-serif;margin:24px;color:#222}}table{{border-collapse:collapse;margin:8px 0}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}}th:first-child,td:first-child{{text-align:left}}.grid{{display:flex;flex-wrap:wrap;gap:10px}}.grid figure{{margin:0}}figcaption{{font-size:11px}}svg{{background:#fafafa;margin:6px}}</style></head><body>",
+        esc(title)
+    );
+    let _ = write!(s, "<h1>{}</h1>", esc(title));
+    // The headline table, from the Markdown one.
+    s.push_str("<table>");
+    for (i, line) in headline_md.lines().enumerate() {
+        if i == 1 {
+            continue;
+        }
+        let cells: Vec<&str> = line.trim().trim_matches('|').split('|').map(str::trim).collect();
+        let tag = if i == 0 { "th" } else { "td" };
+        s.push_str("<tr>");
+        for c in cells {
+            let _ = write!(s, "<{tag}>{}</{tag}>", esc(c));
+        }
+        s.push_str("</tr>");
+    }
+    s.push_str("</table><h2>Accuracy curves</h2><div>");
+    let iou = accuracy(objects, 1.0, |o, x| o.iou.is_some_and(|v| v > x));
+    let deg = accuracy(objects, 45.0, |o, x| o.rot_err_deg.is_some_and(|v| v < x));
+    let cm = accuracy(objects, 10.0, |o, x| o.trans_err_cm.is_some_and(|v| v < x));
+    s.push_str(&curve_svg(
+        "3D IoU accuracy (IoU > x)",
+        "IoU threshold",
+        1.0,
+        &[("all objects", "#3b6fd4", iou)],
+    ));
+    s.push_str(&curve_svg(
+        "Rotation accuracy (Deg < x)",
+        "degrees",
+        45.0,
+        &[("all objects", "#c0392b", deg)],
+    ));
+    s.push_str(&curve_svg("Translation accuracy (Sht < x)", "cm", 10.0, &[("all objects", "#27ae60", cm)]));
+    s.push_str("<p>Curves pool every evaluated object (missing predictions never pass); the table's numbers are per-category macro means.</p></div>");
+    if let Some(pc) = metrics["per_category"].as_object() {
+        s.push_str("<h2>Per category</h2>");
+        s.push_str(&bars_svg(pc));
+    }
+    s.push_str("<h2>Grasp success against pose error</h2><p>Grasp simulation has not run for this report (no grasp section in metrics.json).</p>");
+    if history.len() >= 2 {
+        let n = history.len() as f64;
+        let pts = |key: &str| {
+            history
+                .iter()
+                .enumerate()
+                .map(|(i, h)| (i as f64, h[key].as_f64().unwrap_or(0.0)))
+                .collect::<Vec<_>>()
+        };
+        s.push_str("<h2>Trend of recorded runs</h2>");
+        s.push_str(&curve_svg(
+            "history (oldest → newest)",
+            "recorded run",
+            n - 1.0,
+            &[("AUC@50", "#3b6fd4", pts("AUC_IoU50")), ("VUS@5°5cm", "#e8893a", pts("VUS_5d5cm"))],
+        ));
+    }
+    s.push_str("<h2>Views</h2><p>Ground truth in green, prediction in red.</p><div class=\"grid\">");
+    for (scene, view, png) in thumbnails {
+        let b64 = base64::engine::general_purpose::STANDARD.encode(png);
+        let _ = write!(
+            s,
+            "<figure><img alt=\"{0} {1}\" src=\"data:image/png;base64,{b64}\"><figcaption>{0} / {1}</figcaption></figure>",
+            esc(scene),
+            esc(view)
+        );
+    }
+    s.push_str("</div></body></html>\n");
+    s
+}
