@@ -311,3 +311,62 @@ fn results_do_not_depend_on_the_thread_count() {
     let (_, many) = smoke("geometric", &[], "threads-n");
     assert_eq!(strip_timing(metrics(&one)), strip_timing(many));
 }
+
+#[test]
+fn the_recording_is_real_mcap_that_an_independent_reader_accepts() {
+    let (dir, _) = smoke("geometric", &["--record"], "record");
+    let views: usize = std::fs::read_dir(dir.join("scenes"))
+        .unwrap()
+        .map(|e| {
+            std::fs::read_dir(e.unwrap().path())
+                .unwrap()
+                .filter(|f| f.as_ref().unwrap().path().to_string_lossy().ends_with("_thumb.png"))
+                .count()
+        })
+        .sum();
+    // The Python `mcap` package (installed by scripts/test) reads the file on its own.
+    let script = r#"
+import json, sys
+from mcap.reader import make_reader
+with open(sys.argv[1], "rb") as f:
+    reader = make_reader(f)
+    s = reader.get_summary()
+    counts = {}
+    for schema, channel, message in reader.iter_messages():
+        counts[schema.name] = counts.get(schema.name, 0) + 1
+    print(json.dumps({"schemas": sorted({x.name for x in s.schemas.values()}),
+                      "encodings": sorted({x.encoding for x in s.schemas.values()}),
+                      "topics": sorted(c.topic for c in s.channels.values()), "counts": counts,
+                      "total": s.statistics.message_count}))
+"#;
+    let out = Command::new("python3")
+        .args(["-c", script, dir.join("recording.mcap").to_str().unwrap()])
+        .output()
+        .expect("python3 runs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        v["schemas"],
+        serde_json::json!([
+            "foxglove.CameraCalibration",
+            "foxglove.FrameTransform",
+            "foxglove.RawImage",
+            "foxglove.SceneUpdate"
+        ])
+    );
+    assert_eq!(v["encodings"], serde_json::json!(["protobuf"]));
+    assert_eq!(
+        v["counts"]["foxglove.RawImage"].as_u64().unwrap() as usize,
+        2 * views,
+        "RGB and depth per view"
+    );
+    assert_eq!(
+        v["counts"]["foxglove.SceneUpdate"].as_u64().unwrap() as usize,
+        2 * views,
+        "ground truth and predictions per view"
+    );
+    assert_eq!(v["counts"]["foxglove.CameraCalibration"].as_u64().unwrap() as usize, views);
+    assert_eq!(v["total"].as_u64().unwrap() as usize, 6 * views);
+    let topics: Vec<&str> = v["topics"].as_array().unwrap().iter().map(|t| t.as_str().unwrap()).collect();
+    assert!(topics.contains(&"/household-00/table/boxes/geometric") && topics.contains(&"/tf"), "{topics:?}");
+}

@@ -1,6 +1,6 @@
 #![doc = include_str!("../README.md")]
 //!
-//! Modules: [`html`] (report.html), [`compare`] (CI tracking), [`export`] (BOP datasets), [`images`] (PNG and NPY files), [`render_scene`] (a scene through the renderer),
+//! Modules: [`recording`] (recording.mcap), [`html`] (report.html), [`compare`] (CI tracking), [`export`] (BOP datasets), [`images`] (PNG and NPY files), [`render_scene`] (a scene through the renderer),
 //! [`pipeline`] (`posebench run`), [`outputs`] (the run folder's files), [`input`] (reading JSON input into validated types, with errors that name the file, the
 //! record and the field), [`score`] (the `posebench score` job: Omni6DPose cases and NOCS images),
 //! [`suite`] (suite files, read and resolved), [`table`] (the headline table in the paper's column
@@ -15,6 +15,7 @@ pub use posebench_predictor::files as images;
 pub mod input;
 pub mod outputs;
 pub mod pipeline;
+pub mod recording;
 pub mod render_scene;
 pub mod score;
 pub mod suite;

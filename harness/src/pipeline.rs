@@ -47,6 +47,8 @@ pub struct RunOptions {
     pub shard: Option<(u64, u64)>,
     /// Reuse the per-scene results already in the output folder (`--resume`).
     pub resume: bool,
+    /// When recording: the open `recording.mcap`, and the predictor's name for its channels.
+    pub recorder: Option<(crate::recording::Recorder, String)>,
 }
 
 /// What one scene produced, saved as `scenes/<id>/result.json` as soon as the scene is done, so that
@@ -323,6 +325,46 @@ fn run_scene(
                 out.invalid_predictions += 1;
             }
             by_query.insert(q.instance_id, checked);
+        }
+        if let Some((rec, predictor)) = options.recorder.as_mut() {
+            let visible: Vec<&posebench_core::ObjectInstance> = scene
+                .objects
+                .iter()
+                .filter(|o| v.view.visib_fract.get(&o.instance_id).copied().unwrap_or(0.0) >= MIN_VISIB_FRACT)
+                .collect();
+            let truth: Vec<crate::recording::BoxMarker<'_>> = visible
+                .iter()
+                .map(|o| {
+                    let (p, s) = &gt[&o.instance_id];
+                    crate::recording::BoxMarker {
+                        camera_from_object: p,
+                        size_m: s,
+                        id: format!("{}", o.instance_id),
+                    }
+                })
+                .collect();
+            let predicted: Vec<crate::recording::BoxMarker<'_>> = by_query
+                .values()
+                .flatten()
+                .map(|e| crate::recording::BoxMarker {
+                    camera_from_object: &e.camera_from_object,
+                    size_m: &e.size_m,
+                    id: format!("{}", e.instance_id),
+                })
+                .collect();
+            if let Err(e) = rec.frame(
+                &scene.scene_id,
+                &v.camera.name,
+                &v.camera.intrinsics,
+                &v.camera.world_from_camera,
+                &v.view.rgb_hxwx3,
+                &observation.depth_hxw_m,
+                &truth,
+                predictor,
+                &predicted,
+            ) {
+                tracing::error!("{e}");
+            }
         }
         // A thumbnail for the HTML report: ground truth green, predictions red.
         let mut picture = v.view.rgb_hxwx3.clone();

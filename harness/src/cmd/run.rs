@@ -5,6 +5,7 @@ use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 use posebench::outputs::{RunInfo, clean, write_outputs};
 use posebench::pipeline::{PredictorChoice, RunOptions, parse_noise, parse_shard, run};
+use posebench::recording::Recorder;
 use posebench::suite::resolve_suite;
 use posebench_metrics::MissingPolicy;
 use posebench_predictor::exec::{ExecOptions, ExecPredictor};
@@ -72,6 +73,9 @@ pub struct Args {
     /// Run only shard `i` of `n` (scenes whose suite index is i mod n); join shards with `posebench merge`.
     #[arg(long, value_name = "I/N")]
     shard: Option<String>,
+    /// Write `recording.mcap` (Foxglove: images, calibration, transforms, ground-truth and predicted boxes).
+    #[arg(long)]
+    record: bool,
     /// Append this run's summary to a history file (JSON Lines, e.g. reports/history.jsonl); the HTML
     /// report plots the trend of the runs recorded there for the same suite and predictor.
     #[arg(long, value_name = "FILE")]
@@ -149,7 +153,18 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
         missing,
         shard,
         resume: args.resume,
+        recorder: None,
     };
+    if args.record {
+        std::fs::create_dir_all(&args.out)
+            .with_context(|| format!("{}: cannot create", args.out.display()))?;
+        let name: String = args
+            .predictor
+            .chars()
+            .map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' })
+            .collect();
+        options.recorder = Some((Recorder::create(&args.out.join("recording.mcap"))?, name));
+    }
     let label = if entry.oracle {
         format!("{} (ORACLE: sees ground truth)", args.predictor)
     } else {
@@ -174,6 +189,9 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
     });
     progress.finish_and_clear();
 
+    if let Some((rec, _)) = options.recorder.take() {
+        rec.finish()?;
+    }
     let resolved_toml = toml::to_string_pretty(&json!({
         "suite": plan.config,
         "run": {
