@@ -320,7 +320,7 @@ fn the_recording_is_real_mcap_that_an_independent_reader_accepts() {
         .map(|e| {
             std::fs::read_dir(e.unwrap().path())
                 .unwrap()
-                .filter(|f| f.as_ref().unwrap().path().to_string_lossy().ends_with("_thumb.png"))
+                .filter(|f| f.as_ref().unwrap().path().to_string_lossy().ends_with("_mask_thumb.png"))
                 .count()
         })
         .sum();

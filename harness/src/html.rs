@@ -164,6 +164,40 @@ pub fn draw_box(
     }
 }
 
+/// Depth as a grey picture: near bright, far dark, no data black (range from the 2nd to the 98th
+/// percentile of the valid depths).
+pub fn depth_picture(depth_m: &[f32]) -> Vec<u8> {
+    let mut valid: Vec<f32> = depth_m.iter().copied().filter(|d| *d > 0.0).collect();
+    valid.sort_by(f32::total_cmp);
+    let (lo, hi) =
+        if valid.is_empty() { (0.0, 1.0) } else { (valid[valid.len() / 50], valid[valid.len() * 49 / 50]) };
+    depth_m
+        .iter()
+        .flat_map(|&d| {
+            let g = if d > 0.0 {
+                (255.0 * (1.0 - ((d - lo) / (hi - lo).max(1e-6)).clamp(0.0, 1.0)) * 0.85 + 30.0) as u8
+            } else {
+                0
+            };
+            [g, g, g]
+        })
+        .collect()
+}
+
+/// Instance ids as colours (0 black), a fixed colour per id.
+pub fn mask_picture(ids: &[u32]) -> Vec<u8> {
+    ids.iter()
+        .flat_map(|&i| {
+            if i == 0 {
+                [0, 0, 0]
+            } else {
+                let h = i.wrapping_mul(2_654_435_761);
+                [(h >> 24) as u8 | 0x40, (h >> 16) as u8 | 0x40, (h >> 8) as u8 | 0x40]
+            }
+        })
+        .collect()
+}
+
 /// Downscales an RGB8 image by an integer factor (box filter).
 pub fn downscale(rgb: &[u8], w: usize, h: usize, f: usize) -> (Vec<u8>, usize, usize) {
     let (ow, oh) = (w / f, h / f);
@@ -184,13 +218,16 @@ pub fn downscale(rgb: &[u8], w: usize, h: usize, f: usize) -> (Vec<u8>, usize, u
     (out, ow, oh)
 }
 
-/// The report. `thumbnails`: `(scene, view, PNG bytes)`; `history`: recorded summaries, oldest first.
+/// One view's thumbnails: scene, camera, and PNGs of RGB (with boxes), depth and mask.
+pub type Thumbnail = (String, String, Vec<Vec<u8>>);
+
+/// The report. `history`: recorded summaries, oldest first.
 pub fn report_html(
     title: &str,
     headline_md: &str,
     metrics: &Value,
     objects: &[ObjectResult],
-    thumbnails: &[(String, String, Vec<u8>)],
+    thumbnails: &[Thumbnail],
     history: &[Value],
 ) -> String {
     let mut s = String::new();
@@ -254,15 +291,19 @@ pub fn report_html(
             &[("AUC@50", "#3b6fd4", pts("AUC_IoU50")), ("VUS@5°5cm", "#e8893a", pts("VUS_5d5cm"))],
         ));
     }
-    s.push_str("<h2>Views</h2><p>Ground truth in green, prediction in red.</p><div class=\"grid\">");
-    for (scene, view, png) in thumbnails {
-        let b64 = base64::engine::general_purpose::STANDARD.encode(png);
-        let _ = write!(
-            s,
-            "<figure><img alt=\"{0} {1}\" src=\"data:image/png;base64,{b64}\"><figcaption>{0} / {1}</figcaption></figure>",
-            esc(scene),
-            esc(view)
-        );
+    s.push_str("<h2>Views</h2><p>RGB with ground truth in green and predictions in red; the depth the predictor saw; the instance mask.</p><div class=\"grid\">");
+    for (scene, view, pngs) in thumbnails {
+        s.push_str("<figure>");
+        for (png, what) in pngs.iter().zip(["rgb", "depth", "mask"]) {
+            let b64 = base64::engine::general_purpose::STANDARD.encode(png);
+            let _ = write!(
+                s,
+                "<img alt=\"{} {} {what}\" src=\"data:image/png;base64,{b64}\">",
+                esc(scene),
+                esc(view)
+            );
+        }
+        let _ = write!(s, "<figcaption>{} / {}</figcaption></figure>", esc(scene), esc(view));
     }
     s.push_str("</div></body></html>\n");
     s

@@ -206,14 +206,19 @@ pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::
             })
             .unwrap_or_default();
         files.sort();
-        for f in files {
+        for f in files.iter().filter(|f| {
+            let n = f.to_string_lossy();
+            !n.ends_with("depth_thumb.png") && !n.ends_with("mask_thumb.png")
+        }) {
             let view = f
                 .file_name()
                 .map(|n| n.to_string_lossy().trim_end_matches("_thumb.png").to_owned())
                 .unwrap_or_default();
-            if let Ok(bytes) = std::fs::read(&f) {
-                thumbnails.push((id.clone(), view, bytes));
-            }
+            let pngs: Vec<Vec<u8>> = ["thumb", "depth_thumb", "mask_thumb"]
+                .iter()
+                .filter_map(|suffix| std::fs::read(dir.join(format!("{view}_{suffix}.png"))).ok())
+                .collect();
+            thumbnails.push((id.clone(), view, pngs));
         }
     }
     let headline = render(&[header(""), row("all (macro mean over categories)", &metrics["summary"])]);

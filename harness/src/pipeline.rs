@@ -136,6 +136,17 @@ fn bbox(mask: &[bool], w: usize) -> [u32; 4] {
     if x0 == usize::MAX { [0; 4] } else { [x0 as u32, y0 as u32, (x1 - x0 + 1) as u32, (y1 - y0 + 1) as u32] }
 }
 
+/// Progress of a run, reported by stage. Every method defaults to nothing (`&()` observes nothing); the
+/// CLI implements it with indicatif bars.
+pub trait RunObserver: Sync {
+    /// A scene was generated and settled (`done` of `total`; called from worker threads).
+    fn settled(&self, _scene_id: &str, _done: usize, _total: usize) {}
+    /// A scene was rendered, segmented, predicted and scored.
+    fn scored(&self, _scene_id: &str, _done: usize, _total: usize) {}
+}
+
+impl RunObserver for () {}
+
 /// Runs the suite (or its shard), writing `scenes/<id>/scene.json` and `result.json` into `out` as each
 /// scene finishes. Scene generation and settling run in parallel on all cores (rayon); rendering and
 /// prediction then go scene by scene on the one adapter. Results are independent of the thread count:
@@ -145,7 +156,7 @@ pub fn run(
     renderer: &mut Renderer,
     options: &mut RunOptions,
     out: &Path,
-    on_scene: &mut dyn FnMut(&str, usize, usize),
+    observer: &dyn RunObserver,
 ) -> RunResult {
     let mut stage_ms: BTreeMap<&'static str, f64> = BTreeMap::new();
     let specs: Vec<&posebench_scenes::SceneSpec> =
@@ -169,9 +180,15 @@ pub fn run(
     let todo: Vec<&&posebench_scenes::SceneSpec> =
         specs.iter().filter(|s| !done.contains_key(&s.index)).collect();
     let t = Instant::now();
+    let settled = std::sync::atomic::AtomicUsize::new(resumed);
     let generated: Vec<Result<Scene, String>> = todo
         .par_iter()
-        .map(|spec| generate_scene(spec, &plan.catalog, &SettleParams::default()).map_err(|e| e.to_string()))
+        .map(|spec| {
+            let r = generate_scene(spec, &plan.catalog, &SettleParams::default()).map_err(|e| e.to_string());
+            let k = settled.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            observer.settled(&spec.scene_id, k, specs.len());
+            r
+        })
         .collect();
     *stage_ms.entry("scenes+settle").or_default() += t.elapsed().as_secs_f64() * 1e3;
     for (k, (spec, scene)) in todo.iter().zip(generated).enumerate() {
@@ -201,7 +218,7 @@ pub fn run(
             &result_path(&spec.scene_id),
             &serde_json::to_vec_pretty(&result.0).unwrap_or_default(),
         );
-        on_scene(&spec.scene_id, resumed + k + 1, specs.len());
+        observer.scored(&spec.scene_id, resumed + k + 1, specs.len());
         done.insert(spec.index, result);
     }
     let predictor_events = match &options.predictor {
@@ -383,11 +400,17 @@ fn run_scene(
                 [230, 40, 40],
             );
         }
-        let (small, sw, sh) = crate::html::downscale(&picture, w, h, 4);
-        if let Ok(bytes) = crate::images::rgb_png_bytes(sw as u32, sh as u32, &small) {
-            let file =
-                out_dir.join("scenes").join(&scene.scene_id).join(format!("{}_thumb.png", v.camera.name));
-            let _ = crate::fsutil::write_atomic(&file, &bytes);
+        let depth_rgb = crate::html::depth_picture(&observation.depth_hxw_m);
+        let mask_rgb = crate::html::mask_picture(&v.view.instance_hxw);
+        for (suffix, img) in [("thumb", &picture), ("depth_thumb", &depth_rgb), ("mask_thumb", &mask_rgb)] {
+            let (small, sw, sh) = crate::html::downscale(img, w, h, 4);
+            if let Ok(bytes) = crate::images::rgb_png_bytes(sw as u32, sh as u32, &small) {
+                let file = out_dir
+                    .join("scenes")
+                    .join(&scene.scene_id)
+                    .join(format!("{}_{suffix}.png", v.camera.name));
+                let _ = crate::fsutil::write_atomic(&file, &bytes);
+            }
         }
         // Evaluate every sufficiently visible object; a missed one is a missing prediction.
         let mut visible_px = BTreeMap::<u32, usize>::new();

@@ -2,9 +2,9 @@
 
 use anyhow::Context;
 use clap::ValueEnum;
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use posebench::outputs::{RunInfo, clean, write_outputs};
-use posebench::pipeline::{PredictorChoice, RunOptions, parse_noise, parse_shard, run};
+use posebench::pipeline::{PredictorChoice, RunObserver, RunOptions, parse_noise, parse_shard, run};
 use posebench::recording::Recorder;
 use posebench::suite::resolve_suite;
 use posebench_metrics::MissingPolicy;
@@ -86,6 +86,47 @@ pub struct Args {
     /// Timeout of one call to an external predictor (`exec:` / `tcp:`), seconds.
     #[arg(long, default_value_t = 60.0)]
     predictor_timeout_s: f64,
+}
+
+/// Progress bars per stage, with an ETA.
+struct Bars {
+    _multi: MultiProgress,
+    settle: ProgressBar,
+    score: ProgressBar,
+}
+
+impl Bars {
+    fn new(n: u64) -> Self {
+        let multi = MultiProgress::new();
+        let style = |stage: &str| {
+            ProgressStyle::with_template(&format!(
+                "{stage:<26} [{{elapsed_precise}}] {{bar:30}} {{pos}}/{{len}} ETA {{eta}} {{msg}}"
+            ))
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+        };
+        let settle = multi.add(ProgressBar::new(n).with_style(style("scenes + settle (parallel)")));
+        let score = multi.add(ProgressBar::new(n).with_style(style("render, predict, score")));
+        Bars { _multi: multi, settle, score }
+    }
+
+    fn finish(&self) {
+        self.settle.finish_and_clear();
+        self.score.finish_and_clear();
+    }
+}
+
+impl RunObserver for Bars {
+    fn settled(&self, id: &str, done: usize, total: usize) {
+        self.settle.set_length(total as u64);
+        self.settle.set_position(done as u64);
+        self.settle.set_message(id.to_owned());
+    }
+
+    fn scored(&self, id: &str, done: usize, total: usize) {
+        self.score.set_length(total as u64);
+        self.score.set_position(done as u64);
+        self.score.set_message(id.to_owned());
+    }
 }
 
 pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
@@ -175,19 +216,9 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
         plan.scenes.len(),
         renderer.adapter_name()
     );
-    let progress = ProgressBar::new(plan.scenes.len() as u64);
-    progress.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} scenes, ETA {eta} {msg}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    let result = run(&plan, &mut renderer, &mut options, &args.out, &mut |id, k, n| {
-        progress.set_length(n as u64);
-        progress.set_position(k as u64);
-        progress.set_message(id.to_owned());
-    });
-    progress.finish_and_clear();
+    let bars = Bars::new(plan.scenes.len() as u64);
+    let result = run(&plan, &mut renderer, &mut options, &args.out, &bars);
+    bars.finish();
 
     if let Some((rec, _)) = options.recorder.take() {
         rec.finish()?;
