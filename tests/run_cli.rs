@@ -80,20 +80,7 @@ fn more_oracle_noise_scores_lower() {
 
 #[test]
 fn two_runs_give_identical_metrics_apart_from_timing() {
-    let strip = |mut m: Value| {
-        fn walk(v: &mut Value) {
-            match v {
-                Value::Object(o) => {
-                    o.remove("time_ms_per_object");
-                    o.values_mut().for_each(walk);
-                }
-                Value::Array(a) => a.iter_mut().for_each(walk),
-                _ => {}
-            }
-        }
-        walk(&mut m);
-        m
-    };
+    let strip = strip_timing;
     let (_, a) = smoke("geometric", &[], "rep-a");
     let (_, b) = smoke("geometric", &[], "rep-b");
     assert_eq!(strip(a.clone()), strip(b));

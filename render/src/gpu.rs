@@ -206,6 +206,15 @@ fn pose_matrix(p: &Pose) -> Matrix4<f64> {
     m
 }
 
+/// A depth attachment cleared to the far plane.
+fn clear_depth(view: &wgpu::TextureView) -> wgpu::RenderPassDepthStencilAttachment<'_> {
+    wgpu::RenderPassDepthStencilAttachment {
+        view,
+        depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
+        stencil_ops: None,
+    }
+}
+
 fn texture_bind_group(
     device: &wgpu::Device,
     queue: &wgpu::Queue,
@@ -565,14 +574,7 @@ impl Renderer {
                     attach(&views[2], wgpu::Color::TRANSPARENT),
                     attach(&views[3], wgpu::Color::TRANSPARENT),
                 ],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &views[4],
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Store,
-                    }),
-                    stencil_ops: None,
-                }),
+                depth_stencil_attachment: Some(clear_depth(&views[4])),
                 timestamp_writes: None,
                 occlusion_query_set: None,
                 multiview_mask: None,
@@ -663,14 +665,7 @@ impl Renderer {
                             store: wgpu::StoreOp::Store,
                         },
                     })],
-                    depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                        view: &z_view,
-                        depth_ops: Some(wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(1.0),
-                            store: wgpu::StoreOp::Store,
-                        }),
-                        stencil_ops: None,
-                    }),
+                    depth_stencil_attachment: Some(clear_depth(&z_view)),
                     timestamp_writes: None,
                     occlusion_query_set: None,
                     multiview_mask: None,
