@@ -538,6 +538,15 @@ impl Renderer {
             }],
         });
 
+        // Each item's mesh: cached by key, or uploaded for this call (in item order).
+        let mut uploaded = transient.iter();
+        let meshes: Vec<Option<&GpuMesh>> = items
+            .iter()
+            .map(|item| match item.mesh_key {
+                Some(key) => self.meshes.get(key),
+                None => uploaded.next(),
+            })
+            .collect();
         let color = self.target(w, h, COLOR_FORMAT);
         let ids = self.target(w, h, ID_FORMAT);
         let depth_bits = self.target(w, h, ID_FORMAT);
@@ -581,15 +590,8 @@ impl Renderer {
             });
             pass.set_pipeline(&self.pipeline);
             pass.set_bind_group(0, &cam_bg, &[]);
-            let mut t = 0;
-            for (k, item) in items.iter().enumerate() {
-                let mesh = match item.mesh_key {
-                    Some(key) => &self.meshes[key],
-                    None => {
-                        t += 1;
-                        &transient[t - 1]
-                    }
-                };
+            for (k, (item, mesh)) in items.iter().zip(&meshes).enumerate() {
+                let Some(mesh) = mesh else { continue };
                 let tex = item.texture.map_or(&self.white, |(key, _)| &self.textures[key]);
                 pass.set_bind_group(1, &obj_bg, &[(k as u64 * OBJECT_STRIDE) as u32]);
                 pass.set_bind_group(2, tex, &[]);
@@ -617,7 +619,7 @@ impl Renderer {
             view.nocs_hxwx3.extend(if inside { [p[0], p[1], p[2]] } else { [0, 0, 0] });
         }
         if params.amodal {
-            self.amodal(items, &transient, &cam_bg, &obj_bg, &mut view)?;
+            self.amodal(items, &meshes, &cam_bg, &obj_bg, &mut view)?;
         }
         Ok(view)
     }
@@ -625,7 +627,7 @@ impl Renderer {
     fn amodal(
         &self,
         items: &[RenderItem<'_>],
-        transient: &[GpuMesh],
+        meshes: &[Option<&GpuMesh>],
         cam_bg: &wgpu::BindGroup,
         obj_bg: &wgpu::BindGroup,
         view: &mut RenderedView,
@@ -640,15 +642,8 @@ impl Renderer {
                 *visible.entry(id).or_default() += 1;
             }
         }
-        let mut t = 0;
-        for (k, item) in items.iter().enumerate() {
-            let mesh = match item.mesh_key {
-                Some(key) => &self.meshes[key],
-                None => {
-                    t += 1;
-                    &transient[t - 1]
-                }
-            };
+        for (k, (item, mesh)) in items.iter().zip(meshes).enumerate() {
+            let Some(mesh) = mesh else { continue };
             if item.instance_id == 0 {
                 continue;
             }
