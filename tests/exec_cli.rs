@@ -13,8 +13,7 @@ use std::path::PathBuf;
 use std::process::{Command, Stdio};
 
 fn json(path: PathBuf) -> Value {
-    serde_json::from_slice(&std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
-        .unwrap()
+    common::read_json(&path)
 }
 
 #[test]

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 fn metrics(dir: &std::path::Path) -> Value {
-    serde_json::from_slice(&std::fs::read(dir.join("metrics.json")).unwrap()).unwrap()
+    common::read_json(&dir.join("metrics.json"))
 }
 
 fn smoke(predictor: &str, extra: &[&str], name: &str) -> (PathBuf, Value) {
@@ -162,9 +162,7 @@ fn a_run_exports_as_a_consistent_bop_dataset() {
     let (code, stdout, stderr) =
         run(&["export", run_dir.to_str().unwrap(), "--format", "bop", "--out", out.to_str().unwrap()]);
     assert_eq!(code, 0, "{stdout}{stderr}");
-    let read = |p: PathBuf| -> Value {
-        serde_json::from_slice(&std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))).unwrap()
-    };
+    let read = |p: PathBuf| -> Value { common::read_json(&p) };
     let scene: Value = read(run_dir.join("scenes/household-00/scene.json"));
     let dir = out.join("test/000001");
     let (cams, gts, infos) = (

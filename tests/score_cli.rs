@@ -14,7 +14,7 @@ fn vectors(name: &str) -> PathBuf {
 }
 
 fn read(path: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).expect("output written")).expect("output is JSON")
+    common::read_json(path)
 }
 
 fn close(a: &Value, b: &Value, tol: f64) -> bool {

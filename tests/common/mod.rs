@@ -30,6 +30,12 @@ pub fn posebench(args: &[&str]) -> (i32, String, String) {
     )
 }
 
+/// Reads a JSON file, panicking with its path when it is missing or malformed.
+pub fn read_json(path: &std::path::Path) -> serde_json::Value {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_slice(&bytes).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
 /// A fresh (removed, not created) temporary folder unique to this test process.
 pub fn fresh_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("posebench-e2e-{name}-{}", std::process::id()));
