@@ -5,6 +5,7 @@
 //! OpenCV camera frame (x right, y down, z forward), z-depth in metres.
 
 pub mod camera;
+pub mod grasp;
 pub mod mesh;
 pub mod observation;
 pub mod pose;
@@ -13,6 +14,7 @@ pub mod scene;
 pub mod symmetry;
 
 pub use camera::CameraIntrinsics;
+pub use grasp::{Approach, Grasp, GraspOutcome, GripperSpec, wilson_ci95};
 pub use mesh::{Material, MeshError, TriMesh};
 pub use observation::{ObjectQuery, Observation, PoseEstimate};
 pub use pose::{OrientedBox, Pose, RotationCheckError, check_rotation};

@@ -126,6 +126,63 @@ fn bars_svg(per_category: &serde_json::Map<String, Value>) -> String {
     s
 }
 
+/// Grasp success (tier 1) per pose-error bin, with the 95 % Wilson interval as a whisker.
+fn grasp_bins_svg(title: &str, unit: &str, bins: &[Value]) -> String {
+    let (w, h, l, b) = (420.0, 220.0, 40.0, 40.0);
+    let n = bins.len().max(1) as f64;
+    let slot = (w - l - 10.0) / n;
+    let plot_h = h - b - 24.0;
+    let y_of = |r: f64| 24.0 + plot_h * (1.0 - r);
+    let mut s = format!(r#"<svg width="{w}" height="{h}" role="img"><title>{}</title>"#, esc(title));
+    let _ = write!(s, r#"<text x="10" y="14" font-size="13">{}</text>"#, esc(title));
+    for r in [0.0, 0.5, 1.0] {
+        let _ = write!(
+            s,
+            r##"<line x1="{l}" x2="{}" y1="{y:.1}" y2="{y:.1}" stroke="#ddd"/><text x="{}" y="{:.1}" font-size="10" text-anchor="end">{:.0}%</text>"##,
+            w - 10.0,
+            l - 4.0,
+            y_of(r) + 3.0,
+            r * 100.0,
+            y = y_of(r)
+        );
+    }
+    for (i, bin) in bins.iter().enumerate() {
+        let x = l + i as f64 * slot;
+        let from = bin["from"].as_f64().unwrap_or(0.0);
+        let label = match bin["to"].as_f64() {
+            Some(to) => format!("{from}–{to}"),
+            None => format!("≥{from}"),
+        };
+        let n_trials = bin["n_trials"].as_u64().unwrap_or(0);
+        if let Some(rate) = bin["rate"].as_f64() {
+            let lo = bin["ci95"][0].as_f64().unwrap_or(0.0);
+            let hi = bin["ci95"][1].as_f64().unwrap_or(1.0);
+            let cx = x + slot / 2.0;
+            let _ = write!(
+                s,
+                r##"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="#3b6fd4"/><line x1="{cx:.1}" x2="{cx:.1}" y1="{:.1}" y2="{:.1}" stroke="#222"/>"##,
+                x + slot * 0.15,
+                y_of(rate),
+                slot * 0.7,
+                plot_h * rate,
+                y_of(hi),
+                y_of(lo)
+            );
+        }
+        let _ = write!(
+            s,
+            r#"<text x="{:.1}" y="{}" font-size="10" text-anchor="middle">{}</text><text x="{:.1}" y="{}" font-size="9" text-anchor="middle">n={n_trials}</text>"#,
+            x + slot / 2.0,
+            h - b + 14.0,
+            esc(&label),
+            x + slot / 2.0,
+            h - b + 26.0
+        );
+    }
+    let _ = write!(s, r#"<text x="{}" y="{}" font-size="11" text-anchor="middle">{}</text></svg>"#, w / 2.0, h - 4.0, esc(unit));
+    s
+}
+
 /// Draws the 12 edges of a box into an RGB8 image.
 pub fn draw_box(
     rgb: &mut [u8],
@@ -273,7 +330,29 @@ pub fn report_html(
         s.push_str("<h2>Per category</h2>");
         s.push_str(&bars_svg(pc));
     }
-    s.push_str("<h2>Grasp success against pose error</h2><p>Grasp simulation has not run for this report (no grasp section in metrics.json).</p>");
+    s.push_str("<h2>Grasp success against pose error</h2>");
+    let g = &metrics["grasp"];
+    if g.is_object() {
+        let pct = |v: &Value| v.as_f64().map_or("—".to_owned(), |x| format!("{:.1}", x * 100.0));
+        let _ = write!(
+            s,
+            "<p>{} trials on graspable objects (grasp planned from the prediction, executed in the true scene). Tier-1 success (lifted) {} % [{}, {}]; held 1 s {} %; survived the tug {} %. {} objects listed as ungraspable. Percent cleared: {}.</p><div>",
+            g["n_trials"],
+            pct(&g["success_rate"]),
+            pct(&g["success_rate_ci95"][0]),
+            pct(&g["success_rate_ci95"][1]),
+            pct(&g["tiers"]["held"]["rate"]),
+            pct(&g["tiers"]["survived_tug"]["rate"]),
+            g["ungraspable"].as_array().map_or(0, Vec::len),
+            pct(&g["percent_cleared"]),
+        );
+        let bins = |k: &str| g[k].as_array().cloned().unwrap_or_default();
+        s.push_str(&grasp_bins_svg("Lifted, by rotation error", "rotation error (degrees)", &bins("by_rot_err_deg")));
+        s.push_str(&grasp_bins_svg("Lifted, by translation error", "translation error (cm)", &bins("by_trans_err_cm")));
+        s.push_str("</div>");
+    } else {
+        s.push_str("<p>Grasp simulation has not run for this report (no grasp section in metrics.json; run with <code>--grasp</code>).</p>");
+    }
     if history.len() >= 2 {
         let n = history.len() as f64;
         let pts = |key: &str| {

@@ -9,6 +9,7 @@
 pub mod compare;
 pub mod export;
 pub mod fsutil;
+pub mod grasp;
 pub mod html;
 /// PNG and NPY files (from `posebench-predictor`, shared with the process protocol).
 pub use posebench_predictor::files as images;

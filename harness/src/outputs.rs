@@ -96,6 +96,9 @@ pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::
         write_atomic(&p, &bytes).with_context(|| format!("{}: cannot write", p.display()))
     };
     write("objects.json", serde_json::to_vec_pretty(&result.objects)?)?;
+    if !result.grasps.is_empty() {
+        write("grasps.json", serde_json::to_vec_pretty(&result.grasps)?)?;
+    }
     let mut metrics_out = metrics.clone();
     metrics_out["predictor"] = json!({ "id": info.predictor, "oracle": info.oracle });
     write("metrics.json", serde_json::to_vec_pretty(&metrics_out)?)?;
@@ -137,6 +140,9 @@ pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::
         rows.push(row(c, s));
     }
     report.push_str(&render(&rows));
+    if let Some(g) = metrics.get("grasp").filter(|g| g.is_object()) {
+        report.push_str(&grasp_markdown(g));
+    }
     report.push_str("\n## What failed\n\n");
     if result.failed_scenes.is_empty() {
         report.push_str("No scene failed.\n");
@@ -231,8 +237,81 @@ pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::
         &history,
     );
     write("report.html", html.into_bytes())?;
-    let table = render(&[header(""), row(&label, &metrics["summary"])]);
+    let mut table = render(&[header(""), row(&label, &metrics["summary"])]);
+    if let Some(g) = metrics.get("grasp").filter(|g| g.is_object()) {
+        table.push_str(&grasp_line(g));
+    }
     Ok((metrics, table))
+}
+
+fn pct(v: &Value) -> String {
+    v.as_f64().map_or("—".to_owned(), |x| format!("{:.1}", x * 100.0))
+}
+
+/// One line: grasp success with its interval, and percent cleared.
+fn grasp_line(g: &Value) -> String {
+    format!(
+        "\nGrasp success (lifted) {} % [95 % CI {}, {}] over {} trials; held {} %; survived the tug {} %; {} ungraspable objects listed; percent cleared {}.\n",
+        pct(&g["success_rate"]),
+        pct(&g["success_rate_ci95"][0]),
+        pct(&g["success_rate_ci95"][1]),
+        g["n_trials"],
+        pct(&g["tiers"]["held"]["rate"]),
+        pct(&g["tiers"]["survived_tug"]["rate"]),
+        g["ungraspable"].as_array().map_or(0, Vec::len),
+        pct(&g["percent_cleared"]),
+    )
+}
+
+/// The report's grasp section: tiers, success against pose error, failures, ungraspable objects.
+fn grasp_markdown(g: &Value) -> String {
+    let mut s = String::from("\n## Grasps\n");
+    s.push_str(&grasp_line(g));
+    let mut rows = vec![["tier", "successes", "rate (%)", "95 % CI (%)"].map(String::from).to_vec()];
+    for t in ["lifted", "held", "survived_tug"] {
+        let x = &g["tiers"][t];
+        rows.push(vec![
+            t.to_owned(),
+            format!("{}", x["n_success"]),
+            pct(&x["rate"]),
+            format!("{}–{}", pct(&x["ci95"][0]), pct(&x["ci95"][1])),
+        ]);
+    }
+    s.push('\n');
+    s.push_str(&render(&rows));
+    for (key, unit) in [("by_rot_err_deg", "rotation error (°)"), ("by_trans_err_cm", "translation error (cm)")] {
+        let mut rows = vec![vec![unit.to_owned(), "trials".into(), "lifted".into(), "rate (%)".into()]];
+        for b in g[key].as_array().into_iter().flatten() {
+            let range = match b["to"].as_f64() {
+                Some(to) => format!("{}–{to}", b["from"]),
+                None => format!("≥ {}", b["from"]),
+            };
+            rows.push(vec![range, format!("{}", b["n_trials"]), format!("{}", b["lifted"]), pct(&b["rate"])]);
+        }
+        s.push('\n');
+        s.push_str(&render(&rows));
+    }
+    if let Some(f) = g["failures"].as_object().filter(|f| !f.is_empty()) {
+        s.push_str("\nFailed trials: ");
+        s.push_str(&f.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", "));
+        s.push_str(".\n");
+    }
+    if let Some(u) = g["ungraspable"].as_array().filter(|u| !u.is_empty()) {
+        s.push_str(&format!("\n{} objects no grasp of this gripper can take (not counted as trials):\n", u.len()));
+        for x in u.iter().take(30) {
+            s.push_str(&format!(
+                "- `{}` / instance {} ({}): {}\n",
+                x["scene_id"].as_str().unwrap_or(""),
+                x["instance_id"],
+                x["category"].as_str().unwrap_or(""),
+                x["reason"].as_str().unwrap_or("")
+            ));
+        }
+        if u.len() > 30 {
+            s.push_str(&format!("- … and {} more (metrics.json lists them all)\n", u.len() - 30));
+        }
+    }
+    s
 }
 
 /// Whether the run had no failure worth exit code 1 (a predictor's own "cannot estimate this object"

@@ -13,6 +13,7 @@ use posebench_predictor::{PosePredictor, PredictError, validate};
 use posebench_render::segmenter::{SegmenterModel, segment};
 use posebench_render::sensor::DepthModel;
 use posebench_render::{RenderParams, Renderer};
+use posebench_scenes::grasp::{GraspParams, GraspWorld};
 use posebench_scenes::{SettleParams, generate_scene};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -49,6 +50,70 @@ pub struct RunOptions {
     pub resume: bool,
     /// When recording: the open `recording.mcap`, and the predictor's name for its channels.
     pub recorder: Option<(crate::recording::Recorder, String)>,
+    /// Grasp trials, when enabled (`--grasp` or the suite's `[grasp]` table).
+    pub grasp: Option<GraspSettings>,
+}
+
+/// How grasp trials run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GraspSettings {
+    /// The gripper.
+    pub gripper: posebench_core::GripperSpec,
+    /// The simulation of each trial.
+    pub params: GraspParams,
+}
+
+impl Default for GraspSettings {
+    fn default() -> Self {
+        GraspSettings { gripper: Default::default(), params: GraspParams::default() }
+    }
+}
+
+/// One object's grasp trial: planned from its prediction in one view, executed in the true scene.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct GraspTrial {
+    /// Suite index of the scene.
+    pub scene_index: u64,
+    /// Scene.
+    pub scene_id: String,
+    /// Domain.
+    pub domain: Domain,
+    /// Instance.
+    pub instance_id: u32,
+    /// Category.
+    pub category: String,
+    /// The view whose prediction was used (the one where the object is most visible).
+    pub view: Option<String>,
+    /// That prediction's errors.
+    pub rot_err_deg: Option<f64>,
+    /// Translation error, cm.
+    pub trans_err_cm: Option<f64>,
+    /// IoU.
+    pub iou: Option<f64>,
+    /// Set when no grasp of this gripper can take the object (judged from the true box): the object
+    /// is listed, not counted as a trial.
+    pub ungraspable: Option<String>,
+    /// The executed grasp.
+    pub grasp: Option<posebench_core::Grasp>,
+    /// What it did; `None` when no grasp was executed (see `failure`).
+    pub outcome: Option<posebench_core::GraspOutcome>,
+    /// Why the trial failed before or during execution (no prediction, no feasible grasp, …).
+    pub failure: Option<String>,
+}
+
+impl GraspTrial {
+    /// Tier 1 success.
+    pub fn lifted(&self) -> bool {
+        self.outcome.as_ref().is_some_and(|o| o.lifted)
+    }
+    /// Tier 2 success.
+    pub fn held(&self) -> bool {
+        self.outcome.as_ref().is_some_and(|o| o.held)
+    }
+    /// Tier 3 success.
+    pub fn survived_tug(&self) -> bool {
+        self.outcome.as_ref().is_some_and(|o| o.survived_tug)
+    }
 }
 
 /// What one scene produced, saved as `scenes/<id>/result.json` as soon as the scene is done, so that
@@ -69,6 +134,9 @@ pub struct SceneResult {
     pub invalid_predictions: usize,
     /// The error, when the scene failed.
     pub error: Option<String>,
+    /// Grasp trials (empty when grasps did not run).
+    #[serde(default)]
+    pub grasps: Vec<GraspTrial>,
 }
 
 /// One evaluated object in one view.
@@ -120,6 +188,8 @@ pub struct RunResult {
     pub predictor_events: Vec<String>,
     /// Scenes taken from an earlier, interrupted run (`--resume`).
     pub resumed_scenes: usize,
+    /// Grasp trials of every scene, in suite order (empty when grasps did not run).
+    pub grasps: Vec<GraspTrial>,
 }
 
 fn bbox(mask: &[bool], w: usize) -> [u32; 4] {
@@ -210,6 +280,7 @@ pub fn run(
                     predict_ms: 0.0,
                     invalid_predictions: 0,
                     error: Some(e),
+                    grasps: Vec::new(),
                 },
                 None,
             ),
@@ -254,6 +325,7 @@ pub fn combine(mut scenes: Vec<SceneResult>, adapter: String) -> RunResult {
         scene_ids: scenes.iter().map(|s| s.scene_id.clone()).collect(),
         predictor_events: Vec::new(),
         resumed_scenes: 0,
+        grasps: scenes.iter().flat_map(|s| s.grasps.iter().cloned()).collect(),
     }
 }
 
@@ -277,6 +349,7 @@ fn run_scene(
         predict_ms: 0.0,
         invalid_predictions: 0,
         error: None,
+        grasps: Vec::new(),
     };
     let t = Instant::now();
     let views = SceneAssets::resolve(scene, &plan.catalog).and_then(|assets| {
@@ -293,6 +366,9 @@ fn run_scene(
     };
     let by_id: BTreeMap<u32, &posebench_core::ObjectInstance> =
         scene.objects.iter().map(|o| (o.instance_id, o)).collect();
+    // For grasping: per object, the view where it is most visible with a valid prediction.
+    let mut grasp_inputs: BTreeMap<u32, GraspInput> = BTreeMap::new();
+    let mut clouds: Vec<Vec<nalgebra::Vector3<f64>>> = Vec::new();
     for (vi, v) in views.iter().enumerate() {
         let t = Instant::now();
         let (w, h) = (v.view.width as usize, v.view.height as usize);
@@ -448,10 +524,132 @@ fn run_scene(
                 iou: errors.map(|e| e.iou),
                 failure,
             });
+            if options.grasp.is_some()
+                && let Some(Ok(e)) = by_query.get(&o.instance_id)
+                && grasp_inputs.get(&o.instance_id).is_none_or(|g| vf > g.visib_fract)
+            {
+                grasp_inputs.insert(
+                    o.instance_id,
+                    GraspInput {
+                        visib_fract: vf,
+                        view_index: vi,
+                        world_from_object: v.camera.world_from_camera.compose(&e.camera_from_object),
+                        size_m: e.size_m,
+                        result: out.objects.len() - 1,
+                    },
+                );
+            }
+        }
+        if options.grasp.is_some() {
+            clouds.push(world_cloud(&observation));
         }
         add("metrics", t);
     }
+    if let Some(settings) = &options.grasp {
+        let t = Instant::now();
+        out.grasps = grasp_trials(plan, scene, spec.index, &out.objects, &grasp_inputs, &clouds, &views, settings);
+        add("grasp", t);
+    }
     out
+}
+
+/// What the grasp planner gets for one object: its prediction in the view where it is most visible.
+struct GraspInput {
+    visib_fract: f64,
+    view_index: usize,
+    world_from_object: posebench_core::Pose,
+    size_m: nalgebra::Vector3<f64>,
+    /// Index of the matching [`ObjectResult`].
+    result: usize,
+}
+
+/// The observed depth as world points (every second pixel in each direction).
+fn world_cloud(observation: &Observation) -> Vec<nalgebra::Vector3<f64>> {
+    let k = &observation.intrinsics;
+    let (w, h) = (k.width_px as usize, k.height_px as usize);
+    let mut out = Vec::with_capacity(w * h / 4);
+    for v in (0..h).step_by(2) {
+        for u in (0..w).step_by(2) {
+            let z = f64::from(observation.depth_hxw_m[v * w + u]);
+            if z.is_finite() && z > 0.0 {
+                let p = k.backproject(u as f64 + 0.5, v as f64 + 0.5, z);
+                out.push(observation.world_from_camera.transform_point(&p).coords);
+            }
+        }
+    }
+    out
+}
+
+/// Plans and executes one grasp per evaluated object of a scene (in parallel), each in a fresh copy of
+/// the true settled scene.
+#[allow(clippy::too_many_arguments)]
+fn grasp_trials(
+    plan: &SuitePlan,
+    scene: &Scene,
+    scene_index: u64,
+    results: &[ObjectResult],
+    inputs: &BTreeMap<u32, GraspInput>,
+    clouds: &[Vec<nalgebra::Vector3<f64>>],
+    views: &[crate::render_scene::SceneView],
+    settings: &GraspSettings,
+) -> Vec<GraspTrial> {
+    let evaluated: std::collections::BTreeSet<u32> = results.iter().map(|r| r.instance_id).collect();
+    let world = GraspWorld::from_scene(scene, &plan.catalog);
+    scene
+        .objects
+        .par_iter()
+        .filter(|o| evaluated.contains(&o.instance_id))
+        .map(|o| {
+            let input = inputs.get(&o.instance_id);
+            let r = input.map(|i| &results[i.result]);
+            let mut trial = GraspTrial {
+                scene_index,
+                scene_id: scene.scene_id.clone(),
+                domain: scene.domain,
+                instance_id: o.instance_id,
+                category: o.category.clone(),
+                view: input.map(|i| views[i.view_index].camera.name.clone()),
+                rot_err_deg: r.and_then(|r| r.rot_err_deg),
+                trans_err_cm: r.and_then(|r| r.trans_err_cm),
+                iou: r.and_then(|r| r.iou),
+                ungraspable: None,
+                grasp: None,
+                outcome: None,
+                failure: None,
+            };
+            // Judged from the true box, against the cloud of the view the prediction comes from (or
+            // the first view when there is no prediction).
+            let cloud = &clouds[input.map_or(0, |i| i.view_index)];
+            trial.ungraspable =
+                crate::grasp::ungraspable(o, &settings.gripper, cloud, settings.params.pre_grasp_m);
+            if trial.ungraspable.is_some() {
+                return trial;
+            }
+            let Some(input) = input else {
+                trial.failure = Some("no valid prediction in any view".into());
+                return trial;
+            };
+            let planned = crate::grasp::plan(
+                &input.world_from_object,
+                &input.size_m,
+                &clouds[input.view_index],
+                &settings.gripper,
+                settings.params.pre_grasp_m,
+            );
+            let Some(best) = planned.grasps.first() else {
+                trial.failure = Some(format!("no feasible grasp: {}", planned.rejected.join("; ")));
+                return trial;
+            };
+            trial.grasp = Some(best.clone());
+            match world.as_ref().map_err(|e| e.to_string()).and_then(|w| {
+                w.execute(o.instance_id, best, &settings.gripper, &settings.params).map_err(|e| e.to_string())
+            }) {
+                Ok(outcome) => trial.outcome = Some(outcome),
+                Err(e) => trial.failure = Some(e),
+            }
+            trial
+        })
+        .collect()
 }
 
 fn records<'a>(rows: impl Iterator<Item = &'a ObjectResult>) -> Vec<InstanceRecord<String>> {
@@ -502,9 +700,97 @@ pub fn metrics_json(result: &RunResult, missing: MissingPolicy) -> serde_json::V
             with_counts(&Summary::from(m), rs.len(), n_missing(&rs), result.time_ms_per_object),
         );
     }
-    serde_json::json!({
+    let mut out = serde_json::json!({
         "summary": with_counts(&Summary::from(&overall.class_means), all.len(), n_missing(&all), result.time_ms_per_object),
         "per_domain": per_domain,
+        "per_category": per_category,
+    });
+    if !result.grasps.is_empty() {
+        out["grasp"] = grasp_json(&result.grasps);
+    }
+    out
+}
+
+/// Rotation-error bin edges of the grasp-versus-error table, degrees (the last bin is open).
+pub const GRASP_ROT_BINS_DEG: [f64; 6] = [0.0, 5.0, 10.0, 20.0, 45.0, 90.0];
+/// Translation-error bin edges, cm (the last bin is open).
+pub const GRASP_TRANS_BINS_CM: [f64; 6] = [0.0, 1.0, 2.0, 3.0, 5.0, 10.0];
+
+/// The `grasp` section of `metrics.json`: success per tier with 95 % Wilson intervals over the
+/// graspable objects, the ungraspable ones listed with their reason, and success against pose error.
+pub fn grasp_json(trials: &[GraspTrial]) -> serde_json::Value {
+    use posebench_core::wilson_ci95;
+    use serde_json::json;
+    let counted: Vec<&GraspTrial> = trials.iter().filter(|t| t.ungraspable.is_none()).collect();
+    let n = counted.len();
+    let tier = |f: &dyn Fn(&GraspTrial) -> bool| {
+        let k = counted.iter().filter(|t| f(t)).count();
+        json!({
+            "n_success": k,
+            "rate": if n > 0 { k as f64 / n as f64 } else { 0.0 },
+            "ci95": wilson_ci95(k, n),
+        })
+    };
+    let lifted = counted.iter().filter(|t| t.lifted()).count();
+    let binned = |edges: &[f64], value: &dyn Fn(&GraspTrial) -> Option<f64>| {
+        let mut rows = Vec::new();
+        for (i, lo) in edges.iter().enumerate() {
+            let hi = edges.get(i + 1).copied();
+            let in_bin: Vec<&&GraspTrial> = counted
+                .iter()
+                .filter(|t| value(t).is_some_and(|v| v >= *lo && hi.is_none_or(|h| v < h)))
+                .collect();
+            let k = in_bin.iter().filter(|t| t.lifted()).count();
+            rows.push(json!({
+                "from": lo,
+                "to": hi,
+                "n_trials": in_bin.len(),
+                "lifted": k,
+                "rate": if in_bin.is_empty() { serde_json::Value::Null } else { json!(k as f64 / in_bin.len() as f64) },
+                "ci95": wilson_ci95(k, in_bin.len()),
+            }));
+        }
+        rows
+    };
+    let mut per_category = serde_json::Map::new();
+    for t in &counted {
+        let e = per_category.entry(t.category.clone()).or_insert_with(|| json!({"n_trials": 0, "lifted": 0}));
+        e["n_trials"] = json!(e["n_trials"].as_u64().unwrap_or(0) + 1);
+        e["lifted"] = json!(e["lifted"].as_u64().unwrap_or(0) + u64::from(t.lifted()));
+    }
+    let mut failures = BTreeMap::<String, usize>::new();
+    for t in &counted {
+        let stage = match (&t.failure, &t.outcome) {
+            (Some(f), _) if f.starts_with("no feasible grasp") => "no feasible grasp",
+            (Some(_), _) => "no prediction",
+            (None, Some(o)) => match o.failure.as_deref().and_then(|f| f.split(':').next()) {
+                Some(stage) => match stage {
+                    "lift" => "dropped at lift",
+                    "hold" => "dropped while holding",
+                    _ => "pulled out by the tug",
+                },
+                None => continue,
+            },
+            (None, None) => "not executed",
+        };
+        *failures.entry(stage.to_owned()).or_default() += 1;
+    }
+    json!({
+        "n_trials": n,
+        "success_rate": if n > 0 { lifted as f64 / n as f64 } else { 0.0 },
+        "success_rate_ci95": wilson_ci95(lifted, n),
+        "tiers": {
+            "lifted": tier(&|t| t.lifted()),
+            "held": tier(&|t| t.held()),
+            "survived_tug": tier(&|t| t.survived_tug()),
+        },
+        "percent_cleared": serde_json::Value::Null,
+        "failures": failures,
+        "ungraspable": trials.iter().filter_map(|t| t.ungraspable.as_ref().map(|r| json!({
+            "scene_id": t.scene_id, "instance_id": t.instance_id, "category": t.category, "reason": r,
+        }))).collect::<Vec<_>>(),
+        "by_rot_err_deg": binned(&GRASP_ROT_BINS_DEG, &|t| t.rot_err_deg),
+        "by_trans_err_cm": binned(&GRASP_TRANS_BINS_CM, &|t| t.trans_err_cm),
         "per_category": per_category,
     })
 }

@@ -14,6 +14,9 @@
 //! domain = "supermarket"              # supermarket | household | logistics
 //! count = 1
 //! objects = 12
+//!
+//! [grasp]                             # optional: grasp trials in every run of this suite
+//! enabled = true                      # (`posebench run --grasp` enables them for one run)
 //! ```
 //!
 //! Unknown keys are errors, as are unknown values; each message names the file, the key and what
@@ -70,6 +73,17 @@ pub struct SuiteConfig {
     pub asset_manifests: Vec<PathBuf>,
     /// Scene groups.
     pub scenes: Vec<ScenesConfig>,
+    /// Grasp trials.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grasp: Option<GraspConfig>,
+}
+
+/// The suite's `[grasp]` table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraspConfig {
+    /// Run grasp trials.
+    pub enabled: bool,
 }
 
 /// A bad suite.

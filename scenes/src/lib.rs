@@ -3,11 +3,13 @@
 //! Modules: [`shapes`] (mesh builders with convex collider
 //! pieces), [`catalog`] (categories and models), [`assets`] (manifest, glTF and OBJ import with
 //! validation), [`layout`] (the three domain generators), [`physics`] (rapier settling), [`generate`]
-//! (a scene spec to a settled [`posebench_core::Scene`]).
+//! (a scene spec to a settled [`posebench_core::Scene`]), [`grasp`] (a planned grasp executed in the
+//! true scene).
 
 pub mod assets;
 pub mod catalog;
 pub mod generate;
+pub mod grasp;
 pub mod layout;
 pub mod physics;
 pub mod shapes;

@@ -140,7 +140,7 @@ pub struct SettleOutcome {
     pub settled: bool,
 }
 
-fn to_rapier(p: &Pose) -> rapier3d::math::Pose {
+pub(crate) fn to_rapier(p: &Pose) -> rapier3d::math::Pose {
     let q = UnitQuaternion::from_rotation_matrix(&p.rotation);
     let t = p.translation_m;
     rapier3d::math::Pose::from_parts(
@@ -149,7 +149,7 @@ fn to_rapier(p: &Pose) -> rapier3d::math::Pose {
     )
 }
 
-fn from_rapier(p: &rapier3d::math::Pose) -> Pose {
+pub(crate) fn from_rapier(p: &rapier3d::math::Pose) -> Pose {
     let (r, t) = (p.rotation, p.translation);
     let q = UnitQuaternion::from_quaternion(Quaternion::new(
         f64::from(r.w),
@@ -160,7 +160,7 @@ fn from_rapier(p: &rapier3d::math::Pose) -> Pose {
     Pose::new(q.to_rotation_matrix(), Vector3::new(f64::from(t.x), f64::from(t.y), f64::from(t.z)))
 }
 
-fn vec3(v: &Vector3<f64>) -> Vector {
+pub(crate) fn vec3(v: &Vector3<f64>) -> Vector {
     Vector::new(v.x as f32, v.y as f32, v.z as f32)
 }
 
@@ -182,20 +182,19 @@ pub fn shape_from_parts(parts: &[Vec<[f32; 3]>]) -> Option<SharedShape> {
     }
 }
 
-/// Simulates until rest (or the cap) and reports every body's final pose and quality.
-pub fn settle(
-    fixtures: &[FixtureInput],
-    bodies: &[BodyInput],
-    params: &SettleParams,
-    workspace: &Workspace,
-) -> SettleOutcome {
+/// An empty world with gravity along −z and the benchmark's solver settings.
+pub(crate) fn new_world(dt_s: f32) -> PhysicsWorld {
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::new(0.0, 0.0, -9.81);
-    world.integration_parameters.dt = params.dt_s;
+    world.integration_parameters.dt = dt_s;
     // Recycled contact points made many-sided hulls (a standing can) walk and never rest at 120 Hz;
     // fresh manifolds every step rest them (measured: a lone can, 6 s, 0.66 rad/s → 5e-4 rad/s).
     world.integration_parameters.contact_recycling = false;
+    world
+}
 
+/// Inserts the fixtures (static boxes; articulated ones dynamic, on their joints), in order.
+pub(crate) fn insert_fixtures(world: &mut PhysicsWorld, fixtures: &[FixtureInput]) -> Vec<RigidBodyHandle> {
     let mut fixture_handles = Vec::with_capacity(fixtures.len());
     for f in fixtures {
         let builder = if f.joint.is_some() {
@@ -236,7 +235,15 @@ pub fn settle(
         };
         world.impulse_joints.insert(fixture_handles[j.parent], fixture_handles[i], joint, true);
     }
+    fixture_handles
+}
 
+/// Inserts the dynamic objects, in order.
+pub(crate) fn insert_bodies(
+    world: &mut PhysicsWorld,
+    bodies: &[BodyInput],
+    params: &SettleParams,
+) -> Vec<RigidBodyHandle> {
     let mut handles = Vec::with_capacity(bodies.len());
     for b in bodies {
         let rb = RigidBodyBuilder::dynamic()
@@ -250,8 +257,22 @@ pub fn settle(
             .friction(b.friction)
             .restitution(b.restitution);
         world.colliders.insert_with_parent(collider.build(), handle, &mut world.bodies);
-        handles.push(Some(handle));
+        handles.push(handle);
     }
+    handles
+}
+
+/// Simulates until rest (or the cap) and reports every body's final pose and quality.
+pub fn settle(
+    fixtures: &[FixtureInput],
+    bodies: &[BodyInput],
+    params: &SettleParams,
+    workspace: &Workspace,
+) -> SettleOutcome {
+    let mut world = new_world(params.dt_s);
+    let fixture_handles = insert_fixtures(&mut world, fixtures);
+    let mut handles: Vec<Option<RigidBodyHandle>> =
+        insert_bodies(&mut world, bodies, params).into_iter().map(Some).collect();
 
     let mut rest_count = vec![0u32; bodies.len()];
     let mut removed: Vec<Option<(String, String)>> = vec![None; bodies.len()];

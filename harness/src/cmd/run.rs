@@ -83,6 +83,10 @@ pub struct Args {
     /// Keep the scenes an interrupted run into the same `--out` already finished.
     #[arg(long)]
     resume: bool,
+    /// Simulate a parallel-jaw grasp of every evaluated object, planned from its predicted pose and
+    /// executed in the true scene (also enabled by the suite's `[grasp] enabled = true`).
+    #[arg(long)]
+    grasp: bool,
     /// Timeout of one call to an external predictor (`exec:` / `tcp:`), seconds.
     #[arg(long, default_value_t = 60.0)]
     predictor_timeout_s: f64,
@@ -195,6 +199,8 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
         shard,
         resume: args.resume,
         recorder: None,
+        grasp: (args.grasp || plan.config.grasp.as_ref().is_some_and(|g| g.enabled))
+            .then(posebench::pipeline::GraspSettings::default),
     };
     if args.record {
         std::fs::create_dir_all(&args.out)
@@ -231,6 +237,7 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
             "depth_model": format!("{:?}", options.depth_model),
             "segmenter": format!("{:?}", options.segmenter),
             "missing": format!("{missing:?}"),
+            "grasp": options.grasp.as_ref().map(|g| format!("{g:?}")).unwrap_or_else(|| "off".into()),
         },
     }))
     .context("serialising the resolved config")?;

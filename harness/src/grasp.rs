@@ -1,0 +1,277 @@
+//! Grasp planning from the **predicted** pose and box plus the observed point cloud — never from
+//! ground truth — and the per-object grasp trials of a run.
+//!
+//! Candidates ([`plan`]):
+//! - **top-down** (approach along −z of the world) closing across each of the predicted box's two
+//!   horizontal axes, the TCP as deep as the palm allows (palm 5 mm above the box top) but with the
+//!   fingertips at least 1 cm above the box bottom;
+//! - **side** (approach horizontally along ±each horizontal axis, closing across the other), the TCP
+//!   at the box centre's height or higher, so that the palm clears the support by 1 cm — for tall
+//!   objects and shelves.
+//!
+//! A candidate is rejected when the box is wider across the closing axis than the opening allows
+//! (5 mm clearance each side), when the pads would overlap the object by less than 1 cm (too flat),
+//! or when the open fingers or the palm, swept from the pre-grasp to the grasp, would contain more
+//! than [`COLLISION_POINTS`] observed points (3 mm margin). The rest are ranked by
+//! `score = base + 0.4·(1 − width / max_opening) + 0.2·min(1, overlap / finger_depth)`, with
+//! base 1.0 for top-down and 0.6 for side grasps: prefer grasps from above, with room in the hand and
+//! a deep hold. The best candidate is the one executed.
+
+use nalgebra::{Rotation3, Vector3};
+use posebench_core::{Approach, Grasp, GripperSpec, ObjectInstance, Pose};
+
+/// Clearance between a pad and the box on each side, m.
+pub const WIDTH_CLEARANCE_M: f64 = 0.003;
+/// Narrowest width worth closing on: 1.5 × the 10 % opening below which a grasp counts as failed.
+pub const MIN_WIDTH_FRACTION: f64 = 0.15;
+/// Rotations of the top-down closing axis about the vertical tried besides the box axes, rad
+/// (round objects have no preferred axis, and a turned hand may fit between neighbours).
+pub const TOP_DOWN_YAWS_RAD: [f64; 3] = [0.0, std::f64::consts::FRAC_PI_6, -std::f64::consts::FRAC_PI_6];
+/// Observed points tolerated inside the swept hand (depth noise), before a candidate is rejected.
+pub const COLLISION_POINTS: usize = 2;
+/// Margin around the hand's volumes in the collision test, m.
+pub const COLLISION_MARGIN_M: f64 = 0.003;
+/// Shortest pad overlap with the object, m.
+pub const MIN_OVERLAP_M: f64 = 0.01;
+
+/// What [`plan`] found: feasible grasps (best first) and why the others were rejected.
+#[derive(Clone, Debug, Default)]
+pub struct Plan {
+    /// Feasible candidates, best first.
+    pub grasps: Vec<Grasp>,
+    /// One line per rejected candidate.
+    pub rejected: Vec<String>,
+}
+
+/// Half the extent of a box (axes = columns of `r`, full sizes `size`) along the unit direction `u`.
+fn half_extent(r: &Rotation3<f64>, size: &Vector3<f64>, u: &Vector3<f64>) -> f64 {
+    (0..3).map(|k| (r.matrix().column(k).dot(u)).abs() * size[k] / 2.0).sum()
+}
+
+/// The box's horizontal axes: the two of its axes least aligned with world z, projected on the
+/// horizontal plane.
+fn horizontal_axes(r: &Rotation3<f64>) -> [Vector3<f64>; 2] {
+    let m = r.matrix();
+    let up = (0..3).max_by(|&a, &b| m[(2, a)].abs().total_cmp(&m[(2, b)].abs())).unwrap_or(1);
+    let mut out = [Vector3::x(), Vector3::y()];
+    let mut n = 0;
+    for k in 0..3 {
+        if k == up {
+            continue;
+        }
+        let v = Vector3::new(m[(0, k)], m[(1, k)], 0.0);
+        out[n] = if v.norm() > 1e-6 { v.normalize() } else if n == 0 { Vector3::x() } else { Vector3::y() };
+        n += 1;
+    }
+    // Make the second exactly perpendicular to the first in the horizontal plane.
+    let second = Vector3::z().cross(&out[0]);
+    out[1] = if second.dot(&out[1]) >= 0.0 { second } else { -second };
+    out
+}
+
+/// A TCP frame from its closing (`y`) and approach (`z`) axes.
+fn tcp_frame(closing: Vector3<f64>, approach: Vector3<f64>, origin: Vector3<f64>) -> Pose {
+    let x = closing.cross(&approach);
+    let m = nalgebra::Matrix3::from_columns(&[x, closing, approach]);
+    Pose::new(Rotation3::from_matrix_unchecked(m), origin)
+}
+
+/// Observed points inside the hand (open, swept from the pre-grasp to the grasp).
+fn points_in_hand(tcp: &Pose, cloud: &[Vector3<f64>], g: &GripperSpec, pre_grasp_m: f64) -> usize {
+    let inv = tcp.inverse();
+    let m = COLLISION_MARGIN_M;
+    let (d, o, t, w) = (g.finger_depth_m, g.max_opening_m, g.finger_thickness_m, g.finger_width_m);
+    let [px, py, pz] = g.palm_size_m;
+    let inside = |p: &Vector3<f64>, lo: [f64; 3], hi: [f64; 3]| {
+        (0..3).all(|k| p[k] >= lo[k] - m && p[k] <= hi[k] + m)
+    };
+    cloud
+        .iter()
+        .filter(|p| {
+            let q = inv.transform_point(&(**p).into()).coords;
+            let z_back = -d / 2.0 - pre_grasp_m;
+            inside(&q, [-w / 2.0, o / 2.0, z_back], [w / 2.0, o / 2.0 + t, d / 2.0])
+                || inside(&q, [-w / 2.0, -o / 2.0 - t, z_back], [w / 2.0, -o / 2.0, d / 2.0])
+                || inside(&q, [-px / 2.0, -py / 2.0, z_back - pz], [px / 2.0, py / 2.0, -d / 2.0])
+        })
+        .count()
+}
+
+/// Plans grasps of a box at `world_from_object` with full sides `size_m` (both predicted), against the
+/// observed points `cloud_world` (any points; those far from the box are ignored).
+pub fn plan(
+    world_from_object: &Pose,
+    size_m: &Vector3<f64>,
+    cloud_world: &[Vector3<f64>],
+    g: &GripperSpec,
+    pre_grasp_m: f64,
+) -> Plan {
+    let r = &world_from_object.rotation;
+    let c = world_from_object.translation_m;
+    let reach = size_m.norm() / 2.0 + g.palm_size_m[1] + pre_grasp_m + 0.05;
+    let near: Vec<Vector3<f64>> = cloud_world.iter().filter(|p| (*p - c).norm() <= reach).copied().collect();
+    let hz = half_extent(r, size_m, &Vector3::z());
+    let (top, bottom) = (c.z + hz, c.z - hz);
+    let d = g.finger_depth_m;
+    let [axis_a, axis_b] = horizontal_axes(r);
+    let mut out = Plan::default();
+    let mut consider = |name: String, approach: Approach, closing: Vector3<f64>, dir: Vector3<f64>, origin: Vector3<f64>, overlap: f64| {
+        let width = 2.0 * half_extent(r, size_m, &closing);
+        if width + 2.0 * WIDTH_CLEARANCE_M > g.max_opening_m {
+            out.rejected.push(format!("{name}: box {:.1} cm wide, the hand opens {:.1} cm", width * 100.0, g.max_opening_m * 100.0));
+            return;
+        }
+        if width < MIN_WIDTH_FRACTION * g.max_opening_m {
+            out.rejected.push(format!("{name}: box {:.1} mm thin, below the 10 % success opening", width * 1e3));
+            return;
+        }
+        if overlap < MIN_OVERLAP_M {
+            out.rejected.push(format!("{name}: pads would overlap the object by {:.1} mm (too flat)", overlap * 1e3));
+            return;
+        }
+        let tcp = tcp_frame(closing, dir, origin);
+        let hits = points_in_hand(&tcp, &near, g, pre_grasp_m);
+        if hits > COLLISION_POINTS {
+            out.rejected.push(format!("{name}: the hand would collide with {hits} observed points"));
+            return;
+        }
+        let base = if approach == Approach::TopDown { 1.0 } else { 0.6 };
+        let score = base + 0.4 * (1.0 - width / g.max_opening_m) + 0.2 * (overlap / d).min(1.0);
+        out.grasps.push(Grasp { world_from_tcp: tcp, approach, width_m: width, score });
+    };
+    // Top-down: the TCP as low as the palm (5 mm above the top) and the tips (1 cm above the bottom) allow.
+    let tcp_z = (top - d / 2.0 + 0.005).max(bottom + 0.01 + d / 2.0);
+    let overlap = top - (tcp_z - d / 2.0).max(bottom);
+    for (k, axis) in [axis_a, axis_b].iter().enumerate() {
+        for yaw in TOP_DOWN_YAWS_RAD {
+            let closing = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw) * axis;
+            consider(
+                format!("top-down across axis {} turned {:.0}°", ["a", "b"][k], yaw.to_degrees()),
+                Approach::TopDown,
+                closing,
+                -Vector3::z(),
+                Vector3::new(c.x, c.y, tcp_z),
+                overlap.min(d),
+            );
+        }
+    }
+    // Side: horizontal approach; palm (half-height px/2 along TCP x = vertical) 1 cm above the bottom.
+    let side_z = c.z.max(bottom + g.palm_size_m[0] / 2.0 + 0.01);
+    let side_overlap = (top.min(side_z + g.finger_width_m / 2.0) - (side_z - g.finger_width_m / 2.0)).max(0.0);
+    for (k, (dir, closing)) in
+        [(axis_a, axis_b), (-axis_a, axis_b), (axis_b, axis_a), (-axis_b, axis_a)].into_iter().enumerate()
+    {
+        let e = half_extent(r, size_m, &dir);
+        // Pads centred on the box when it is shallow enough; otherwise palm 5 mm from the near face.
+        let s = (-e + d / 2.0 - 0.005).min(0.0);
+        let origin = Vector3::new(c.x, c.y, side_z) + dir * s;
+        let depth_overlap = (e + s + d / 2.0).min(d).min(2.0 * e);
+        consider(
+            format!("side {}", ["+a", "-a", "+b", "-b"][k]),
+            Approach::Side,
+            closing,
+            dir,
+            origin,
+            side_overlap.min(depth_overlap),
+        );
+    }
+    out.grasps.sort_by(|x, y| y.score.total_cmp(&x.score));
+    out
+}
+
+/// Why no grasp of this gripper can take the object, judged from its true box (an evaluation-side
+/// label, never used for planning): every horizontal extent too wide for the opening or too thin
+/// for the success test, too flat for the pads, or — given the observed points `cloud_world` —
+/// no candidate even from the true box is free of collisions (blocked by its neighbours or the
+/// shelf above).
+pub fn ungraspable(
+    o: &ObjectInstance,
+    g: &GripperSpec,
+    cloud_world: &[Vector3<f64>],
+    pre_grasp_m: f64,
+) -> Option<String> {
+    let r = &o.world_from_object.rotation;
+    let [a, b] = horizontal_axes(r);
+    let wa = 2.0 * half_extent(r, &o.size_m, &a);
+    let wb = 2.0 * half_extent(r, &o.size_m, &b);
+    let h = 2.0 * half_extent(r, &o.size_m, &Vector3::z());
+    let limit = g.max_opening_m - 2.0 * WIDTH_CLEARANCE_M;
+    if wa.min(wb) > limit {
+        return Some(format!(
+            "too wide: narrowest horizontal extent {:.1} cm > {:.1} cm usable opening",
+            wa.min(wb) * 100.0,
+            limit * 100.0
+        ));
+    }
+    if wa.max(wb) < MIN_WIDTH_FRACTION * g.max_opening_m {
+        return Some(format!(
+            "too thin: widest horizontal extent {:.1} mm < {:.1} mm",
+            wa.max(wb) * 1e3,
+            MIN_WIDTH_FRACTION * g.max_opening_m * 1e3
+        ));
+    }
+    if h < 0.01 + MIN_OVERLAP_M {
+        return Some(format!("too flat: {:.1} cm tall, the pads need {:.1} cm", h * 100.0, (0.01 + MIN_OVERLAP_M) * 100.0));
+    }
+    let from_truth = plan(&o.world_from_object, &o.size_m, cloud_world, g, pre_grasp_m);
+    if from_truth.grasps.is_empty() {
+        let colliding = from_truth.rejected.iter().filter(|r| r.contains("collide")).count();
+        return Some(format!(
+            "blocked: no collision-free grasp even from the true box ({colliding} of {} candidates hit observed points)",
+            from_truth.rejected.len()
+        ));
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+
+    fn upright(yaw: f64, centre: Vector3<f64>) -> Pose {
+        // Object frame y-up: rotate y to world z, then yaw about z.
+        let to_z = Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
+        Pose::new(Rotation3::from_axis_angle(&Vector3::z_axis(), yaw) * to_z, centre)
+    }
+
+    #[test]
+    fn a_can_on_a_table_gets_a_top_down_grasp_across_its_narrow_side() {
+        let g = GripperSpec::default();
+        let pose = upright(0.3, Vector3::new(0.1, 0.2, 0.06));
+        let size = Vector3::new(0.06, 0.12, 0.10);
+        let plan = plan(&pose, &size, &[], &g, 0.1);
+        let best = &plan.grasps[0];
+        assert_eq!(best.approach, Approach::TopDown);
+        assert!((best.width_m - 0.06).abs() < 1e-9, "{}", best.width_m);
+        // TCP frame is a proper rotation with z pointing down.
+        let m = best.world_from_tcp.rotation.matrix();
+        assert!((m.determinant() - 1.0).abs() < 1e-9);
+        assert!((m[(2, 2)] + 1.0).abs() < 1e-9);
+        // Palm 5 mm above the top (0.12 m): TCP at 0.12 − 0.025 + 0.005.
+        assert!((best.world_from_tcp.translation_m.z - 0.10).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_box_too_wide_for_the_hand_has_no_grasp_and_says_why() {
+        let g = GripperSpec::default();
+        let plan = plan(&upright(0.0, Vector3::new(0.0, 0.0, 0.1)), &Vector3::new(0.2, 0.2, 0.15), &[], &g, 0.1);
+        assert!(plan.grasps.is_empty());
+        assert!(plan.rejected.iter().all(|r| r.contains("wide")), "{:?}", plan.rejected);
+    }
+
+    #[test]
+    fn observed_points_where_the_fingers_go_reject_the_candidate() {
+        let g = GripperSpec::default();
+        let pose = upright(0.0, Vector3::new(0.0, 0.0, 0.06));
+        let size = Vector3::new(0.05, 0.12, 0.05);
+        let free = plan(&pose, &size, &[], &g, 0.1);
+        let best = free.grasps[0].clone();
+        // A wall of points where the first finger will be.
+        let finger = best.world_from_tcp.rotation * Vector3::new(0.0, 0.045, 0.0) + best.world_from_tcp.translation_m;
+        let cloud: Vec<Vector3<f64>> = (0..10).map(|k| finger + Vector3::new(0.0, 0.0, 0.002 * f64::from(k))).collect();
+        let blocked = plan(&pose, &size, &cloud, &g, 0.1);
+        assert!(blocked.grasps.iter().all(|x| x.world_from_tcp != best.world_from_tcp));
+        assert!(blocked.rejected.iter().any(|r| r.contains("collide")), "{:?}", blocked.rejected);
+    }
+}

@@ -1,0 +1,143 @@
+//! Grasp execution in the true scene: a good grasp lifts, holds and survives the tug; a grasp beside
+//! the object lifts nothing; the same trial twice gives the same outcome.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use posebench_core::{Approach, Domain, Fixture, Grasp, GripperSpec, ObjectInstance, Pose, Scene};
+use posebench_scenes::Catalog;
+use posebench_scenes::grasp::{GraspParams, GraspWorld};
+use posebench_scenes::layout::upright;
+
+const TABLE_TOP_M: f64 = 0.75;
+
+/// One object of `category` standing upright on a table.
+fn lone_object(catalog: &Catalog, category: &str) -> Scene {
+    let model = catalog
+        .assets()
+        .iter()
+        .find(|a| a.category == category)
+        .cloned()
+        .unwrap_or_else(|| catalog.model(category, 0).unwrap());
+    let size = Vector3::new(f64::from(model.size_m[0]), f64::from(model.size_m[1]), f64::from(model.size_m[2]));
+    Scene {
+        scene_id: format!("lone-{category}"),
+        domain: Domain::Household,
+        seed: 0,
+        objects: vec![ObjectInstance {
+            instance_id: 1,
+            category: category.into(),
+            model_id: model.model_id.clone(),
+            world_from_object: Pose::new(upright(0.0), Vector3::new(0.0, 0.0, TABLE_TOP_M + size.y / 2.0)),
+            size_m: size,
+            symmetry: model.symmetry,
+            split: model.split,
+            material: model.material.clone(),
+            mass_kg: 0.0,
+            settle: Default::default(),
+        }],
+        fixtures: vec![Fixture {
+            name: "table".into(),
+            world_from_fixture: Pose::new(Rotation3::identity(), Vector3::new(0.0, 0.0, TABLE_TOP_M - 0.02)),
+            size_m: Vector3::new(1.0, 1.0, 0.04),
+            color_rgba: [1.0; 4],
+            joint: None,
+        }],
+        lights: Vec::new(),
+        removed: Vec::new(),
+        settle_steps: 0,
+        settled: true,
+    }
+}
+
+/// A top-down grasp at `centre`, closing along world x, TCP `depth_m` below the object's top.
+fn top_down(scene: &Scene, offset: Vector3<f64>, depth_m: f64) -> Grasp {
+    let o = &scene.objects[0];
+    let top = o.world_from_object.translation_m.z + o.size_m.y / 2.0;
+    let c = o.world_from_object.translation_m + offset;
+    // Close across the narrower horizontal side (object x is world x, object z is world −y);
+    // TCP z (approach) = −world z, x = y × z.
+    let across_x = (o.size_m.x <= o.size_m.z && o.size_m.x >= 0.012) || o.size_m.z < 0.012;
+    let m = if across_x {
+        Matrix3::from_columns(&[Vector3::y(), Vector3::x(), -Vector3::z()])
+    } else {
+        Matrix3::from_columns(&[-Vector3::x(), Vector3::y(), -Vector3::z()])
+    };
+    Grasp {
+        world_from_tcp: Pose::new(Rotation3::from_matrix_unchecked(m), Vector3::new(c.x, c.y, top - depth_m)),
+        approach: Approach::TopDown,
+        width_m: if across_x { o.size_m.x } else { o.size_m.z },
+        score: 1.0,
+    }
+}
+
+fn catalog() -> Catalog {
+    let mut catalog = Catalog::builtin();
+    let manifest = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/assets/manifest.json");
+    catalog.add_assets(posebench_scenes::assets::load_manifest(&manifest).unwrap().0);
+    catalog
+}
+
+#[test]
+fn a_centred_top_down_grasp_lifts_holds_and_survives_the_tug() {
+    let catalog = catalog();
+    for category in ["can", "tea_box", "salt_shaker", "soda_can", "bread_loaf"] {
+        let scene = lone_object(&catalog, category);
+        let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
+        let g = GripperSpec::default();
+        let out = world.execute(1, &top_down(&scene, Vector3::zeros(), 0.02), &g, &GraspParams::default()).unwrap();
+        eprintln!("{category}: size {:?} {out:?}", scene.objects[0].size_m);
+        assert!(out.lifted && out.held && out.survived_tug, "{category}: {out:?}");
+        let width = top_down(&scene, Vector3::zeros(), 0.02).width_m;
+        // The pads rest on the object: no wider than the box, and (convex or nearly) not deep inside it.
+        assert!(
+            out.opening_after_lift_m <= width + 0.003 && out.opening_after_lift_m > 0.4 * width,
+            "{category}: opening {} vs width {width}",
+            out.opening_after_lift_m
+        );
+    }
+}
+
+#[test]
+fn a_grasp_beside_the_object_lifts_nothing_and_says_why() {
+    let catalog = catalog();
+    let scene = lone_object(&catalog, "can");
+    let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
+    let miss = top_down(&scene, Vector3::new(0.0, 0.12, 0.0), 0.02);
+    let out = world.execute(1, &miss, &GripperSpec::default(), &GraspParams::default()).unwrap();
+    assert!(!out.lifted && !out.held && !out.survived_tug, "{out:?}");
+    assert!(out.failure.as_deref().unwrap().starts_with("lift:"), "{out:?}");
+    assert!(out.object_rise_m.abs() < 0.01, "{out:?}");
+}
+
+#[test]
+fn a_weak_gripper_drops_what_a_strong_one_holds() {
+    // 2 N of squeeze with friction 0.4–1.0 cannot carry a 0.3 kg can (needs ≈ 3 N per pad).
+    let catalog = catalog();
+    let scene = lone_object(&catalog, "can");
+    let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
+    let weak = GripperSpec { max_force_n: 2.0, ..Default::default() };
+    let out = world.execute(1, &top_down(&scene, Vector3::zeros(), 0.02), &weak, &GraspParams::default()).unwrap();
+    assert!(!out.survived_tug, "{out:?}");
+}
+
+#[test]
+fn the_same_trial_twice_gives_the_same_outcome() {
+    let catalog = catalog();
+    let scene = lone_object(&catalog, "salt_shaker");
+    let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
+    let grasp = top_down(&scene, Vector3::new(0.004, -0.003, 0.0), 0.03);
+    let a = world.execute(1, &grasp, &GripperSpec::default(), &GraspParams::default()).unwrap();
+    let b = world.execute(1, &grasp, &GripperSpec::default(), &GraspParams::default()).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(a.opening_after_lift_m.to_bits(), b.opening_after_lift_m.to_bits());
+}
+
+#[test]
+fn an_unknown_instance_is_an_error() {
+    let catalog = catalog();
+    let scene = lone_object(&catalog, "can");
+    let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
+    let err = world.execute(9, &top_down(&scene, Vector3::zeros(), 0.02), &GripperSpec::default(), &GraspParams::default());
+    assert_eq!(err.unwrap_err().to_string(), "instance 9 is not in the scene");
+}

@@ -1,0 +1,66 @@
+//! Grasp trials end to end: with oracle poses on zero-shot-20, tier-1 success is at least 90 % over at
+//! least 100 trials on graspable objects; more oracle noise grasps worse, step by step; the same run
+//! twice gives the same outcomes; the report and metrics carry the grasp section.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use common::{fresh_dir, posebench, read_json};
+use serde_json::Value;
+
+fn grasp_run(suite: &str, noise: Option<&str>, name: &str) -> (std::path::PathBuf, Value) {
+    let out = fresh_dir(name);
+    let mut args = vec!["run", suite, "--predictor", "oracle", "--grasp", "--out", out.to_str().unwrap()];
+    if let Some(n) = noise {
+        args.extend(["--oracle-noise", n]);
+    }
+    let (code, stdout, stderr) = posebench(&args);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    let m = read_json(&out.join("metrics.json"));
+    (out, m)
+}
+
+#[test]
+fn oracle_grasps_succeed_and_more_noise_grasps_worse() {
+    let (dir, m) = grasp_run("suites/zero-shot-20.toml", None, "grasp-oracle");
+    let g = &m["grasp"];
+    let n = g["n_trials"].as_u64().unwrap();
+    let rate = g["success_rate"].as_f64().unwrap();
+    eprintln!("oracle: {n} trials, tier-1 {rate:.3}, tiers {}", g["tiers"]);
+    assert!(n >= 100, "only {n} graspable trials");
+    assert!(rate >= 0.90, "oracle tier-1 success {rate:.3} < 0.90: {}", g["failures"]);
+    let [lo, hi] = [g["success_rate_ci95"][0].as_f64().unwrap(), g["success_rate_ci95"][1].as_f64().unwrap()];
+    assert!(lo < rate && rate < hi, "{lo} {rate} {hi}");
+    // Tiers nest.
+    let tier = |t: &str| g["tiers"][t]["n_success"].as_u64().unwrap();
+    assert!(tier("lifted") >= tier("held") && tier("held") >= tier("survived_tug"));
+    // Every ungraspable object says why; every trial links its pose error to its outcome.
+    assert!(g["ungraspable"].as_array().unwrap().iter().all(|u| !u["reason"].as_str().unwrap().is_empty()));
+    let trials = read_json(&dir.join("grasps.json"));
+    let counted: Vec<&Value> = trials.as_array().unwrap().iter().filter(|t| t["ungraspable"].is_null()).collect();
+    assert_eq!(counted.len() as u64, n);
+    assert!(counted.iter().all(|t| t["rot_err_deg"].is_number() && (t["outcome"].is_object() || t["failure"].is_string())));
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert!(html.contains("Grasp success against pose error") && html.contains("<svg"), "no grasp plot");
+    assert!(!html.contains("has not run"));
+
+    let mut last = rate;
+    for (step, noise) in ["10,0.01,0.05", "25,0.025,0.1", "45,0.05,0.2"].iter().enumerate() {
+        let (_, m) = grasp_run("suites/zero-shot-20.toml", Some(noise), &format!("grasp-noise-{step}"));
+        let r = m["grasp"]["success_rate"].as_f64().unwrap();
+        eprintln!("noise {noise}: tier-1 {r:.3} over {}", m["grasp"]["n_trials"]);
+        assert!(r < last, "noise {noise}: success {r:.3} did not fall below {last:.3}");
+        last = r;
+    }
+}
+
+#[test]
+fn the_same_grasp_run_twice_gives_the_same_outcomes() {
+    let (a, _) = grasp_run("suites/smoke.toml", Some("5,0.005,0.05"), "grasp-twice-a");
+    let (b, _) = grasp_run("suites/smoke.toml", Some("5,0.005,0.05"), "grasp-twice-b");
+    let ga = std::fs::read(a.join("grasps.json")).unwrap();
+    let gb = std::fs::read(b.join("grasps.json")).unwrap();
+    assert!(!read_json(&a.join("grasps.json")).as_array().unwrap().is_empty());
+    assert!(ga == gb, "grasps.json differs between two identical runs");
+}
