@@ -38,9 +38,14 @@ fn oracle_grasps_succeed_and_more_noise_grasps_worse() {
     // Every ungraspable object says why; every trial links its pose error to its outcome.
     assert!(g["ungraspable"].as_array().unwrap().iter().all(|u| !u["reason"].as_str().unwrap().is_empty()));
     let trials = read_json(&dir.join("grasps.json"));
-    let counted: Vec<&Value> = trials.as_array().unwrap().iter().filter(|t| t["ungraspable"].is_null()).collect();
+    let counted: Vec<&Value> =
+        trials.as_array().unwrap().iter().filter(|t| t["ungraspable"].is_null()).collect();
     assert_eq!(counted.len() as u64, n);
-    assert!(counted.iter().all(|t| t["rot_err_deg"].is_number() && (t["outcome"].is_object() || t["failure"].is_string())));
+    assert!(
+        counted
+            .iter()
+            .all(|t| t["rot_err_deg"].is_number() && (t["outcome"].is_object() || t["failure"].is_string()))
+    );
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
     assert!(html.contains("Grasp success against pose error") && html.contains("<svg"), "no grasp plot");
     assert!(!html.contains("has not run"));

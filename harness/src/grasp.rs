@@ -60,7 +60,13 @@ fn horizontal_axes(r: &Rotation3<f64>) -> [Vector3<f64>; 2] {
             continue;
         }
         let v = Vector3::new(m[(0, k)], m[(1, k)], 0.0);
-        out[n] = if v.norm() > 1e-6 { v.normalize() } else if n == 0 { Vector3::x() } else { Vector3::y() };
+        out[n] = if v.norm() > 1e-6 {
+            v.normalize()
+        } else if n == 0 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
         n += 1;
     }
     // Make the second exactly perpendicular to the first in the horizontal plane.
@@ -82,9 +88,8 @@ fn points_in_hand(tcp: &Pose, cloud: &[Vector3<f64>], g: &GripperSpec, pre_grasp
     let m = COLLISION_MARGIN_M;
     let (d, o, t, w) = (g.finger_depth_m, g.max_opening_m, g.finger_thickness_m, g.finger_width_m);
     let [px, py, pz] = g.palm_size_m;
-    let inside = |p: &Vector3<f64>, lo: [f64; 3], hi: [f64; 3]| {
-        (0..3).all(|k| p[k] >= lo[k] - m && p[k] <= hi[k] + m)
-    };
+    let inside =
+        |p: &Vector3<f64>, lo: [f64; 3], hi: [f64; 3]| (0..3).all(|k| p[k] >= lo[k] - m && p[k] <= hi[k] + m);
     cloud
         .iter()
         .filter(|p| {
@@ -115,18 +120,29 @@ pub fn plan(
     let d = g.finger_depth_m;
     let [axis_a, axis_b] = horizontal_axes(r);
     let mut out = Plan::default();
-    let mut consider = |name: String, approach: Approach, closing: Vector3<f64>, dir: Vector3<f64>, origin: Vector3<f64>, overlap: f64| {
+    let mut consider = |name: String,
+                        approach: Approach,
+                        closing: Vector3<f64>,
+                        dir: Vector3<f64>,
+                        origin: Vector3<f64>,
+                        overlap: f64| {
         let width = 2.0 * half_extent(r, size_m, &closing);
         if width + 2.0 * WIDTH_CLEARANCE_M > g.max_opening_m {
-            out.rejected.push(format!("{name}: box {:.1} cm wide, the hand opens {:.1} cm", width * 100.0, g.max_opening_m * 100.0));
+            out.rejected.push(format!(
+                "{name}: box {:.1} cm wide, the hand opens {:.1} cm",
+                width * 100.0,
+                g.max_opening_m * 100.0
+            ));
             return;
         }
         if width < MIN_WIDTH_FRACTION * g.max_opening_m {
-            out.rejected.push(format!("{name}: box {:.1} mm thin, below the 10 % success opening", width * 1e3));
+            out.rejected
+                .push(format!("{name}: box {:.1} mm thin, below the 10 % success opening", width * 1e3));
             return;
         }
         if overlap < MIN_OVERLAP_M {
-            out.rejected.push(format!("{name}: pads would overlap the object by {:.1} mm (too flat)", overlap * 1e3));
+            out.rejected
+                .push(format!("{name}: pads would overlap the object by {:.1} mm (too flat)", overlap * 1e3));
             return;
         }
         let tcp = tcp_frame(closing, dir, origin);
@@ -157,7 +173,8 @@ pub fn plan(
     }
     // Side: horizontal approach; palm (half-height px/2 along TCP x = vertical) 1 cm above the bottom.
     let side_z = c.z.max(bottom + g.palm_size_m[0] / 2.0 + 0.01);
-    let side_overlap = (top.min(side_z + g.finger_width_m / 2.0) - (side_z - g.finger_width_m / 2.0)).max(0.0);
+    let side_overlap =
+        (top.min(side_z + g.finger_width_m / 2.0) - (side_z - g.finger_width_m / 2.0)).max(0.0);
     for (k, (dir, closing)) in
         [(axis_a, axis_b), (-axis_a, axis_b), (axis_b, axis_a), (-axis_b, axis_a)].into_iter().enumerate()
     {
@@ -211,7 +228,11 @@ pub fn ungraspable(
         ));
     }
     if h < 0.01 + MIN_OVERLAP_M {
-        return Some(format!("too flat: {:.1} cm tall, the pads need {:.1} cm", h * 100.0, (0.01 + MIN_OVERLAP_M) * 100.0));
+        return Some(format!(
+            "too flat: {:.1} cm tall, the pads need {:.1} cm",
+            h * 100.0,
+            (0.01 + MIN_OVERLAP_M) * 100.0
+        ));
     }
     let from_truth = plan(&o.world_from_object, &o.size_m, cloud_world, g, pre_grasp_m);
     if from_truth.grasps.is_empty() {
@@ -255,7 +276,8 @@ mod tests {
     #[test]
     fn a_box_too_wide_for_the_hand_has_no_grasp_and_says_why() {
         let g = GripperSpec::default();
-        let plan = plan(&upright(0.0, Vector3::new(0.0, 0.0, 0.1)), &Vector3::new(0.2, 0.2, 0.15), &[], &g, 0.1);
+        let plan =
+            plan(&upright(0.0, Vector3::new(0.0, 0.0, 0.1)), &Vector3::new(0.2, 0.2, 0.15), &[], &g, 0.1);
         assert!(plan.grasps.is_empty());
         assert!(plan.rejected.iter().all(|r| r.contains("wide")), "{:?}", plan.rejected);
     }
@@ -268,8 +290,10 @@ mod tests {
         let free = plan(&pose, &size, &[], &g, 0.1);
         let best = free.grasps[0].clone();
         // A wall of points where the first finger will be.
-        let finger = best.world_from_tcp.rotation * Vector3::new(0.0, 0.045, 0.0) + best.world_from_tcp.translation_m;
-        let cloud: Vec<Vector3<f64>> = (0..10).map(|k| finger + Vector3::new(0.0, 0.0, 0.002 * f64::from(k))).collect();
+        let finger =
+            best.world_from_tcp.rotation * Vector3::new(0.0, 0.045, 0.0) + best.world_from_tcp.translation_m;
+        let cloud: Vec<Vector3<f64>> =
+            (0..10).map(|k| finger + Vector3::new(0.0, 0.0, 0.002 * f64::from(k))).collect();
         let blocked = plan(&pose, &size, &cloud, &g, 0.1);
         assert!(blocked.grasps.iter().all(|x| x.world_from_tcp != best.world_from_tcp));
         assert!(blocked.rejected.iter().any(|r| r.contains("collide")), "{:?}", blocked.rejected);

@@ -179,7 +179,13 @@ fn grasp_bins_svg(title: &str, unit: &str, bins: &[Value]) -> String {
             h - b + 26.0
         );
     }
-    let _ = write!(s, r#"<text x="{}" y="{}" font-size="11" text-anchor="middle">{}</text></svg>"#, w / 2.0, h - 4.0, esc(unit));
+    let _ = write!(
+        s,
+        r#"<text x="{}" y="{}" font-size="11" text-anchor="middle">{}</text></svg>"#,
+        w / 2.0,
+        h - 4.0,
+        esc(unit)
+    );
     s
 }
 
@@ -344,11 +350,21 @@ pub fn report_html(
             pct(&g["tiers"]["held"]["rate"]),
             pct(&g["tiers"]["survived_tug"]["rate"]),
             g["ungraspable"].as_array().map_or(0, Vec::len),
-            pct(&g["percent_cleared"]),
+            g["percent_cleared"]
+                .as_f64()
+                .map_or("— (clutter rounds off: --grasp-clutter)".to_owned(), |x| format!("{x:.1} %")),
         );
         let bins = |k: &str| g[k].as_array().cloned().unwrap_or_default();
-        s.push_str(&grasp_bins_svg("Lifted, by rotation error", "rotation error (degrees)", &bins("by_rot_err_deg")));
-        s.push_str(&grasp_bins_svg("Lifted, by translation error", "translation error (cm)", &bins("by_trans_err_cm")));
+        s.push_str(&grasp_bins_svg(
+            "Lifted, by rotation error",
+            "rotation error (degrees)",
+            &bins("by_rot_err_deg"),
+        ));
+        s.push_str(&grasp_bins_svg(
+            "Lifted, by translation error",
+            "translation error (cm)",
+            &bins("by_trans_err_cm"),
+        ));
         s.push_str("</div>");
     } else {
         s.push_str("<p>Grasp simulation has not run for this report (no grasp section in metrics.json; run with <code>--grasp</code>).</p>");

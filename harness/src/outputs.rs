@@ -259,7 +259,9 @@ fn grasp_line(g: &Value) -> String {
         pct(&g["tiers"]["held"]["rate"]),
         pct(&g["tiers"]["survived_tug"]["rate"]),
         g["ungraspable"].as_array().map_or(0, Vec::len),
-        pct(&g["percent_cleared"]),
+        g["percent_cleared"]
+            .as_f64()
+            .map_or("— (clutter rounds off: --grasp-clutter)".to_owned(), |x| format!("{x:.1} %")),
     )
 }
 
@@ -279,7 +281,9 @@ fn grasp_markdown(g: &Value) -> String {
     }
     s.push('\n');
     s.push_str(&render(&rows));
-    for (key, unit) in [("by_rot_err_deg", "rotation error (°)"), ("by_trans_err_cm", "translation error (cm)")] {
+    for (key, unit) in
+        [("by_rot_err_deg", "rotation error (°)"), ("by_trans_err_cm", "translation error (cm)")]
+    {
         let mut rows = vec![vec![unit.to_owned(), "trials".into(), "lifted".into(), "rate (%)".into()]];
         for b in g[key].as_array().into_iter().flatten() {
             let range = match b["to"].as_f64() {
@@ -297,7 +301,10 @@ fn grasp_markdown(g: &Value) -> String {
         s.push_str(".\n");
     }
     if let Some(u) = g["ungraspable"].as_array().filter(|u| !u.is_empty()) {
-        s.push_str(&format!("\n{} objects no grasp of this gripper can take (not counted as trials):\n", u.len()));
+        s.push_str(&format!(
+            "\n{} objects no grasp of this gripper can take (not counted as trials):\n",
+            u.len()
+        ));
         for x in u.iter().take(30) {
             s.push_str(&format!(
                 "- `{}` / instance {} ({}): {}\n",

@@ -55,18 +55,40 @@ pub struct RunOptions {
 }
 
 /// How grasp trials run.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct GraspSettings {
     /// The gripper.
     pub gripper: posebench_core::GripperSpec,
     /// The simulation of each trial.
     pub params: GraspParams,
+    /// Also run clutter rounds (VGN): observe, predict, grasp the best candidate, take out what was
+    /// lifted, settle again, until the scene is cleared or two grasps fail in a row.
+    pub clutter: bool,
 }
 
-impl Default for GraspSettings {
-    fn default() -> Self {
-        GraspSettings { gripper: Default::default(), params: GraspParams::default() }
-    }
+
+/// One clutter round.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ClutterRound {
+    /// The object grasped (`None` when no feasible grasp was found, which ends the rounds).
+    pub instance_id: Option<u32>,
+    /// Its category.
+    pub category: Option<String>,
+    /// Whether it was lifted (and so taken out).
+    pub lifted: bool,
+    /// Why the round failed.
+    pub failure: Option<String>,
+}
+
+/// The clutter rounds of one scene.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ClutterResult {
+    /// Graspable objects at the start (not too wide, thin or flat for the hand).
+    pub n_graspable: usize,
+    /// Graspable objects lifted out.
+    pub cleared: usize,
+    /// The rounds, in order.
+    pub rounds: Vec<ClutterRound>,
 }
 
 /// One object's grasp trial: planned from its prediction in one view, executed in the true scene.
@@ -137,6 +159,9 @@ pub struct SceneResult {
     /// Grasp trials (empty when grasps did not run).
     #[serde(default)]
     pub grasps: Vec<GraspTrial>,
+    /// Clutter rounds, when they ran.
+    #[serde(default)]
+    pub clutter: Option<ClutterResult>,
 }
 
 /// One evaluated object in one view.
@@ -190,6 +215,8 @@ pub struct RunResult {
     pub resumed_scenes: usize,
     /// Grasp trials of every scene, in suite order (empty when grasps did not run).
     pub grasps: Vec<GraspTrial>,
+    /// Clutter rounds per scene, in suite order (when they ran).
+    pub clutter: Vec<(String, ClutterResult)>,
 }
 
 fn bbox(mask: &[bool], w: usize) -> [u32; 4] {
@@ -281,6 +308,7 @@ pub fn run(
                     invalid_predictions: 0,
                     error: Some(e),
                     grasps: Vec::new(),
+                    clutter: None,
                 },
                 None,
             ),
@@ -326,6 +354,7 @@ pub fn combine(mut scenes: Vec<SceneResult>, adapter: String) -> RunResult {
         predictor_events: Vec::new(),
         resumed_scenes: 0,
         grasps: scenes.iter().flat_map(|s| s.grasps.iter().cloned()).collect(),
+        clutter: scenes.iter().filter_map(|s| s.clutter.clone().map(|c| (s.scene_id.clone(), c))).collect(),
     }
 }
 
@@ -350,6 +379,7 @@ fn run_scene(
         invalid_predictions: 0,
         error: None,
         grasps: Vec::new(),
+        clutter: None,
     };
     let t = Instant::now();
     let views = SceneAssets::resolve(scene, &plan.catalog).and_then(|assets| {
@@ -364,8 +394,6 @@ fn run_scene(
             return out;
         }
     };
-    let by_id: BTreeMap<u32, &posebench_core::ObjectInstance> =
-        scene.objects.iter().map(|o| (o.instance_id, o)).collect();
     // For grasping: per object, the view where it is most visible with a valid prediction.
     let mut grasp_inputs: BTreeMap<u32, GraspInput> = BTreeMap::new();
     let mut clouds: Vec<Vec<nalgebra::Vector3<f64>>> = Vec::new();
@@ -373,40 +401,11 @@ fn run_scene(
         let t = Instant::now();
         let (w, h) = (v.view.width as usize, v.view.height as usize);
         let seed = scene.seed ^ (spec.index << 20) ^ vi as u64;
-        let masks = segment(&v.view.instance_hxw, w, h, &v.view.visib_fract, &options.segmenter, seed);
-        let queries: Vec<ObjectQuery> = masks
-            .iter()
-            .filter(|(_, m)| m.iter().filter(|&&x| x).count() >= 20)
-            .filter_map(|(id, m)| {
-                by_id.get(id).map(|o| ObjectQuery {
-                    instance_id: *id,
-                    category: o.category.clone(),
-                    bbox_xywh: bbox(m, w),
-                    mask_hxw: m.clone(),
-                })
-            })
-            .collect();
-        let observation = Observation {
-            scene_id: scene.scene_id.clone(),
-            view: v.camera.name.clone(),
-            intrinsics: v.camera.intrinsics,
-            world_from_camera: v.camera.world_from_camera,
-            rgb_hxwx3: v.view.rgb_hxwx3.clone(),
-            depth_hxw_m: v.sensor_depth_m.clone().unwrap_or_else(|| v.view.depth_hxw_m.clone()),
-            objects: queries,
-        };
+        let observation = observe(scene, v, &options.segmenter, seed);
         add("segment", t);
-        let camera_from_world = v.camera.world_from_camera.inverse();
-        let gt: GroundTruth = scene
-            .objects
-            .iter()
-            .map(|o| (o.instance_id, (camera_from_world.compose(&o.world_from_object), o.size_m)))
-            .collect();
+        let gt = ground_truth(scene, v);
         let t = Instant::now();
-        let predictions = match &mut options.predictor {
-            PredictorChoice::Oracle(noise) => Oracle::new(gt.clone(), *noise, seed).predict(&observation),
-            PredictorChoice::Registry(p) => p.predict(&observation),
-        };
+        let predictions = predict(&mut options.predictor, &observation, &gt, seed);
         out.predict_ms += t.elapsed().as_secs_f64() * 1e3;
         out.n_queries += observation.objects.len();
         add("predict", t);
@@ -547,10 +546,166 @@ fn run_scene(
     }
     if let Some(settings) = &options.grasp {
         let t = Instant::now();
-        out.grasps = grasp_trials(plan, scene, spec.index, &out.objects, &grasp_inputs, &clouds, &views, settings);
+        out.grasps =
+            grasp_trials(plan, scene, spec.index, &out.objects, &grasp_inputs, &clouds, &views, settings);
         add("grasp", t);
+        if settings.clutter {
+            let t = Instant::now();
+            out.clutter = Some(clutter_rounds(plan, renderer, options, spec, scene, &settings.clone()));
+            add("clutter", t);
+        }
     }
     out
+}
+
+/// VGN-style clutter removal on one scene: each round renders the current scene, predicts, plans a
+/// grasp for every predicted object from the main view, executes the best-scoring one, takes out what
+/// was lifted and settles the rest again; until nothing graspable is left, no grasp is feasible, or
+/// two grasps fail in a row.
+fn clutter_rounds(
+    plan: &SuitePlan,
+    renderer: &mut Renderer,
+    options: &mut RunOptions,
+    spec: &posebench_scenes::SceneSpec,
+    scene: &Scene,
+    settings: &GraspSettings,
+) -> ClutterResult {
+    let g = &settings.gripper;
+    let graspable = |s: &Scene| -> Vec<u32> {
+        s.objects
+            .iter()
+            .filter(|o| crate::grasp::ungraspable(o, g, &[], settings.params.pre_grasp_m).is_none())
+            .map(|o| o.instance_id)
+            .collect()
+    };
+    let start = graspable(scene);
+    let mut result = ClutterResult { n_graspable: start.len(), cleared: 0, rounds: Vec::new() };
+    let mut current = scene.clone();
+    let mut failed_in_a_row = 0;
+    let fail = |result: &mut ClutterResult, why: String| {
+        result.rounds.push(ClutterRound {
+            instance_id: None,
+            category: None,
+            lifted: false,
+            failure: Some(why),
+        });
+    };
+    for round in 0..scene.objects.len() + 2 {
+        if failed_in_a_row >= 2 || !graspable(&current).iter().any(|id| start.contains(id)) {
+            break;
+        }
+        let views = SceneAssets::resolve(&current, &plan.catalog).and_then(|assets| {
+            render_scene(renderer, &current, &assets, &RenderParams::default(), &options.depth_model)
+                .map_err(|e| e.to_string())
+        });
+        let Some(v) = views.as_ref().ok().and_then(|v| v.first()) else {
+            fail(&mut result, format!("render failed: {}", views.err().unwrap_or_default()));
+            break;
+        };
+        let seed = scene.seed ^ (spec.index << 20) ^ (0xC1u64 << 32) ^ round as u64;
+        let observation = observe(&current, v, &options.segmenter, seed);
+        let predictions = predict(&mut options.predictor, &observation, &ground_truth(&current, v), seed);
+        let cloud = world_cloud(&observation);
+        let mut best: Option<(u32, posebench_core::Grasp)> = None;
+        for (q, p) in observation.objects.iter().zip(predictions) {
+            let Ok(e) = p.and_then(|e| validate(&e).map(|()| e)) else { continue };
+            let world_from_object = v.camera.world_from_camera.compose(&e.camera_from_object);
+            let planned =
+                crate::grasp::plan(&world_from_object, &e.size_m, &cloud, g, settings.params.pre_grasp_m);
+            if let Some(top) = planned.grasps.into_iter().next()
+                && best.as_ref().is_none_or(|(_, b)| top.score > b.score)
+            {
+                best = Some((q.instance_id, top));
+            }
+        }
+        let Some((id, grasp)) = best else {
+            fail(&mut result, "no feasible grasp for any predicted object".into());
+            break;
+        };
+        let category = current.objects.iter().find(|o| o.instance_id == id).map(|o| o.category.clone());
+        let executed = GraspWorld::from_scene(&current, &plan.catalog)
+            .and_then(|w| w.execute_with_poses(id, &grasp, g, &settings.params));
+        let (outcome, moved) = match executed {
+            Ok(x) => x,
+            Err(e) => {
+                fail(&mut result, e.to_string());
+                break;
+            }
+        };
+        let lifted = outcome.lifted;
+        if lifted && start.contains(&id) {
+            result.cleared += 1;
+        }
+        failed_in_a_row = if lifted { 0 } else { failed_in_a_row + 1 };
+        result.rounds.push(ClutterRound {
+            instance_id: Some(id),
+            category,
+            lifted,
+            failure: outcome.failure,
+        });
+        match posebench_scenes::grasp::resettle(&current, &plan.catalog, &moved, lifted.then_some(id)) {
+            Ok(next) => current = next,
+            Err(e) => {
+                fail(&mut result, e.to_string());
+                break;
+            }
+        }
+    }
+    result
+}
+
+/// The segmenter's masks of a rendered view and what the predictor is given.
+fn observe(
+    scene: &Scene,
+    v: &crate::render_scene::SceneView,
+    segmenter: &SegmenterModel,
+    seed: u64,
+) -> Observation {
+    let (w, h) = (v.view.width as usize, v.view.height as usize);
+    let masks = segment(&v.view.instance_hxw, w, h, &v.view.visib_fract, segmenter, seed);
+    let queries: Vec<ObjectQuery> = masks
+        .iter()
+        .filter(|(_, m)| m.iter().filter(|&&x| x).count() >= 20)
+        .filter_map(|(id, m)| {
+            scene.objects.iter().find(|o| o.instance_id == *id).map(|o| ObjectQuery {
+                instance_id: *id,
+                category: o.category.clone(),
+                bbox_xywh: bbox(m, w),
+                mask_hxw: m.clone(),
+            })
+        })
+        .collect();
+    Observation {
+        scene_id: scene.scene_id.clone(),
+        view: v.camera.name.clone(),
+        intrinsics: v.camera.intrinsics,
+        world_from_camera: v.camera.world_from_camera,
+        rgb_hxwx3: v.view.rgb_hxwx3.clone(),
+        depth_hxw_m: v.sensor_depth_m.clone().unwrap_or_else(|| v.view.depth_hxw_m.clone()),
+        objects: queries,
+    }
+}
+
+/// Every object's true `camera_from_object` and size in a view (for the oracle and the metrics).
+fn ground_truth(scene: &Scene, v: &crate::render_scene::SceneView) -> GroundTruth {
+    let camera_from_world = v.camera.world_from_camera.inverse();
+    scene
+        .objects
+        .iter()
+        .map(|o| (o.instance_id, (camera_from_world.compose(&o.world_from_object), o.size_m)))
+        .collect()
+}
+
+fn predict(
+    predictor: &mut PredictorChoice,
+    observation: &Observation,
+    gt: &GroundTruth,
+    seed: u64,
+) -> Vec<Result<posebench_core::PoseEstimate, PredictError>> {
+    match predictor {
+        PredictorChoice::Oracle(noise) => Oracle::new(gt.clone(), *noise, seed).predict(observation),
+        PredictorChoice::Registry(p) => p.predict(observation),
+    }
 }
 
 /// What the grasp planner gets for one object: its prediction in the view where it is most visible.
@@ -707,6 +862,20 @@ pub fn metrics_json(result: &RunResult, missing: MissingPolicy) -> serde_json::V
     });
     if !result.grasps.is_empty() {
         out["grasp"] = grasp_json(&result.grasps);
+        if !result.clutter.is_empty() {
+            let (n, k): (usize, usize) =
+                result.clutter.iter().fold((0, 0), |(n, k), (_, c)| (n + c.n_graspable, k + c.cleared));
+            out["grasp"]["percent_cleared"] =
+                serde_json::json!(if n > 0 { 100.0 * k as f64 / n as f64 } else { 0.0 });
+            out["grasp"]["clutter"] = serde_json::json!({
+                "n_graspable": n,
+                "cleared": k,
+                "rounds": result.clutter.iter().map(|(_, c)| c.rounds.len()).sum::<usize>(),
+                "per_scene": result.clutter.iter().map(|(id, c)| serde_json::json!({
+                    "scene_id": id, "n_graspable": c.n_graspable, "cleared": c.cleared, "rounds": c.rounds,
+                })).collect::<Vec<_>>(),
+            });
+        }
     }
     out
 }

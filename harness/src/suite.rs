@@ -17,6 +17,7 @@
 //!
 //! [grasp]                             # optional: grasp trials in every run of this suite
 //! enabled = true                      # (`posebench run --grasp` enables them for one run)
+//! clutter = true                      # also clutter rounds (`--grasp-clutter`)
 //! ```
 //!
 //! Unknown keys are errors, as are unknown values; each message names the file, the key and what
@@ -84,6 +85,9 @@ pub struct SuiteConfig {
 pub struct GraspConfig {
     /// Run grasp trials.
     pub enabled: bool,
+    /// Also run clutter rounds (VGN-style clearing, with percent cleared).
+    #[serde(default)]
+    pub clutter: bool,
 }
 
 /// A bad suite.

@@ -171,12 +171,29 @@ impl GraspWorld {
         gripper: &GripperSpec,
         params: &GraspParams,
     ) -> Result<GraspOutcome, GraspError> {
-        let target =
-            self.instance_ids.iter().position(|&i| i == instance_id).ok_or(GraspError::UnknownInstance(instance_id))?;
+        self.execute_with_poses(instance_id, grasp, gripper, params).map(|(o, _)| o)
+    }
+
+    /// As [`GraspWorld::execute`], and the final pose of every object that took part (by instance
+    /// id), for clutter rounds that go on from the disturbed scene.
+    pub fn execute_with_poses(
+        &self,
+        instance_id: u32,
+        grasp: &Grasp,
+        gripper: &GripperSpec,
+        params: &GraspParams,
+    ) -> Result<(GraspOutcome, Vec<(u32, Pose)>), GraspError> {
+        let target = self
+            .instance_ids
+            .iter()
+            .position(|&i| i == instance_id)
+            .ok_or(GraspError::UnknownInstance(instance_id))?;
         let centre = self.bodies[target].world_from_object.translation_m;
         let reach = params.neighbourhood_m + self.sizes_m[target].norm() / 2.0;
         let chosen: Vec<usize> = (0..self.bodies.len())
-            .filter(|&i| i == target || (self.bodies[i].world_from_object.translation_m - centre).norm() <= reach)
+            .filter(|&i| {
+                i == target || (self.bodies[i].world_from_object.translation_m - centre).norm() <= reach
+            })
             .collect();
         let subset: Vec<BodyInput> = chosen
             .iter()
@@ -186,8 +203,52 @@ impl GraspWorld {
             })
             .collect();
         let target_local = chosen.iter().position(|&i| i == target).unwrap_or(0);
-        Ok(simulate(&self.fixtures, &subset, target_local, grasp, gripper, params))
+        let (outcome, poses) = simulate(&self.fixtures, &subset, target_local, grasp, gripper, params);
+        Ok((outcome, chosen.iter().zip(poses).map(|(&i, p)| (self.instance_ids[i], p)).collect()))
     }
+}
+
+/// The scene after a clutter round: the objects at `moved` poses (from a trial), `lifted` taken
+/// out, and the rest settled again (objects that then leave the workspace or interpenetrate are
+/// removed and recorded, as in generation).
+pub fn resettle(
+    scene: &Scene,
+    catalog: &Catalog,
+    moved: &[(u32, Pose)],
+    lifted: Option<u32>,
+) -> Result<Scene, GraspError> {
+    let mut next = scene.clone();
+    next.objects.retain(|o| Some(o.instance_id) != lifted);
+    for o in &mut next.objects {
+        if let Some((_, p)) = moved.iter().find(|(id, _)| *id == o.instance_id) {
+            o.world_from_object = *p;
+        }
+    }
+    let world = GraspWorld::from_scene(&next, catalog)?;
+    let workspace = crate::physics::Workspace { min_m: [-3.0, -3.0, -0.2], max_m: [3.0, 3.0, 3.0] };
+    let outcome =
+        crate::physics::settle(&world.fixtures, &world.bodies, &SettleParams::default(), &workspace);
+    let mut kept = Vec::new();
+    for (mut o, b) in next.objects.into_iter().zip(outcome.bodies) {
+        if let Some((reason, detail)) = b.removed {
+            next.removed.push(posebench_core::RemovedObject {
+                category: o.category.clone(),
+                model_id: o.model_id.clone(),
+                reason,
+                detail,
+            });
+            continue;
+        }
+        o.world_from_object = b.world_from_object;
+        kept.push(o);
+    }
+    next.objects = kept;
+    for (f, p) in next.fixtures.iter_mut().zip(outcome.fixtures) {
+        f.world_from_fixture = p;
+    }
+    next.settle_steps = outcome.steps;
+    next.settled = outcome.settled;
+    Ok(next)
 }
 
 struct Hand {
@@ -201,7 +262,8 @@ fn build_hand(world: &mut PhysicsWorld, world_from_tcp: &Pose, g: &GripperSpec) 
     let d = g.finger_depth_m as f32;
     let t = g.finger_thickness_m as f32;
     let [px, py, pz] = g.palm_size_m.map(|x| x as f32);
-    let palm = world.bodies.insert(RigidBodyBuilder::kinematic_position_based().pose(to_rapier(world_from_tcp)));
+    let palm =
+        world.bodies.insert(RigidBodyBuilder::kinematic_position_based().pose(to_rapier(world_from_tcp)));
     let palm_collider = ColliderBuilder::cuboid(px / 2.0, py / 2.0, pz / 2.0)
         .translation(Vector::new(0.0, 0.0, -(d / 2.0 + pz / 2.0)))
         .friction(0.5);
@@ -254,9 +316,9 @@ fn opening(world: &PhysicsWorld, hand: &Hand, g: &GripperSpec) -> f64 {
 }
 
 fn touches(world: &PhysicsWorld, hand: &Hand, target: ColliderHandle) -> bool {
-    hand.finger_colliders.iter().any(|&f| {
-        world.narrow_phase.contact_pair(f, target).is_some_and(|p| p.has_any_active_contact())
-    })
+    hand.finger_colliders
+        .iter()
+        .any(|&f| world.narrow_phase.contact_pair(f, target).is_some_and(|p| p.has_any_active_contact()))
 }
 
 fn smoothstep(x: f64) -> f64 {
@@ -271,12 +333,13 @@ fn simulate(
     grasp: &Grasp,
     g: &GripperSpec,
     p: &GraspParams,
-) -> GraspOutcome {
+) -> (GraspOutcome, Vec<Pose>) {
     let settle = SettleParams::default();
     let mut world = new_world(p.dt_s);
     // Stiffer contacts than settling's default (30 Hz, ζ = 10): a 70 N squeeze on a light finger
     // otherwise sinks centimetres into the object.
-    world.integration_parameters.contact_softness = SpringCoefficients::new(p.contact_hz, p.contact_damping_ratio);
+    world.integration_parameters.contact_softness =
+        SpringCoefficients::new(p.contact_hz, p.contact_damping_ratio);
     world.integration_parameters.num_solver_iterations = p.solver_iterations;
     insert_fixtures(&mut world, fixtures);
     let handles = insert_bodies(&mut world, bodies, &settle);
@@ -287,7 +350,8 @@ fn simulate(
 
     let world_from_tcp = grasp.world_from_tcp;
     let approach_axis = world_from_tcp.rotation * Vector3::z();
-    let pre = Pose::new(world_from_tcp.rotation, world_from_tcp.translation_m - approach_axis * p.pre_grasp_m);
+    let pre =
+        Pose::new(world_from_tcp.rotation, world_from_tcp.translation_m - approach_axis * p.pre_grasp_m);
     let hand = build_hand(&mut world, &pre, g);
     let dt = f64::from(p.dt_s);
     let steps_for = |s: f64| (s / dt).round().max(1.0) as u32;
@@ -304,7 +368,8 @@ fn simulate(
     let n = steps_for(p.approach_s);
     for k in 1..=n {
         let s = smoothstep(f64::from(k) / f64::from(n));
-        let pose = Pose::new(world_from_tcp.rotation, pre.translation_m + approach_axis * (p.pre_grasp_m * s));
+        let pose =
+            Pose::new(world_from_tcp.rotation, pre.translation_m + approach_axis * (p.pre_grasp_m * s));
         step(&mut world, Some(pose), &mut out);
     }
     // 2. Close with force-limited velocity motors, until the fingers stop; then squeeze.
@@ -340,7 +405,8 @@ fn simulate(
     let check = |world: &PhysicsWorld, out: &mut GraspOutcome, stage: &str| -> bool {
         let rise = f64::from(world.bodies[target_body].translation().z) - z0;
         let open = opening(world, &hand, g);
-        let ok = rise >= p.lift_m / 2.0 && touches(world, &hand, target_collider) && open > 0.1 * g.max_opening_m;
+        let ok =
+            rise >= p.lift_m / 2.0 && touches(world, &hand, target_collider) && open > 0.1 * g.max_opening_m;
         if !ok && out.failure.is_none() {
             out.failure = Some(format!(
                 "{stage}: object rose {:.1} cm, fingers {:.1} mm open, contact {}",
@@ -356,14 +422,18 @@ fn simulate(
     let mut lifted_pose = world_from_tcp;
     for k in 1..=n {
         let s = smoothstep(f64::from(k) / f64::from(n));
-        lifted_pose = Pose::new(world_from_tcp.rotation, world_from_tcp.translation_m + Vector3::z() * (p.lift_m * s));
+        lifted_pose =
+            Pose::new(world_from_tcp.rotation, world_from_tcp.translation_m + Vector3::z() * (p.lift_m * s));
         step(&mut world, Some(lifted_pose), &mut out);
     }
     out.opening_after_lift_m = opening(&world, &hand, g);
     out.object_rise_m = f64::from(world.bodies[target_body].translation().z) - z0;
+    let poses = |world: &PhysicsWorld| -> Vec<Pose> {
+        handles.iter().map(|h| from_rapier(world.bodies[*h].position())).collect()
+    };
     out.lifted = check(&world, &mut out, "lift");
     if !out.lifted {
-        return out;
+        return (out, poses(&world));
     }
     // 4. Hold.
     for _ in 0..steps_for(p.hold_s) {
@@ -371,7 +441,7 @@ fn simulate(
     }
     out.held = check(&world, &mut out, "hold");
     if !out.held {
-        return out;
+        return (out, poses(&world));
     }
     // 5. Tug: m·g along five directions in turn.
     let weight = (mass * 9.81) as f32;
@@ -386,9 +456,9 @@ fn simulate(
         }
         world.bodies[target_body].reset_forces(true);
         if !check(&world, &mut out, &format!("tug {name}")) {
-            return out;
+            return (out, poses(&world));
         }
     }
     out.survived_tug = true;
-    out
+    (out, poses(&world))
 }

@@ -19,7 +19,8 @@ fn lone_object(catalog: &Catalog, category: &str) -> Scene {
         .find(|a| a.category == category)
         .cloned()
         .unwrap_or_else(|| catalog.model(category, 0).unwrap());
-    let size = Vector3::new(f64::from(model.size_m[0]), f64::from(model.size_m[1]), f64::from(model.size_m[2]));
+    let size =
+        Vector3::new(f64::from(model.size_m[0]), f64::from(model.size_m[1]), f64::from(model.size_m[2]));
     Scene {
         scene_id: format!("lone-{category}"),
         domain: Domain::Household,
@@ -85,7 +86,8 @@ fn a_centred_top_down_grasp_lifts_holds_and_survives_the_tug() {
         let scene = lone_object(&catalog, category);
         let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
         let g = GripperSpec::default();
-        let out = world.execute(1, &top_down(&scene, Vector3::zeros(), 0.02), &g, &GraspParams::default()).unwrap();
+        let out =
+            world.execute(1, &top_down(&scene, Vector3::zeros(), 0.02), &g, &GraspParams::default()).unwrap();
         eprintln!("{category}: size {:?} {out:?}", scene.objects[0].size_m);
         assert!(out.lifted && out.held && out.survived_tug, "{category}: {out:?}");
         let width = top_down(&scene, Vector3::zeros(), 0.02).width_m;
@@ -117,7 +119,8 @@ fn a_weak_gripper_drops_what_a_strong_one_holds() {
     let scene = lone_object(&catalog, "can");
     let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
     let weak = GripperSpec { max_force_n: 2.0, ..Default::default() };
-    let out = world.execute(1, &top_down(&scene, Vector3::zeros(), 0.02), &weak, &GraspParams::default()).unwrap();
+    let out =
+        world.execute(1, &top_down(&scene, Vector3::zeros(), 0.02), &weak, &GraspParams::default()).unwrap();
     assert!(!out.survived_tug, "{out:?}");
 }
 
@@ -138,6 +141,11 @@ fn an_unknown_instance_is_an_error() {
     let catalog = catalog();
     let scene = lone_object(&catalog, "can");
     let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
-    let err = world.execute(9, &top_down(&scene, Vector3::zeros(), 0.02), &GripperSpec::default(), &GraspParams::default());
+    let err = world.execute(
+        9,
+        &top_down(&scene, Vector3::zeros(), 0.02),
+        &GripperSpec::default(),
+        &GraspParams::default(),
+    );
     assert_eq!(err.unwrap_err().to_string(), "instance 9 is not in the scene");
 }

@@ -87,6 +87,10 @@ pub struct Args {
     /// executed in the true scene (also enabled by the suite's `[grasp] enabled = true`).
     #[arg(long)]
     grasp: bool,
+    /// With grasps: also clutter rounds (observe, predict, grasp the best candidate, take out what was
+    /// lifted, settle again, until cleared or two failures in a row) and report percent cleared.
+    #[arg(long)]
+    grasp_clutter: bool,
     /// Timeout of one call to an external predictor (`exec:` / `tcp:`), seconds.
     #[arg(long, default_value_t = 60.0)]
     predictor_timeout_s: f64,
@@ -199,8 +203,11 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
         shard,
         resume: args.resume,
         recorder: None,
-        grasp: (args.grasp || plan.config.grasp.as_ref().is_some_and(|g| g.enabled))
-            .then(posebench::pipeline::GraspSettings::default),
+        grasp: (args.grasp || args.grasp_clutter || plan.config.grasp.as_ref().is_some_and(|g| g.enabled))
+            .then(|| posebench::pipeline::GraspSettings {
+                clutter: args.grasp_clutter || plan.config.grasp.as_ref().is_some_and(|g| g.clutter),
+                ..Default::default()
+            }),
     };
     if args.record {
         std::fs::create_dir_all(&args.out)

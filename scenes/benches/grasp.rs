@@ -1,0 +1,77 @@
+//! One grasp trial (approach, close, lift 10 cm, hold 1 s, five tugs) in a settled 30-object scene
+//! of each domain, top-down on the true box of each object narrow enough for the hand.
+//!
+//! Run: `cargo bench -p posebench-scenes --bench grasp`. Figures are in `reports/grasp-bench.md`.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use posebench_core::{Approach, Domain, Grasp, GripperSpec, ObjectInstance, Pose};
+use posebench_scenes::grasp::{GraspParams, GraspWorld};
+use posebench_scenes::{Catalog, SceneSpec, SettleParams, generate_scene};
+use std::hint::black_box;
+
+/// Top-down, centred, closing across the narrower horizontal object axis (objects stand y-up).
+fn top_down(o: &ObjectInstance) -> Option<Grasp> {
+    let r = o.world_from_object.rotation;
+    let (ax, az) = (r * Vector3::x(), r * Vector3::z());
+    if ax.z.abs() > 0.3 || az.z.abs() > 0.3 {
+        return None; // not upright
+    }
+    let (closing, width) = if o.size_m.x <= o.size_m.z { (ax, o.size_m.x) } else { (az, o.size_m.z) };
+    if !(0.012..=0.074).contains(&width) {
+        return None;
+    }
+    let closing = Vector3::new(closing.x, closing.y, 0.0).normalize();
+    let approach = -Vector3::z();
+    let m = Matrix3::from_columns(&[closing.cross(&approach), closing, approach]);
+    let c = o.world_from_object.translation_m;
+    let top = c.z + o.size_m.y / 2.0;
+    Some(Grasp {
+        world_from_tcp: Pose::new(Rotation3::from_matrix_unchecked(m), Vector3::new(c.x, c.y, top - 0.02)),
+        approach: Approach::TopDown,
+        width_m: width,
+        score: 1.0,
+    })
+}
+
+fn bench_trial(c: &mut Criterion) {
+    let catalog = Catalog::builtin();
+    let mut g = c.benchmark_group("grasp_trial");
+    g.sample_size(30);
+    for (i, d) in Domain::ALL.into_iter().enumerate() {
+        let spec = SceneSpec {
+            scene_id: format!("{d}-{i}"),
+            domain: d,
+            seed: 20261212,
+            index: i as u64,
+            max_objects: 30,
+            categories: catalog.category_names().into_iter().map(|c| c.0).collect(),
+        };
+        let scene = generate_scene(&spec, &catalog, &SettleParams::default()).unwrap();
+        let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
+        let trials: Vec<(u32, Grasp)> =
+            scene.objects.iter().filter_map(|o| top_down(o).map(|g| (o.instance_id, g))).collect();
+        let gripper = GripperSpec::default();
+        let params = GraspParams::default();
+        let lifted =
+            trials.iter().filter(|(id, g)| world.execute(*id, g, &gripper, &params).unwrap().lifted).count();
+        eprintln!("{d}: {} objects, {} trials, {lifted} lifted", scene.objects.len(), trials.len());
+        if trials.is_empty() {
+            continue;
+        }
+        let mut k = 0;
+        g.bench_with_input(BenchmarkId::from_parameter(d), &trials, |b, trials| {
+            b.iter(|| {
+                let (id, grasp) = &trials[k % trials.len()];
+                k += 1;
+                world.execute(black_box(*id), grasp, &gripper, &params).unwrap()
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_trial);
+criterion_main!(benches);
