@@ -69,3 +69,26 @@ fn the_same_grasp_run_twice_gives_the_same_outcomes() {
     assert!(!read_json(&a.join("grasps.json")).as_array().unwrap().is_empty());
     assert!(ga == gb, "grasps.json differs between two identical runs");
 }
+
+#[test]
+fn clutter_rounds_report_percent_cleared() {
+    let (dir, m) = grasp_run_with(&["--grasp-clutter"], "grasp-clutter");
+    let g = &m["grasp"];
+    let pc = g["percent_cleared"].as_f64().expect("percent_cleared is a number when clutter rounds ran");
+    assert!((0.0..=100.0).contains(&pc), "{pc}");
+    let c = &g["clutter"];
+    assert!(c["rounds"].as_u64().unwrap() >= 1, "{c}");
+    let (n, k) = (c["n_graspable"].as_f64().unwrap(), c["cleared"].as_f64().unwrap());
+    assert!((pc - 100.0 * k / n).abs() < 1e-9);
+    assert!(std::fs::read_to_string(dir.join("report.md")).unwrap().contains("percent cleared"));
+}
+
+fn grasp_run_with(extra: &[&str], name: &str) -> (std::path::PathBuf, Value) {
+    let out = fresh_dir(name);
+    let mut args = vec!["run", "suites/smoke.toml", "--predictor", "oracle", "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let (code, stdout, stderr) = posebench(&args);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    let m = read_json(&out.join("metrics.json"));
+    (out, m)
+}

@@ -66,7 +66,6 @@ pub struct GraspSettings {
     pub clutter: bool,
 }
 
-
 /// One clutter round.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ClutterRound {
