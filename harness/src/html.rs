@@ -339,20 +339,10 @@ pub fn report_html(
     s.push_str("<h2>Grasp success against pose error</h2>");
     let g = &metrics["grasp"];
     if g.is_object() {
-        let pct = |v: &Value| v.as_f64().map_or("—".to_owned(), |x| format!("{:.1}", x * 100.0));
         let _ = write!(
             s,
-            "<p>{} trials on graspable objects (grasp planned from the prediction, executed in the true scene). Tier-1 success (lifted) {} % [{}, {}]; held 1 s {} %; survived the tug {} %. {} objects listed as ungraspable. Percent cleared: {}.</p><div>",
-            g["n_trials"],
-            pct(&g["success_rate"]),
-            pct(&g["success_rate_ci95"][0]),
-            pct(&g["success_rate_ci95"][1]),
-            pct(&g["tiers"]["held"]["rate"]),
-            pct(&g["tiers"]["survived_tug"]["rate"]),
-            g["ungraspable"].as_array().map_or(0, Vec::len),
-            g["percent_cleared"]
-                .as_f64()
-                .map_or("— (clutter rounds off: --grasp-clutter)".to_owned(), |x| format!("{x:.1} %")),
+            "<p>Grasps planned from the prediction, executed in the true scene. {}</p><div>",
+            esc(crate::outputs::grasp_line(g).trim())
         );
         let bins = |k: &str| g[k].as_array().cloned().unwrap_or_default();
         s.push_str(&grasp_bins_svg(

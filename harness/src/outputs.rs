@@ -249,7 +249,7 @@ fn pct(v: &Value) -> String {
 }
 
 /// One line: grasp success with its interval, and percent cleared.
-fn grasp_line(g: &Value) -> String {
+pub fn grasp_line(g: &Value) -> String {
     format!(
         "\nGrasp success (lifted) {} % [95 % CI {}, {}] over {} trials; held {} %; survived the tug {} %; {} ungraspable objects listed; percent cleared {}.\n",
         pct(&g["success_rate"]),
