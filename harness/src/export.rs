@@ -1,4 +1,5 @@
-//! Dataset export of a run for external tools: the BOP layout (`posebench export RUN_DIR --format bop`).
+//! Dataset export of a run for external tools: the BOP layout (`posebench export RUN_DIR --format bop`)
+//! and the Omni6DPose layout (`--format omni6dpose`, see [`export_omni6dpose`]).
 //!
 //! BOP conventions (bop_toolkit `docs/bop_datasets_format.md`): millimetres; rotations row-major;
 //! `scene_camera.json` (`cam_K`, `depth_scale` = 1.0, `cam_R_w2c`, `cam_t_w2c`), `scene_gt.json`
@@ -8,7 +9,7 @@
 //! extents, `symmetries_discrete`, `symmetries_continuous`). Scenes are re-rendered from their files
 //! (deterministic), so a run folder need not keep images.
 
-use crate::images::{depth_to_mm, write_atomic, write_mask_png, write_rgb_png, write_u16_png};
+use crate::images::{depth_to_mm, write_atomic, write_exr_f32, write_mask_png, write_rgb_png, write_u16_png};
 use crate::render_scene::{SceneAssets, render_scene};
 use nalgebra::{Matrix3, Vector3};
 use posebench_core::{Pose, Scene, SymmetryGroup, TriMesh};
@@ -103,6 +104,17 @@ fn bbox(mask: impl Iterator<Item = bool>, w: usize) -> [i64; 4] {
     if x1 < 0 { [-1, -1, 0, 0] } else { [x0, y0, x1 - x0 + 1, y1 - y0 + 1] }
 }
 
+/// BOP object ids: one per model, numbered from 1 in order of first appearance over the scenes (the
+/// same numbering `--bop-results` scoring assumes).
+pub fn bop_obj_ids(scenes: &[Scene]) -> BTreeMap<String, u32> {
+    let mut ids = BTreeMap::new();
+    for o in scenes.iter().flat_map(|s| &s.objects) {
+        let next = ids.len() as u32 + 1;
+        ids.entry(o.model_id.clone()).or_insert(next);
+    }
+    ids
+}
+
 /// Exports scenes in the BOP layout into `out` (`models/`, `test/<scene>/`). Returns the object-id map.
 pub fn export_bop(
     scenes: &[Scene],
@@ -114,16 +126,15 @@ pub fn export_bop(
         let p = p.to_owned();
         move |e: std::io::Error| anyhow::anyhow!("{}: cannot write: {e}", p.display())
     };
-    // Object ids: one per model, in order of first appearance.
-    let mut obj_ids: BTreeMap<String, u32> = BTreeMap::new();
+    let obj_ids = bop_obj_ids(scenes);
     let mut models_info = Map::new();
+    let mut done = std::collections::BTreeSet::new();
     for scene in scenes {
         for o in &scene.objects {
-            if obj_ids.contains_key(&o.model_id) {
+            if !done.insert(o.model_id.clone()) {
                 continue;
             }
-            let id = obj_ids.len() as u32 + 1;
-            obj_ids.insert(o.model_id.clone(), id);
+            let id = obj_ids[&o.model_id];
             let model = catalog.model_by_id(&o.model_id).map_err(|e| anyhow::anyhow!("{e}"))?;
             let ply = out.join(format!("models/obj_{id:06}.ply"));
             write_atomic(&ply, ply_mm(&model.mesh).as_bytes()).map_err(io(&ply))?;
@@ -224,4 +235,233 @@ pub fn export_bop(
         }
     }
     Ok(obj_ids)
+}
+
+/// A file-name-safe form of a model id (`can#3` → `can_3`).
+fn safe_name(id: &str) -> String {
+    id.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
+}
+
+/// An OBJ of a mesh in metres (object frame), with normals.
+fn obj_m(mesh: &TriMesh) -> String {
+    let mut s = String::from("# posebench export (metres, object frame: bbox-centred)\n");
+    for p in &mesh.positions_m {
+        let _ = writeln!(s, "v {} {} {}", p[0], p[1], p[2]);
+    }
+    let with_normals = mesh.normals.len() == mesh.positions_m.len();
+    if with_normals {
+        for n in &mesh.normals {
+            let _ = writeln!(s, "vn {} {} {}", n[0], n[1], n[2]);
+        }
+    }
+    for t in &mesh.triangles {
+        let [a, b, c] = t.map(|i| i + 1);
+        if with_normals {
+            let _ = writeln!(s, "f {a}//{a} {b}//{b} {c}//{c}");
+        } else {
+            let _ = writeln!(s, "f {a} {b} {c}");
+        }
+    }
+    s
+}
+
+/// The float a mask pixel of id `i` stores, so that cutoop's `uint8(value · 255)` (float32, truncated)
+/// gives back exactly `i`.
+pub fn mask_value(i: u32) -> f32 {
+    let target = i as f32;
+    let mut x = target / 255.0;
+    while x * 255.0 < target {
+        x = x.next_up();
+    }
+    x
+}
+
+fn quaternion_wxyz(r: &nalgebra::Rotation3<f64>) -> [f64; 4] {
+    let q = nalgebra::UnitQuaternion::from_rotation_matrix(r);
+    [q.w, q.i, q.j, q.k]
+}
+
+/// Exports scenes in the Omni6DPose layout (read by the `cutoop` toolkit) into `out`:
+/// `obj_meta.json` (`ObjectMetaData`: class list, one instance per model with its symmetry label and
+/// dimensions in metres), `models/<model>.obj` (metres, object frame), and per scene and view
+/// `<scene>/<view:04>_color.png`, `_depth.exr` (z-depth in metres, 32-bit float, channel `Y`),
+/// `_mask.exr` (instance id / 255, so cutoop's `load_mask` gives the `mask_id`; 0 = background) and
+/// `_meta.json` (`ImageMetaData`: objects keyed `<mask_id>_<model>` with `quaternion_wxyz` and
+/// `translation` of `camera_from_object` in metres, `bbox_side_len` in metres, `class_label`,
+/// `is_valid` = visible ≥ 10 % and ≥ 100 px; the camera as `world_from_camera`, OpenCV frame, with
+/// its intrinsics). Objects not visible in a view are left out of its meta file, as in Omni6DPose.
+pub fn export_omni6dpose(
+    scenes: &[Scene],
+    catalog: &Catalog,
+    renderer: &mut Renderer,
+    out: &Path,
+) -> anyhow::Result<usize> {
+    let io = |p: &Path| {
+        let p = p.to_owned();
+        move |e: std::io::Error| anyhow::anyhow!("{}: cannot write: {e}", p.display())
+    };
+    // Class labels: 1-based, categories in sorted order.
+    let classes: Vec<String> = scenes
+        .iter()
+        .flat_map(|s| s.objects.iter().map(|o| o.category.clone()))
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    let label = |c: &str| classes.iter().position(|x| x == c).map_or(0, |i| i + 1);
+    let mut instances = Map::new();
+    for o in scenes.iter().flat_map(|s| &s.objects) {
+        if instances.contains_key(&o.model_id) {
+            continue;
+        }
+        let model = catalog.model_by_id(&o.model_id).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let rel = format!("models/{}.obj", safe_name(&o.model_id));
+        let p = out.join(&rel);
+        write_atomic(&p, obj_m(&model.mesh).as_bytes()).map_err(io(&p))?;
+        instances.insert(
+            o.model_id.clone(),
+            json!({
+                "object_id": o.model_id,
+                "source": "posebench",
+                "name": o.model_id,
+                "obj_path": rel,
+                "tag": {
+                    "datatype": match o.split { posebench_core::Split::Train => "train", _ => "test" },
+                    "sceneChanger": false,
+                    "symmetry": o.symmetry,
+                    "materialOptions": [],
+                    "upAxis": ["y"],
+                },
+                "class_label": label(&o.category),
+                "class_name": o.category,
+                "dimensions": [o.size_m.x, o.size_m.y, o.size_m.z],
+            }),
+        );
+    }
+    let class_list: Vec<Value> = classes
+        .iter()
+        .map(|c| {
+            let ids: Vec<&String> =
+                instances.iter().filter(|(_, v)| v["class_name"] == json!(c)).map(|(k, _)| k).collect();
+            json!({ "name": c, "label": label(c), "instance_ids": ids, "stat": {} })
+        })
+        .collect();
+    let p = out.join("obj_meta.json");
+    write_atomic(
+        &p,
+        &serde_json::to_vec_pretty(&json!({ "class_list": class_list, "instance_dict": instances }))?,
+    )
+    .map_err(io(&p))?;
+
+    let mut frames = 0;
+    for scene in scenes {
+        let dir = out.join(safe_name(&scene.scene_id));
+        let assets = SceneAssets::resolve(scene, catalog).map_err(anyhow::Error::msg)?;
+        let views = render_scene(renderer, scene, &assets, &RenderParams::default(), &DepthModel::Perfect)?;
+        for (im, v) in views.iter().enumerate() {
+            let (w, h) = (v.view.width, v.view.height);
+            let prefix = dir.join(format!("{im:04}_"));
+            let file = |suffix: &str| std::path::PathBuf::from(format!("{}{suffix}", prefix.display()));
+            let p = file("color.png");
+            write_rgb_png(&p, w, h, &v.view.rgb_hxwx3).map_err(io(&p))?;
+            let p = file("depth.exr");
+            write_exr_f32(&p, w, h, &v.view.depth_hxw_m).map_err(io(&p))?;
+            let mask: Vec<f32> = v.view.instance_hxw.iter().map(|&i| mask_value(i)).collect();
+            let p = file("mask.exr");
+            write_exr_f32(&p, w, h, &mask).map_err(io(&p))?;
+            let mut pixels = BTreeMap::<u32, usize>::new();
+            for &i in &v.view.instance_hxw {
+                *pixels.entry(i).or_default() += 1;
+            }
+            let camera_from_world = v.camera.world_from_camera.inverse();
+            let mut objects = Map::new();
+            for (k, o) in scene.objects.iter().enumerate() {
+                let px = pixels.get(&o.instance_id).copied().unwrap_or(0);
+                if px == 0 {
+                    continue;
+                }
+                let vf = v.view.visib_fract.get(&o.instance_id).copied().unwrap_or(0.0);
+                let c = camera_from_world.compose(&o.world_from_object);
+                let t = c.translation_m;
+                let wt = o.world_from_object.translation_m;
+                objects.insert(
+                    format!("{}_{}", o.instance_id, safe_name(&o.model_id)),
+                    json!({
+                        "meta": {
+                            "oid": o.model_id,
+                            "class_name": o.category,
+                            "class_label": label(&o.category),
+                            "instance_path": format!("models/{}.obj", safe_name(&o.model_id)),
+                            "scale": [1.0, 1.0, 1.0],
+                            "is_background": false,
+                            "bbox_side_len": [o.size_m.x, o.size_m.y, o.size_m.z],
+                        },
+                        "quaternion_wxyz": quaternion_wxyz(&c.rotation),
+                        "translation": [t.x, t.y, t.z],
+                        "is_valid": vf >= crate::pipeline::MIN_VISIB_FRACT && px >= crate::pipeline::MIN_VISIBLE_PIXELS,
+                        "id": k + 1,
+                        "material": [],
+                        "world_quaternion_wxyz": quaternion_wxyz(&o.world_from_object.rotation),
+                        "world_translation": [wt.x, wt.y, wt.z],
+                    }),
+                );
+            }
+            let k = &v.camera.intrinsics;
+            let cam_t = v.camera.world_from_camera.translation_m;
+            let meta = json!({
+                "objects": objects,
+                "camera": {
+                    "quaternion": quaternion_wxyz(&v.camera.world_from_camera.rotation),
+                    "translation": [cam_t.x, cam_t.y, cam_t.z],
+                    "intrinsics": { "fx": k.fx_px, "fy": k.fy_px, "cx": k.cx_px, "cy": k.cy_px, "width": k.width_px, "height": k.height_px },
+                    "scene_obj_path": "",
+                    "background_image_path": "",
+                    "background_depth_path": "",
+                    "distances": [],
+                    "kind": format!("posebench:{}", v.camera.name),
+                },
+                "scene_dataset": format!("posebench:{}", scene.scene_id),
+                "env_param": {},
+                "face_up": true,
+                "concentrated": false,
+                "comments": "camera = world_from_camera (OpenCV frame); object poses = camera_from_object; metres",
+                "runtime_seed": scene.seed,
+                "baseline_dis": 0,
+                "emitter_dist_l": 0,
+            });
+            let p = file("meta.json");
+            write_atomic(&p, &serde_json::to_vec_pretty(&meta)?).map_err(io(&p))?;
+            frames += 1;
+        }
+    }
+    Ok(frames)
+}
+
+/// A run folder's suite (re-resolved from `manifest.json`) and its settled scenes, in suite order
+/// (failed scenes have no file and are skipped).
+pub fn load_run_scenes(run_dir: &Path) -> anyhow::Result<(crate::suite::SuitePlan, Vec<Scene>)> {
+    use anyhow::Context;
+    let manifest_path = run_dir.join("manifest.json");
+    let manifest: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(&manifest_path)
+            .with_context(|| format!("{}: cannot read (is this a run folder?)", manifest_path.display()))?,
+    )
+    .with_context(|| format!("{}: malformed JSON", manifest_path.display()))?;
+    let suite = manifest["suite_path"]
+        .as_str()
+        .map(std::path::PathBuf::from)
+        .ok_or_else(|| anyhow::anyhow!("{}: field `suite_path` missing", manifest_path.display()))?;
+    let plan = crate::suite::resolve_suite(&suite)?;
+    let mut scenes = Vec::new();
+    for spec in &plan.scenes {
+        let p = run_dir.join("scenes").join(&spec.scene_id).join("scene.json");
+        if !p.is_file() {
+            continue; // a failed scene has no file
+        }
+        let scene: Scene = serde_json::from_slice(
+            &std::fs::read(&p).with_context(|| format!("{}: cannot read", p.display()))?,
+        )
+        .with_context(|| format!("{}: not a scene file", p.display()))?;
+        scenes.push(scene);
+    }
+    Ok((plan, scenes))
 }

@@ -6,6 +6,7 @@
 //! [`suite`] (suite files, read and resolved), [`table`] (the headline table in the paper's column
 //! order), [`fsutil`] (atomic writes).
 
+pub mod bop_results;
 pub mod compare;
 pub mod export;
 pub mod fsutil;

@@ -91,3 +91,68 @@ pub fn write_npy_f32(path: &Path, h: usize, w: usize, values: &[f32]) -> std::io
     }
     write_atomic(path, &out)
 }
+
+/// A single-part, scan-line, uncompressed OpenEXR image of 32-bit float channels (`(name, values)`,
+/// each `w·h` values in row-major order). Readers: OpenCV (`cv2.imread(…, IMREAD_ANYDEPTH)`, as
+/// cutoop does), OpenEXR, Blender. A single channel named `Y` reads as a greyscale image.
+pub fn exr_f32_bytes(w: u32, h: u32, channels: &[(&str, &[f32])]) -> std::io::Result<Vec<u8>> {
+    let n = (w as usize) * (h as usize);
+    if let Some((name, _)) = channels.iter().find(|(_, v)| v.len() != n) {
+        return Err(std::io::Error::other(format!("EXR channel {name}: expected {n} values")));
+    }
+    let mut sorted: Vec<&(&str, &[f32])> = channels.iter().collect();
+    sorted.sort_by(|a, b| a.0.cmp(b.0));
+    let mut out = Vec::new();
+    out.extend_from_slice(&[0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0]);
+    let attr = |out: &mut Vec<u8>, name: &str, kind: &str, value: &[u8]| {
+        out.extend_from_slice(name.as_bytes());
+        out.push(0);
+        out.extend_from_slice(kind.as_bytes());
+        out.push(0);
+        out.extend_from_slice(&(value.len() as i32).to_le_bytes());
+        out.extend_from_slice(value);
+    };
+    let mut chlist = Vec::new();
+    for (name, _) in &sorted {
+        chlist.extend_from_slice(name.as_bytes());
+        chlist.push(0);
+        chlist.extend_from_slice(&2i32.to_le_bytes()); // FLOAT
+        chlist.extend_from_slice(&[0, 0, 0, 0]); // pLinear, reserved
+        chlist.extend_from_slice(&1i32.to_le_bytes());
+        chlist.extend_from_slice(&1i32.to_le_bytes());
+    }
+    chlist.push(0);
+    let window: Vec<u8> =
+        [0i32, 0, w as i32 - 1, h as i32 - 1].iter().flat_map(|v| v.to_le_bytes()).collect();
+    attr(&mut out, "channels", "chlist", &chlist);
+    attr(&mut out, "compression", "compression", &[0]);
+    attr(&mut out, "dataWindow", "box2i", &window);
+    attr(&mut out, "displayWindow", "box2i", &window);
+    attr(&mut out, "lineOrder", "lineOrder", &[0]);
+    attr(&mut out, "pixelAspectRatio", "float", &1.0f32.to_le_bytes());
+    attr(&mut out, "screenWindowCenter", "v2f", &[0u8; 8]);
+    attr(&mut out, "screenWindowWidth", "float", &1.0f32.to_le_bytes());
+    out.push(0);
+    let line_bytes = (w as usize) * 4 * sorted.len();
+    let table_start = out.len();
+    let first_block = table_start + 8 * h as usize;
+    for y in 0..h as usize {
+        let offset = (first_block + y * (8 + line_bytes)) as u64;
+        out.extend_from_slice(&offset.to_le_bytes());
+    }
+    for y in 0..h as usize {
+        out.extend_from_slice(&(y as i32).to_le_bytes());
+        out.extend_from_slice(&(line_bytes as i32).to_le_bytes());
+        for (_, values) in &sorted {
+            for v in &values[y * w as usize..(y + 1) * w as usize] {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Writes a one-channel (`Y`) float EXR.
+pub fn write_exr_f32(path: &Path, w: u32, h: u32, values: &[f32]) -> std::io::Result<()> {
+    write_atomic(path, &exr_f32_bytes(w, h, &[("Y", values)])?)
+}

@@ -1,9 +1,7 @@
-//! `posebench export RUN_DIR --format bop --out DIR`: a run's scenes as a BOP dataset.
+//! `posebench export RUN_DIR --format bop|omni6dpose --out DIR`: a run's scenes as a BOP or an
+//! Omni6DPose dataset.
 
-use anyhow::Context;
-use posebench::export::export_bop;
-use posebench::suite::resolve_suite;
-use posebench_core::Scene;
+use posebench::export::{export_bop, export_omni6dpose};
 use posebench_render::{BackendChoice, Renderer};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -12,6 +10,8 @@ use std::process::ExitCode;
 pub enum Format {
     /// The BOP layout (millimetres, scene_gt.json, scene_gt_info.json, PLY models).
     Bop,
+    /// The Omni6DPose layout read by `cutoop` (colour PNG, depth and mask EXR, meta.json, obj_meta.json).
+    Omni6dpose,
 }
 
 #[derive(clap::Args)]
@@ -27,29 +27,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let manifest_path = args.run_dir.join("manifest.json");
-    let manifest: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(&manifest_path)
-            .with_context(|| format!("{}: cannot read (is this a run folder?)", manifest_path.display()))?,
-    )
-    .with_context(|| format!("{}: malformed JSON", manifest_path.display()))?;
-    let suite = manifest["suite_path"]
-        .as_str()
-        .map(PathBuf::from)
-        .ok_or_else(|| anyhow::anyhow!("{}: field `suite_path` missing", manifest_path.display()))?;
-    let plan = resolve_suite(&suite)?;
-    let mut scenes = Vec::new();
-    for spec in &plan.scenes {
-        let p = args.run_dir.join("scenes").join(&spec.scene_id).join("scene.json");
-        if !p.is_file() {
-            continue; // a failed scene has no file
-        }
-        let scene: Scene = serde_json::from_slice(
-            &std::fs::read(&p).with_context(|| format!("{}: cannot read", p.display()))?,
-        )
-        .with_context(|| format!("{}: not a scene file", p.display()))?;
-        scenes.push(scene);
-    }
+    let (plan, scenes) = posebench::export::load_run_scenes(&args.run_dir)?;
     let mut renderer = Renderer::new(BackendChoice::from_env()?)?;
     match args.format {
         Format::Bop => {
@@ -60,6 +38,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 ids.len(),
                 args.out.display()
             );
+        }
+        Format::Omni6dpose => {
+            let frames = export_omni6dpose(&scenes, &plan.catalog, &mut renderer, &args.out)?;
+            println!("Omni6DPose export: {} scenes, {frames} frames → {}", scenes.len(), args.out.display());
         }
     }
     Ok(ExitCode::SUCCESS)

@@ -1,4 +1,5 @@
-//! `posebench score CASES.json [--out FILE]` and `posebench score --nocs FILE [--out FILE]`.
+//! `posebench score CASES.json [--out FILE]`, `posebench score --nocs FILE [--out FILE]` and
+//! `posebench score --bop-results RESULTS.csv --sizes SIZES.json RUN_DIR [--out FILE]`.
 
 use anyhow::Context;
 use clap::ValueEnum;
@@ -37,8 +38,16 @@ pub enum NocsIouArg {
 #[derive(clap::Args)]
 #[command(group(clap::ArgGroup::new("input").required(true).args(["cases", "nocs"])))]
 pub struct Args {
-    /// Omni6DPose cases file (the format of shared/metrics/vectors/public/omni6dpose_cases.json).
+    /// Omni6DPose cases file (the format of shared/metrics/vectors/public/omni6dpose_cases.json); with
+    /// `--bop-results`, the run folder the BOP export was made from.
     cases: Option<PathBuf>,
+    /// Score BOP19-format results (`scene_id,im_id,obj_id,score,R,t,time`, t in mm) made on
+    /// `posebench export RUN_DIR --format bop`; needs `--sizes` and RUN_DIR.
+    #[arg(long, value_name = "RESULTS.csv", requires = "sizes", requires = "cases")]
+    bop_results: Option<PathBuf>,
+    /// With `--bop-results`: box side lengths per estimate in metres, keyed "scene_id/im_id/obj_id".
+    #[arg(long, value_name = "SIZES.json", requires = "bop_results")]
+    sizes: Option<PathBuf>,
     /// Score a NOCS per-image results file instead (the format of nocs_map.json).
     #[arg(long, value_name = "FILE")]
     nocs: Option<PathBuf>,
@@ -59,6 +68,9 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if let Some(path) = &args.nocs {
         return run_nocs(path, &args);
+    }
+    if let (Some(csv), Some(sizes), Some(run_dir)) = (&args.bop_results, &args.sizes, &args.cases) {
+        return run_bop(csv, sizes, run_dir, &args);
     }
     let Some(path) = &args.cases else {
         anyhow::bail!("give a cases file or --nocs FILE");
@@ -93,6 +105,44 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         write_atomic(out, &json).with_context(|| format!("{}: cannot write", out.display()))?;
     }
     Ok(if report.n_missing > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
+}
+
+fn run_bop(
+    csv: &std::path::Path,
+    sizes: &std::path::Path,
+    run_dir: &std::path::Path,
+    args: &Args,
+) -> anyhow::Result<ExitCode> {
+    use posebench::bop_results::{load_bop_results, score_bop_results};
+    let estimates = load_bop_results(csv, sizes)?;
+    let (_, scenes) = posebench::export::load_run_scenes(run_dir)?;
+    let objects_path = run_dir.join("objects.json");
+    let evaluated: Vec<posebench::pipeline::ObjectResult> = serde_json::from_slice(
+        &std::fs::read(&objects_path).with_context(|| format!("{}: cannot read", objects_path.display()))?,
+    )
+    .with_context(|| format!("{}: not an objects.json of a run", objects_path.display()))?;
+    let result = score_bop_results(csv, &estimates, &scenes, &evaluated)?;
+    let missing = match args.missing {
+        Missing::Fail => MissingPolicy::Fail,
+        Missing::Drop => MissingPolicy::Drop,
+    };
+    let metrics = posebench::pipeline::metrics_json(&result, missing);
+    let label = format!("BOP results {}", csv.display());
+    print!(
+        "{}",
+        render(&[posebench::outputs::header(""), posebench::outputs::row(&label, &metrics["summary"])])
+    );
+    let n_missing = metrics["summary"]["n_missing"].as_u64().unwrap_or(0);
+    println!(
+        "\n{} estimates read; {} evaluated instances, {n_missing} without an estimate",
+        estimates.len(),
+        result.objects.len()
+    );
+    if let Some(out) = &args.out {
+        let json = serde_json::to_vec_pretty(&metrics).context("serialising the metrics")?;
+        write_atomic(out, &json).with_context(|| format!("{}: cannot write", out.display()))?;
+    }
+    Ok(if n_missing > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
 
 fn run_nocs(path: &std::path::Path, args: &Args) -> anyhow::Result<ExitCode> {
