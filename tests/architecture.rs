@@ -35,6 +35,7 @@ const OWNERS: &[(&str, &str)] = &[
     ("wgpu", "posebench-render"),
     ("burn", "posebench-predictor"),
     ("candle-core", "posebench-predictor"),
+    ("candle-nn", "posebench-predictor"),
     ("mcap", "posebench"),
     ("foxglove", "posebench"),
     ("clap", "posebench"),

@@ -22,3 +22,4 @@ pub mod render_scene;
 pub mod score;
 pub mod suite;
 pub mod table;
+pub mod train;

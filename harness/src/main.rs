@@ -22,7 +22,7 @@ enum Command {
     Predictors,
     /// Compare two metrics.json files (CI tracking); exit 1 on a regression.
     Compare(cmd::compare::Args),
-    /// Export a run's scenes as a dataset (BOP layout).
+    /// Export a run's scenes as a dataset (BOP or Omni6DPose layout).
     Export(cmd::export::Args),
     /// Join the run folders of a suite's shards into one.
     Merge(cmd::merge::Args),
@@ -32,6 +32,8 @@ enum Command {
     Scenes(cmd::scenes::Args),
     /// Load every object of an asset manifest and report triangles and size.
     Assets(cmd::assets::Args),
+    /// Train the flow-matching predictor on generated data (train-split categories only).
+    Train(cmd::train::Args),
 }
 
 fn main() -> ExitCode {
@@ -52,6 +54,7 @@ fn main() -> ExitCode {
         Command::Score(args) => cmd::score::run(args),
         Command::Scenes(args) => cmd::scenes::run(args),
         Command::Assets(args) => cmd::assets::run(args),
+        Command::Train(args) => cmd::train::run(args),
     };
     match result {
         Ok(code) => code,

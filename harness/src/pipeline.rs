@@ -654,7 +654,7 @@ fn clutter_rounds(
 }
 
 /// The segmenter's masks of a rendered view and what the predictor is given.
-fn observe(
+pub(crate) fn observe(
     scene: &Scene,
     v: &crate::render_scene::SceneView,
     segmenter: &SegmenterModel,
@@ -726,7 +726,7 @@ fn world_cloud(observation: &Observation) -> Vec<nalgebra::Vector3<f64>> {
         for u in (0..w).step_by(2) {
             let z = f64::from(observation.depth_hxw_m[v * w + u]);
             if z.is_finite() && z > 0.0 {
-                let p = k.backproject(u as f64 + 0.5, v as f64 + 0.5, z);
+                let p = k.backproject(u as f64, v as f64, z);
                 out.push(observation.world_from_camera.transform_point(&p).coords);
             }
         }

@@ -1,11 +1,13 @@
 #![doc = include_str!("../README.md")]
 //!
 //! Modules: [`oracle`], [`geometric`] (with its plane and rectangle fitting in [`fit`]), [`exec`]
-//! (external predictors over the JSON Lines process protocol, `docs/protocol.md`), [`files`] (PNG/NPY).
+//! (external predictors over the JSON Lines process protocol, `docs/protocol.md`), [`files`] (PNG/NPY),
+//! [`flow`] (the OMNI-PoseX-style flow-matching model, candle on the CPU).
 
 pub mod exec;
 pub mod files;
 pub mod fit;
+pub mod flow;
 pub mod geometric;
 pub mod oracle;
 
@@ -104,6 +106,14 @@ pub fn registry() -> BTreeMap<&'static str, Entry> {
             description: "training-free: masked depth, outlier trim, support plane, minimum-area rectangle, category up axis",
             oracle: false,
             build: Some(|| Box::new(geometric::Geometric::default()) as Box<dyn PosePredictor>),
+        },
+    );
+    r.insert(
+        "flow",
+        Entry {
+            description: "OMNI-PoseX-style: PointNet++ geometry + text/colour semantics, FiLM, SO(3) flow matching (Heun, 5 steps, 8 hypotheses), committed weights",
+            oracle: false,
+            build: Some(flow::build_committed),
         },
     );
     r.insert(

@@ -8,3 +8,4 @@ pub mod predictors;
 pub mod run;
 pub mod scenes;
 pub mod score;
+pub mod train;

@@ -91,6 +91,15 @@ pub struct Args {
     /// lifted, settle again, until cleared or two failures in a row) and report percent cleared.
     #[arg(long)]
     grasp_clutter: bool,
+    /// With `--predictor flow`: a model folder written by `posebench train` instead of the committed one.
+    #[arg(long, value_name = "DIR")]
+    flow_model: Option<PathBuf>,
+    /// With `--predictor flow`: Heun steps (the steps ablation; default the model's, 5).
+    #[arg(long, value_name = "N")]
+    flow_steps: Option<usize>,
+    /// With `--predictor flow`: hypotheses per object (default the model's, 8).
+    #[arg(long, value_name = "N")]
+    flow_hypotheses: Option<usize>,
     /// Timeout of one call to an external predictor (`exec:` / `tcp:`), seconds.
     #[arg(long, default_value_t = 60.0)]
     predictor_timeout_s: f64,
@@ -170,9 +179,28 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
             None => Default::default(),
         };
         PredictorChoice::Oracle(noise)
+    } else if args.predictor == "flow"
+        && (args.flow_model.is_some() || args.flow_steps.is_some() || args.flow_hypotheses.is_some())
+    {
+        let mut p = match &args.flow_model {
+            Some(dir) => posebench_predictor::flow::load_dir(dir).map_err(anyhow::Error::msg)?,
+            None => posebench_predictor::flow::FlowPredictor::committed().map_err(anyhow::Error::msg)?,
+        };
+        if let Some(n) = args.flow_steps {
+            anyhow::ensure!(n >= 1, "--flow-steps {n}: must be at least 1");
+            p.config_mut().steps = n;
+        }
+        if let Some(n) = args.flow_hypotheses {
+            anyhow::ensure!(n >= 1, "--flow-hypotheses {n}: must be at least 1");
+            p.config_mut().hypotheses = n;
+        }
+        PredictorChoice::Registry(Box::new(p))
     } else {
         if args.oracle_noise.is_some() {
             anyhow::bail!("--oracle-noise applies to the oracle only, not to {:?}", args.predictor);
+        }
+        if args.flow_model.is_some() || args.flow_steps.is_some() || args.flow_hypotheses.is_some() {
+            anyhow::bail!("--flow-model, --flow-steps and --flow-hypotheses apply to --predictor flow only");
         }
         PredictorChoice::Registry(
             entry.build.map(|b| b()).ok_or_else(|| anyhow::anyhow!("{} cannot be built", args.predictor))?,

@@ -1,0 +1,150 @@
+//! `posebench train CONFIG.toml --out DIR`: generates training data with the project's own scene
+//! generator and renderer — **train-split categories only**, with the depth-sensor and segmenter
+//! models of the config — and trains the `flow` model on it (`posebench_predictor::flow::train`).
+//! Writes `flow.safetensors`, `flow.json` (model and training configuration, data summary, the
+//! training curve, validation and chance rotation errors) and `curve.md`.
+//!
+//! ```toml
+//! name = "flow-v1"
+//! [data]
+//! seed = 7                 # scene seed
+//! scenes_per_domain = 8
+//! objects = 20
+//! depth_model = "kinect"   # perfect | kinect | stereo
+//! segmenter = "degraded"   # perfect | degraded
+//! validation_scenes = 3    # the last scenes, held out for the validation error
+//! [model]                  # posebench_predictor::flow::FlowConfig (all fields)
+//! [train]                  # posebench_predictor::flow::train::TrainConfig
+//! ```
+
+use crate::render_scene::{SceneAssets, render_scene};
+use nalgebra::Vector3;
+use posebench_core::{Domain, Split};
+use posebench_predictor::flow::train::{TrainConfig, TrainSample};
+use posebench_predictor::flow::{FlowConfig, object_input};
+use posebench_render::segmenter::{DegradedParams, SegmenterModel};
+use posebench_render::sensor::DepthModel;
+use posebench_render::{RenderParams, Renderer};
+use posebench_scenes::{Catalog, SceneSpec, SettleParams, generate_scene};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// The `[data]` table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DataConfig {
+    /// Scene seed.
+    pub seed: u64,
+    /// Scenes per domain.
+    pub scenes_per_domain: usize,
+    /// Objects per scene (at most).
+    pub objects: usize,
+    /// `perfect`, `kinect` or `stereo`.
+    pub depth_model: String,
+    /// `perfect` or `degraded`.
+    pub segmenter: String,
+    /// Scenes per domain held out for validation (the last ones).
+    pub validation_scenes: usize,
+}
+
+/// A training config file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainFile {
+    /// Name.
+    pub name: String,
+    /// Data generation.
+    pub data: DataConfig,
+    /// The model.
+    pub model: FlowConfig,
+    /// Optimisation.
+    pub train: TrainConfig,
+}
+
+/// Samples and where they came from.
+pub struct Dataset {
+    /// Training samples.
+    pub train: Vec<TrainSample>,
+    /// Validation samples (held-out scenes).
+    pub validation: Vec<TrainSample>,
+    /// The categories drawn from.
+    pub categories: Vec<String>,
+    /// Scenes generated.
+    pub scenes: usize,
+}
+
+/// Parses the sensor names of `[data]`.
+pub fn models(data: &DataConfig) -> Result<(DepthModel, SegmenterModel), String> {
+    let depth = match data.depth_model.as_str() {
+        "perfect" => DepthModel::Perfect,
+        "kinect" => DepthModel::Kinect(Default::default()),
+        "stereo" => DepthModel::Stereo(Default::default()),
+        other => return Err(format!("[data] depth_model = {other:?}: expected perfect, kinect or stereo")),
+    };
+    let seg = match data.segmenter.as_str() {
+        "perfect" => SegmenterModel::Perfect,
+        "degraded" => SegmenterModel::Degraded(DegradedParams::default()),
+        other => return Err(format!("[data] segmenter = {other:?}: expected perfect or degraded")),
+    };
+    Ok((depth, seg))
+}
+
+/// Generates scenes from the train split, renders every view and turns each segmented object into a
+/// sample (network input + ground truth in the frame F).
+pub fn generate(file: &TrainFile, renderer: &mut Renderer) -> anyhow::Result<Dataset> {
+    let catalog = Catalog::builtin();
+    let categories: Vec<String> =
+        catalog.category_names().into_iter().filter(|(_, _, s)| *s == Split::Train).map(|c| c.0).collect();
+    let (depth, seg) = models(&file.data).map_err(anyhow::Error::msg)?;
+    let mut specs = Vec::new();
+    for (d, domain) in Domain::ALL.into_iter().enumerate() {
+        for i in 0..file.data.scenes_per_domain {
+            specs.push((
+                i >= file.data.scenes_per_domain.saturating_sub(file.data.validation_scenes),
+                SceneSpec {
+                    scene_id: format!("train-{domain}-{i:03}"),
+                    domain,
+                    seed: file.data.seed,
+                    index: (d * 1000 + i) as u64,
+                    max_objects: file.data.objects,
+                    categories: categories.clone(),
+                },
+            ));
+        }
+    }
+    let scenes: Vec<(bool, anyhow::Result<posebench_core::Scene>)> = specs
+        .par_iter()
+        .map(|(val, s)| {
+            (*val, generate_scene(s, &catalog, &SettleParams::default()).map_err(anyhow::Error::from))
+        })
+        .collect();
+    let mut out = Dataset { train: Vec::new(), validation: Vec::new(), categories, scenes: scenes.len() };
+    for (k, (val, scene)) in scenes.into_iter().enumerate() {
+        let scene = scene?;
+        let assets = SceneAssets::resolve(&scene, &catalog).map_err(anyhow::Error::msg)?;
+        let views = render_scene(renderer, &scene, &assets, &RenderParams::default(), &depth)?;
+        for (vi, v) in views.iter().enumerate() {
+            let obs =
+                crate::pipeline::observe(&scene, v, &seg, file.data.seed ^ ((k as u64) << 20) ^ vi as u64);
+            let camera_from_world = v.camera.world_from_camera.inverse();
+            for q in &obs.objects {
+                let Some(o) = scene.objects.iter().find(|o| o.instance_id == q.instance_id) else { continue };
+                if v.view.visib_fract.get(&o.instance_id).copied().unwrap_or(0.0) < 0.1 {
+                    continue;
+                }
+                let Ok(input) = object_input(&obs, q, &file.model) else { continue };
+                let c = camera_from_world.compose(&o.world_from_object);
+                let sample = TrainSample {
+                    rotation_f: input.f_from_camera * c.rotation,
+                    centre_f_m: input.f_from_camera * c.translation_m,
+                    size_m: Vector3::new(o.size_m.x, o.size_m.y, o.size_m.z),
+                    symmetry: o.symmetry,
+                    category: o.category.clone(),
+                    input,
+                };
+                if val { out.validation.push(sample) } else { out.train.push(sample) }
+            }
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,528 @@
+//! `flow`: an OMNI-PoseX-style predictor (`shared/notes/so3-flow.md`): a PointNet++ geometry stream
+//! and a semantic stream fused by FiLM, box-centre and size regression, and rotation by flow matching
+//! on SO(3) integrated with Heun's method from uniformly drawn starts, several hypotheses merged into
+//! one rotation with a confidence.
+//!
+//! Frames: the network works in a gravity-aligned frame F known from the camera calibration
+//! (`world_from_camera`, as a robot has): z up, x the horizontal direction the camera looks along.
+//! Points are centred on their centroid and scaled by their radius; translation is predicted as an
+//! offset from the centroid in radii, size as log(size / radius).
+//!
+//! The semantic stream ([`semantic_features`]): the category text as hashed character trigrams (so
+//! that an unseen `ketchup_bottle` shares features with a seen `bottle`), plus mean and spread of the
+//! masked RGB — the mask-pooled stand-in for DINO features, which no model hub provides here.
+
+pub mod net;
+pub mod so3;
+pub mod train;
+
+use crate::{PosePredictor, PredictError, Prediction};
+use candle_core::{DType, Device, Tensor};
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use posebench_core::rng::Rng;
+use posebench_core::{ObjectQuery, Observation, Pose, PoseEstimate};
+use serde::{Deserialize, Serialize};
+pub use so3::PathKind;
+
+/// Trigram buckets of the category text.
+pub const TEXT_BUCKETS: usize = 128;
+/// Width of the semantic input: text buckets + RGB mean and standard deviation.
+pub const SEMANTIC_DIM: usize = TEXT_BUCKETS + 6;
+
+/// Rotation head (the paper's "continuous representation vs SO(3) flow" ablation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RotationHead {
+    /// Flow matching on SO(3).
+    Flow,
+    /// Direct regression of a 6-D rotation (two columns, Gram–Schmidt).
+    Regression6d,
+}
+
+/// Fusion of the two streams.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Fusion {
+    /// z = φ(γ(s) ⊙ g + β(s)).
+    Film,
+    /// z = φ([g, s]).
+    Concat,
+    /// z = φ(g).
+    GeometryOnly,
+    /// z = φ(s).
+    SemanticOnly,
+}
+
+/// The model's configuration (saved next to its weights).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlowConfig {
+    /// Rotation head.
+    pub rotation: RotationHead,
+    /// Fusion.
+    pub fusion: Fusion,
+    /// Training path.
+    pub path: PathKind,
+    /// Heun steps at inference.
+    pub steps: usize,
+    /// Hypotheses per object.
+    pub hypotheses: usize,
+    /// Points after farthest point sampling.
+    pub points: usize,
+    /// Set-abstraction groups (the first `groups` farthest points).
+    pub groups: usize,
+    /// Neighbours per group.
+    pub group_size: usize,
+    /// Ball-query radius, in units of the points' radius.
+    pub ball_radius: f64,
+    /// Seed of the inference starts.
+    pub seed: u64,
+}
+
+impl Default for FlowConfig {
+    fn default() -> Self {
+        FlowConfig {
+            rotation: RotationHead::Flow,
+            fusion: Fusion::Film,
+            path: PathKind::Geodesic,
+            steps: 5,
+            hypotheses: 8,
+            points: 256,
+            groups: 64,
+            group_size: 16,
+            ball_radius: 0.4,
+            seed: 20240806,
+        }
+    }
+}
+
+/// One object as the network sees it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObjectInput {
+    /// Grouped neighbour offsets `[M, K, 3]` (divided by the ball radius).
+    pub grouped: Vec<f32>,
+    /// Group centres `[M, 3]`.
+    pub centres: Vec<f32>,
+    /// Semantic features `[SEMANTIC_DIM]`.
+    pub semantic: Vec<f32>,
+    /// Centroid of the points in F, m.
+    pub centroid_f_m: Vector3<f64>,
+    /// Radius of the points, m.
+    pub radius_m: f64,
+    /// Rotation from the camera frame to F.
+    pub f_from_camera: Rotation3<f64>,
+}
+
+/// The gravity-aligned frame F of a camera: z = world up, x = the camera's horizontal view direction.
+pub fn f_from_camera(world_from_camera: &Pose) -> Rotation3<f64> {
+    let r = world_from_camera.rotation;
+    let fwd = r * Vector3::z();
+    let h = Vector3::new(fwd.x, fwd.y, 0.0);
+    let x = if h.norm() > 1e-6 { h.normalize() } else { Vector3::x() };
+    let z = Vector3::z();
+    let y = z.cross(&x);
+    let f_from_world =
+        Rotation3::from_matrix_unchecked(Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]));
+    f_from_world * r
+}
+
+fn fnv(s: &str) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in s.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// The semantic features: L2-normalised counts of hashed character trigrams of the category text, then
+/// the mean and standard deviation of the masked RGB (0–1).
+pub fn semantic_features(category: &str, rgb_mean_std: [f32; 6]) -> Vec<f32> {
+    let text = format!("  {}  ", category.to_lowercase().replace(['_', '-'], " "));
+    let chars: Vec<char> = text.chars().collect();
+    let mut v = vec![0f32; SEMANTIC_DIM];
+    for w in chars.windows(3) {
+        let tri: String = w.iter().collect();
+        v[(fnv(&tri) % TEXT_BUCKETS as u64) as usize] += 1.0;
+    }
+    let norm = v[..TEXT_BUCKETS].iter().map(|x| x * x).sum::<f32>().sqrt().max(1e-6);
+    for x in &mut v[..TEXT_BUCKETS] {
+        *x /= norm;
+    }
+    v[TEXT_BUCKETS..].copy_from_slice(&rgb_mean_std);
+    v
+}
+
+/// Farthest point sampling: `n` indices, starting from the point nearest the centroid.
+pub fn farthest_points(points: &[Vector3<f64>], n: usize) -> Vec<usize> {
+    if points.is_empty() {
+        return Vec::new();
+    }
+    let c = points.iter().sum::<Vector3<f64>>() / points.len() as f64;
+    let first = (0..points.len())
+        .min_by(|&a, &b| (points[a] - c).norm().total_cmp(&(points[b] - c).norm()))
+        .unwrap_or(0);
+    let mut chosen = vec![first];
+    let mut d: Vec<f64> = points.iter().map(|p| (p - points[first]).norm_squared()).collect();
+    while chosen.len() < n.min(points.len()) {
+        let next = (0..points.len()).max_by(|&a, &b| d[a].total_cmp(&d[b])).unwrap_or(0);
+        chosen.push(next);
+        for (i, p) in points.iter().enumerate() {
+            d[i] = d[i].min((p - points[next]).norm_squared());
+        }
+    }
+    // Too few points: repeat them.
+    let mut k = 0;
+    while chosen.len() < n {
+        chosen.push(chosen[k]);
+        k += 1;
+    }
+    chosen
+}
+
+/// Builds the network input of one queried object; fails with too few depth points.
+pub fn object_input(
+    obs: &Observation,
+    q: &ObjectQuery,
+    cfg: &FlowConfig,
+) -> Result<ObjectInput, PredictError> {
+    let k = &obs.intrinsics;
+    let w = k.width_px as usize;
+    let f_from_cam = f_from_camera(&obs.world_from_camera);
+    let mut pts = Vec::new();
+    let (mut sum, mut sq, mut n_rgb) = ([0f64; 3], [0f64; 3], 0usize);
+    for (i, &m) in q.mask_hxw.iter().enumerate() {
+        if !m {
+            continue;
+        }
+        for c in 0..3 {
+            let x = f64::from(obs.rgb_hxwx3[3 * i + c]) / 255.0;
+            sum[c] += x;
+            sq[c] += x * x;
+        }
+        n_rgb += 1;
+        let d = obs.depth_hxw_m[i];
+        if d > 0.0 && d.is_finite() {
+            let p = k.backproject((i % w) as f64, (i / w) as f64, f64::from(d)).coords;
+            pts.push(p);
+        }
+    }
+    let n = n_rgb.max(1) as f64;
+    let mean = sum.map(|s| s / n);
+    let std: Vec<f64> = (0..3).map(|c| (sq[c] / n - mean[c] * mean[c]).max(0.0).sqrt()).collect();
+    let stats = [mean[0] as f32, mean[1] as f32, mean[2] as f32, std[0] as f32, std[1] as f32, std[2] as f32];
+    input_from_points(&pts, f_from_cam, &q.category, stats, cfg, q.instance_id)
+}
+
+/// Builds the network input from an object's depth points in the camera frame (metres), the rotation
+/// from the camera to F, its category text and masked-RGB statistics.
+pub fn input_from_points(
+    points_cam: &[Vector3<f64>],
+    f_from_cam: Rotation3<f64>,
+    category: &str,
+    rgb_mean_std: [f32; 6],
+    cfg: &FlowConfig,
+    instance_id: u32,
+) -> Result<ObjectInput, PredictError> {
+    let mut pts: Vec<Vector3<f64>> = points_cam.iter().map(|p| f_from_cam * p).collect();
+    const MIN_POINTS: usize = 20;
+    if pts.len() < MIN_POINTS {
+        return Err(PredictError::TooFewPoints { instance_id, points: pts.len(), needed: MIN_POINTS });
+    }
+    if pts.len() > 4000 {
+        let step = pts.len().div_ceil(4000);
+        pts = pts.into_iter().step_by(step).collect();
+    }
+    // Trim outliers: farther than 3× the median distance from the coordinate-wise median (+1 cm).
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let med = Vector3::new(
+        median(pts.iter().map(|p| p.x).collect()),
+        median(pts.iter().map(|p| p.y).collect()),
+        median(pts.iter().map(|p| p.z).collect()),
+    );
+    let md = median(pts.iter().map(|p| (p - med).norm()).collect());
+    let kept: Vec<Vector3<f64>> =
+        pts.iter().filter(|p| (*p - med).norm() <= 3.0 * md + 0.01).copied().collect();
+    let pts = if kept.len() >= MIN_POINTS { kept } else { pts };
+    let centroid = pts.iter().sum::<Vector3<f64>>() / pts.len() as f64;
+    let mut dist: Vec<f64> = pts.iter().map(|p| (p - centroid).norm()).collect();
+    dist.sort_by(f64::total_cmp);
+    let radius = dist[(dist.len() * 95 / 100).min(dist.len() - 1)].max(0.01);
+    let normed: Vec<Vector3<f64>> = pts.iter().map(|p| (p - centroid) / radius).collect();
+    let order = farthest_points(&normed, cfg.points);
+    let sampled: Vec<Vector3<f64>> = order.iter().map(|&i| normed[i]).collect();
+    let (m, kk) = (cfg.groups, cfg.group_size);
+    let mut grouped = Vec::with_capacity(m * kk * 3);
+    let mut centres = Vec::with_capacity(m * 3);
+    for c in sampled.iter().take(m) {
+        let mut nb: Vec<&Vector3<f64>> =
+            sampled.iter().filter(|p| (*p - c).norm() <= cfg.ball_radius).take(kk).collect();
+        if nb.is_empty() {
+            nb.push(c);
+        }
+        for j in 0..kk {
+            let p = nb[j % nb.len()];
+            let o = (p - c) / cfg.ball_radius;
+            grouped.extend([o.x as f32, o.y as f32, o.z as f32]);
+        }
+        centres.extend([c.x as f32, c.y as f32, c.z as f32]);
+    }
+    Ok(ObjectInput {
+        grouped,
+        centres,
+        semantic: semantic_features(category, rgb_mean_std),
+        centroid_f_m: centroid,
+        radius_m: radius,
+        f_from_camera: f_from_cam,
+    })
+}
+
+/// Inputs of several objects as one encoder batch.
+pub fn batch(inputs: &[&ObjectInput]) -> net::EncoderBatch {
+    net::EncoderBatch {
+        n: inputs.len(),
+        grouped: inputs.iter().flat_map(|i| i.grouped.iter().copied()).collect(),
+        centres: inputs.iter().flat_map(|i| i.centres.iter().copied()).collect(),
+        semantic: inputs.iter().flat_map(|i| i.semantic.iter().copied()).collect(),
+    }
+}
+
+/// Row-major flattening of rotations, `[n, 9]`.
+pub fn flatten(rs: &[Rotation3<f64>], dev: &Device) -> candle_core::Result<Tensor> {
+    let v: Vec<f32> = rs
+        .iter()
+        .flat_map(|r| {
+            let m = r.matrix();
+            (0..3).flat_map(move |i| (0..3).map(move |j| m[(i, j)] as f32))
+        })
+        .collect();
+    Tensor::from_vec(v, (rs.len(), 9), dev)
+}
+
+/// Gram–Schmidt of a 6-D rotation (two columns).
+pub fn rotation_from_6d(v: &[f32]) -> Rotation3<f64> {
+    let a = Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]));
+    let b = Vector3::new(f64::from(v[3]), f64::from(v[4]), f64::from(v[5]));
+    let x = if a.norm() > 1e-9 { a.normalize() } else { Vector3::x() };
+    let y0 = b - x * x.dot(&b);
+    let y = if y0.norm() > 1e-9 {
+        y0.normalize()
+    } else {
+        x.cross(&Vector3::z()).try_normalize(1e-9).unwrap_or(Vector3::y())
+    };
+    Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, x.cross(&y)]))
+}
+
+/// The weights and configuration committed with the project (`posebench train configs/flow.toml`).
+pub const COMMITTED_WEIGHTS: &[u8] = include_bytes!("../../weights/flow.safetensors");
+/// Its configuration (JSON).
+pub const COMMITTED_CONFIG: &str = include_str!("../../weights/flow.json");
+
+/// One estimate in F: rotation `F_from_object`, confidence, box centre (m) and size (m).
+pub type EstimateF = (Rotation3<f64>, f64, Vector3<f64>, Vector3<f64>);
+
+/// The `flow` predictor.
+pub struct FlowPredictor {
+    net: net::FlowNet,
+    cfg: FlowConfig,
+    dev: Device,
+}
+
+impl FlowPredictor {
+    /// The committed model.
+    pub fn committed() -> Result<Self, String> {
+        let meta: serde_json::Value =
+            serde_json::from_str(COMMITTED_CONFIG).map_err(|e| format!("weights/flow.json: {e}"))?;
+        let cfg: FlowConfig = serde_json::from_value(meta["model"].clone())
+            .map_err(|e| format!("weights/flow.json: field `model`: {e}"))?;
+        Self::from_bytes(COMMITTED_WEIGHTS.to_vec(), cfg)
+    }
+
+    /// A model from safetensors bytes and its configuration.
+    pub fn from_bytes(weights: Vec<u8>, cfg: FlowConfig) -> Result<Self, String> {
+        let dev = Device::Cpu;
+        let vb = candle_nn::VarBuilder::from_buffered_safetensors(weights, DType::F32, &dev)
+            .map_err(|e| e.to_string())?;
+        let net =
+            net::FlowNet::new(&cfg, vb).map_err(|e| format!("weights do not fit the configuration: {e}"))?;
+        Ok(FlowPredictor { net, cfg, dev })
+    }
+
+    /// A model around an already built network (training evaluates through this).
+    pub fn from_net(net: net::FlowNet, cfg: FlowConfig) -> Self {
+        FlowPredictor { net, cfg, dev: Device::Cpu }
+    }
+
+    /// The configuration (inference settings such as `steps` may be changed).
+    pub fn config_mut(&mut self) -> &mut FlowConfig {
+        &mut self.cfg
+    }
+
+    /// Rotation in F, box centre in F (m) and size (m) of each input.
+    pub fn estimate_f(
+        &self,
+        inputs: &[&ObjectInput],
+        rngs: &mut [Rng],
+    ) -> candle_core::Result<Vec<EstimateF>> {
+        let n = inputs.len();
+        let z = self.net.encode(&batch(inputs), &self.dev)?;
+        let (dt, ls) = self.net.box_heads(&z)?;
+        let (dt, ls) = (net::rows(&dt)?, net::rows(&ls)?);
+        let rotations: Vec<(Rotation3<f64>, f64)> = match self.cfg.rotation {
+            RotationHead::Regression6d => {
+                net::rows(&self.net.rotation_6d(&z)?)?.iter().map(|v| (rotation_from_6d(v), 1.0)).collect()
+            }
+            RotationHead::Flow => {
+                let k = self.cfg.hypotheses.max(1);
+                let idx: Vec<u32> = (0..n as u32).flat_map(|i| std::iter::repeat_n(i, k)).collect();
+                let zr = z.index_select(&Tensor::from_vec(idx, n * k, &self.dev)?, 0)?;
+                let mut rs: Vec<Rotation3<f64>> = rngs
+                    .iter_mut()
+                    .flat_map(|rng| (0..k).map(|_| so3::uniform(rng)).collect::<Vec<_>>())
+                    .collect();
+                let steps = self.cfg.steps.max(1);
+                let h = 1.0 / steps as f64;
+                let mut err = None;
+                let mut field = |batch: &[Rotation3<f64>], t: f64| -> Vec<Vector3<f64>> {
+                    let out = flatten(batch, &self.dev)
+                        .and_then(|r| {
+                            self.net.velocity(&zr, &r, &Tensor::full(t as f32, batch.len(), &self.dev)?)
+                        })
+                        .and_then(|v| net::rows(&v));
+                    match out {
+                        Ok(rows) => rows
+                            .iter()
+                            .map(|v| Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])))
+                            .collect(),
+                        Err(e) => {
+                            err = Some(e);
+                            vec![Vector3::zeros(); batch.len()]
+                        }
+                    }
+                };
+                for s in 0..steps {
+                    rs = so3::heun_steps(&rs, s as f64 * h, h, &mut field);
+                }
+                if let Some(e) = err {
+                    return Err(e);
+                }
+                rs.chunks(k).map(|c| so3::merge(c, 15f64.to_radians())).collect()
+            }
+        };
+        Ok((0..n)
+            .map(|i| {
+                let inp = inputs[i];
+                let t = inp.centroid_f_m
+                    + Vector3::new(f64::from(dt[i][0]), f64::from(dt[i][1]), f64::from(dt[i][2]))
+                        * inp.radius_m;
+                let s = Vector3::new(f64::from(ls[i][0]), f64::from(ls[i][1]), f64::from(ls[i][2]))
+                    .map(|x| x.clamp(-5.0, 5.0).exp() * inp.radius_m);
+                (rotations[i].0, rotations[i].1, t, s)
+            })
+            .collect())
+    }
+}
+
+/// Stands in for `flow` when its weights cannot be loaded: every object fails with the reason.
+pub struct Unavailable(pub String);
+
+impl PosePredictor for Unavailable {
+    fn id(&self) -> &str {
+        "flow"
+    }
+
+    fn predict(&mut self, obs: &Observation) -> Vec<Prediction> {
+        obs.objects
+            .iter()
+            .map(|q| {
+                Err(PredictError::Failed {
+                    instance_id: q.instance_id,
+                    message: format!("flow model unavailable: {}", self.0),
+                })
+            })
+            .collect()
+    }
+}
+
+/// The registry's `flow`: the committed model, or [`Unavailable`] with the reason.
+pub fn build_committed() -> Box<dyn PosePredictor> {
+    match FlowPredictor::committed() {
+        Ok(p) => Box::new(p),
+        Err(e) => Box::new(Unavailable(e)),
+    }
+}
+
+/// A model trained by `posebench train` (`DIR/flow.safetensors` and `DIR/flow.json`).
+pub fn load_dir(dir: &std::path::Path) -> Result<FlowPredictor, String> {
+    let w = dir.join("flow.safetensors");
+    let j = dir.join("flow.json");
+    let weights = std::fs::read(&w).map_err(|e| format!("{}: cannot read: {e}", w.display()))?;
+    let meta: serde_json::Value = std::fs::read_to_string(&j)
+        .map_err(|e| format!("{}: cannot read: {e}", j.display()))
+        .and_then(|t| serde_json::from_str(&t).map_err(|e| format!("{}: {e}", j.display())))?;
+    let cfg: FlowConfig = serde_json::from_value(meta["model"].clone())
+        .map_err(|e| format!("{}: field `model`: {e}", j.display()))?;
+    FlowPredictor::from_bytes(weights, cfg).map_err(|e| format!("{}: {e}", w.display()))
+}
+
+impl PosePredictor for FlowPredictor {
+    fn id(&self) -> &str {
+        "flow"
+    }
+
+    fn predict(&mut self, obs: &Observation) -> Vec<Prediction> {
+        let inputs: Vec<Result<ObjectInput, PredictError>> =
+            obs.objects.iter().map(|q| object_input(obs, q, &self.cfg)).collect();
+        let ok: Vec<&ObjectInput> = inputs.iter().filter_map(|r| r.as_ref().ok()).collect();
+        let mut rngs: Vec<Rng> = obs
+            .objects
+            .iter()
+            .zip(&inputs)
+            .filter(|(_, r)| r.is_ok())
+            .map(|(q, _)| {
+                Rng::for_stage(
+                    self.cfg.seed,
+                    u64::from(q.instance_id),
+                    &format!("flow/{}/{}", obs.scene_id, obs.view),
+                )
+            })
+            .collect();
+        let estimates = if ok.is_empty() { Ok(Vec::new()) } else { self.estimate_f(&ok, &mut rngs) };
+        let mut it = match estimates {
+            Ok(v) => v.into_iter(),
+            Err(e) => {
+                return obs
+                    .objects
+                    .iter()
+                    .map(|q| {
+                        Err(PredictError::Failed {
+                            instance_id: q.instance_id,
+                            message: format!("network: {e}"),
+                        })
+                    })
+                    .collect();
+            }
+        };
+        obs.objects
+            .iter()
+            .zip(inputs)
+            .map(|(q, inp)| {
+                let inp = inp?;
+                let (r_f, conf, t_f, size) = it.next().ok_or_else(|| PredictError::Failed {
+                    instance_id: q.instance_id,
+                    message: "missing network output".into(),
+                })?;
+                let cam_from_f = inp.f_from_camera.inverse();
+                Ok(PoseEstimate {
+                    instance_id: q.instance_id,
+                    camera_from_object: Pose::new(cam_from_f * r_f, cam_from_f * t_f),
+                    size_m: size,
+                    score: conf,
+                })
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,81 @@
+#!/usr/bin/env bash
+# The flow model's ablations (the paper's "Ablation Study" columns), each trained the same way from
+# configs/flow.toml with one setting changed, then run on suites/zero-shot-20.toml; plus the Heun-step
+# ablation (1/3/5/10 steps) on the FiLM/flow/geodesic model. Writes reports/flow-ablation.md.
+#
+#   scripts/flow-ablation.sh                # STEPS=1500 training steps per variant (about 3 min each)
+#   STEPS=3000 OUT=runs/abl scripts/flow-ablation.sh
+#   BIN=/path/to/posebench scripts/flow-ablation.sh   # a given binary, no build
+set -euo pipefail
+cd "$(dirname "$0")/.."
+STEPS=${STEPS:-1500}
+OUT=${OUT:-runs/flow-ablation}
+export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp}
+if [ -z "${BIN:-}" ]; then
+    cargo build --release -p posebench --locked
+    BIN=target/release/posebench
+fi
+mkdir -p "$OUT"
+
+variant() { # name key value
+    local name=$1 key=$2 value=$3
+    sed -E "s/^$key = .*/$key = \"$value\"/" configs/flow.toml > "$OUT/$name.toml"
+    "$BIN" train "$OUT/$name.toml" --steps "$STEPS" --out "$OUT/$name" > "$OUT/$name.train.log" 2>&1
+}
+
+variant film fusion film
+variant concat fusion concat
+variant geometry_only fusion geometry_only
+variant semantic_only fusion semantic_only
+variant regression6d rotation regression6d
+variant paper_path path paper
+
+run() { # name extra-args...
+    local name=$1
+    shift
+    "$BIN" run suites/zero-shot-20.toml --predictor flow "$@" --out "$OUT/run-$name" > "$OUT/run-$name.log" 2>&1 || true
+}
+for v in film concat geometry_only semantic_only regression6d paper_path; do
+    run "$v" --flow-model "$OUT/$v"
+done
+for n in 1 3 10; do
+    run "film-steps$n" --flow-model "$OUT/film" --flow-steps "$n"
+done
+"$BIN" run suites/zero-shot-20.toml --predictor geometric --out "$OUT/run-geometric" > "$OUT/run-geometric.log" 2>&1 || true
+
+python3 - "$OUT" "$STEPS" > reports/flow-ablation.md <<'PY'
+import json, sys, os
+out, steps = sys.argv[1], sys.argv[2]
+rows = [
+    ("geometric (training-free baseline)", "geometric"),
+    ("flow · FiLM · geodesic · 5 steps (reference)", "film"),
+    ("fusion = concat", "concat"),
+    ("fusion = geometry_only (PointNet++ only)", "geometry_only"),
+    ("fusion = semantic_only (semantics only)", "semantic_only"),
+    ("rotation = regression6d", "regression6d"),
+    ("path = paper (literal piecewise targets)", "paper_path"),
+    ("steps = 1", "film-steps1"),
+    ("steps = 3", "film-steps3"),
+    ("steps = 5", "film"),
+    ("steps = 10", "film-steps10"),
+]
+keys = ["AUC_IoU25", "AUC_IoU50", "AUC_IoU75", "VUS_5d2cm", "VUS_5d5cm"]
+print("# Flow model ablations on zero-shot-20\n")
+print(f"Each variant trained by `posebench train` from `configs/flow.toml` with one setting changed, "
+      f"{steps} steps (same data, seed and schedule), then `posebench run suites/zero-shot-20.toml "
+      f"--predictor flow --flow-model DIR`. Produced by `scripts/flow-ablation.sh` (STEPS={steps}).\n")
+print("| configuration | AUC@25 | AUC@50 | AUC@75 | VUS@5°2cm | VUS@5°5cm | Deg | Sht (cm) | Time (ms) | val. rot. err (°) |")
+print("|:--|--:|--:|--:|--:|--:|--:|--:|--:|--:|")
+for label, name in rows:
+    p = os.path.join(out, f"run-{name}", "metrics.json")
+    if not os.path.exists(p):
+        print(f"| {label} | (run failed: see {out}/run-{name}.log) |")
+        continue
+    s = json.load(open(p))["summary"]
+    base = name.split("-steps")[0]
+    tj = os.path.join(out, base, "flow.json")
+    val = f"{json.load(open(tj))['validation_rot_err_deg']:.1f}" if os.path.exists(tj) and name != "geometric" else "—"
+    cells = [f"{s[k]*100:.2f}" for k in keys] + [f"{s['deg_mean']:.2f}", f"{s['sht_mean']:.2f}", f"{s['time_ms_per_object']:.2f}", val]
+    print(f"| {label} | " + " | ".join(cells) + " |")
+PY
+echo "wrote reports/flow-ablation.md"
