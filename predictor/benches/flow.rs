@@ -9,7 +9,9 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Rotation3, Vector3};
 use posebench_core::rng::Rng;
-use posebench_predictor::flow::{FlowConfig, FlowPredictor, ObjectInput, input_from_points};
+use posebench_predictor::flow::{
+    FlowConfig, FlowPredictor, ObjectInput, input_from_points, semantic_features,
+};
 use std::hint::black_box;
 
 /// The visible surface of a 6 × 12 × 6 cm box 0.8 m in front of the camera, as depth points would give.
@@ -24,7 +26,8 @@ fn object(seed: u64, cfg: &FlowConfig) -> ObjectInput {
             }
         })
         .collect();
-    input_from_points(&pts, Rotation3::identity(), "tea_box", [0.5, 0.4, 0.3, 0.1, 0.1, 0.1], cfg, 1).unwrap()
+    let semantic = semantic_features("tea_box", [0.5, 0.4, 0.3, 0.1, 0.1, 0.1]);
+    input_from_points(&pts, Rotation3::identity(), semantic, cfg, 1).unwrap()
 }
 
 fn bench(c: &mut Criterion) {

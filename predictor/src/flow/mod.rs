@@ -126,6 +126,45 @@ pub fn f_from_camera(world_from_camera: &Pose) -> Rotation3<f64> {
     f_from_world * r
 }
 
+/// The semantic stream's input: a fixed-width feature vector per queried object. The default,
+/// [`TrigramColour`], is computed here; an encoder with pretrained image features (DINO) plugs in
+/// behind this interface (the network's first semantic layer takes `dim()` inputs).
+pub trait SemanticEncoder: Send + Sync {
+    /// Width of the features.
+    fn dim(&self) -> usize;
+    /// The features of one queried object.
+    fn encode(&self, obs: &Observation, q: &ObjectQuery) -> Vec<f32>;
+}
+
+/// The default semantic encoder: hashed category trigrams and masked-RGB mean and spread
+/// ([`semantic_features`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TrigramColour;
+
+impl SemanticEncoder for TrigramColour {
+    fn dim(&self) -> usize {
+        SEMANTIC_DIM
+    }
+
+    fn encode(&self, obs: &Observation, q: &ObjectQuery) -> Vec<f32> {
+        let (mut sum, mut sq, mut n) = ([0f64; 3], [0f64; 3], 0usize);
+        for (i, _) in q.mask_hxw.iter().enumerate().filter(|(_, m)| **m) {
+            for c in 0..3 {
+                let x = f64::from(obs.rgb_hxwx3[3 * i + c]) / 255.0;
+                sum[c] += x;
+                sq[c] += x * x;
+            }
+            n += 1;
+        }
+        let n = n.max(1) as f64;
+        let mean = sum.map(|s| s / n);
+        let std: Vec<f64> = (0..3).map(|c| (sq[c] / n - mean[c] * mean[c]).max(0.0).sqrt()).collect();
+        let stats =
+            [mean[0] as f32, mean[1] as f32, mean[2] as f32, std[0] as f32, std[1] as f32, std[2] as f32];
+        semantic_features(&q.category, stats)
+    }
+}
+
 fn fnv(s: &str) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in s.bytes() {
@@ -180,7 +219,8 @@ pub fn farthest_points(points: &[Vector3<f64>], n: usize) -> Vec<usize> {
     chosen
 }
 
-/// Builds the network input of one queried object; fails with too few depth points.
+/// Builds the network input of one queried object (semantics from the default [`TrigramColour`]);
+/// fails with too few depth points.
 pub fn object_input(
     obs: &Observation,
     q: &ObjectQuery,
@@ -188,39 +228,23 @@ pub fn object_input(
 ) -> Result<ObjectInput, PredictError> {
     let k = &obs.intrinsics;
     let w = k.width_px as usize;
-    let f_from_cam = f_from_camera(&obs.world_from_camera);
-    let mut pts = Vec::new();
-    let (mut sum, mut sq, mut n_rgb) = ([0f64; 3], [0f64; 3], 0usize);
-    for (i, &m) in q.mask_hxw.iter().enumerate() {
-        if !m {
-            continue;
-        }
-        for c in 0..3 {
-            let x = f64::from(obs.rgb_hxwx3[3 * i + c]) / 255.0;
-            sum[c] += x;
-            sq[c] += x * x;
-        }
-        n_rgb += 1;
-        let d = obs.depth_hxw_m[i];
-        if d > 0.0 && d.is_finite() {
-            let p = k.backproject((i % w) as f64, (i / w) as f64, f64::from(d)).coords;
-            pts.push(p);
-        }
-    }
-    let n = n_rgb.max(1) as f64;
-    let mean = sum.map(|s| s / n);
-    let std: Vec<f64> = (0..3).map(|c| (sq[c] / n - mean[c] * mean[c]).max(0.0).sqrt()).collect();
-    let stats = [mean[0] as f32, mean[1] as f32, mean[2] as f32, std[0] as f32, std[1] as f32, std[2] as f32];
-    input_from_points(&pts, f_from_cam, &q.category, stats, cfg, q.instance_id)
+    let pts: Vec<Vector3<f64>> = q
+        .mask_hxw
+        .iter()
+        .enumerate()
+        .filter(|(i, m)| **m && obs.depth_hxw_m[*i] > 0.0 && obs.depth_hxw_m[*i].is_finite())
+        .map(|(i, _)| k.backproject((i % w) as f64, (i / w) as f64, f64::from(obs.depth_hxw_m[i])).coords)
+        .collect();
+    let semantic = TrigramColour.encode(obs, q);
+    input_from_points(&pts, f_from_camera(&obs.world_from_camera), semantic, cfg, q.instance_id)
 }
 
 /// Builds the network input from an object's depth points in the camera frame (metres), the rotation
-/// from the camera to F, its category text and masked-RGB statistics.
+/// from the camera to F and its semantic features.
 pub fn input_from_points(
     points_cam: &[Vector3<f64>],
     f_from_cam: Rotation3<f64>,
-    category: &str,
-    rgb_mean_std: [f32; 6],
+    semantic: Vec<f32>,
     cfg: &FlowConfig,
     instance_id: u32,
 ) -> Result<ObjectInput, PredictError> {
@@ -273,7 +297,7 @@ pub fn input_from_points(
     Ok(ObjectInput {
         grouped,
         centres,
-        semantic: semantic_features(category, rgb_mean_std),
+        semantic,
         centroid_f_m: centroid,
         radius_m: radius,
         f_from_camera: f_from_cam,

@@ -128,22 +128,12 @@ pub fn symmetric_target(label: &SymLabel, r0: &Rotation3<f64>, r1: &Rotation3<f6
 pub type Field<'a> = dyn FnMut(&[Rotation3<f64>], f64) -> Vec<Vector3<f64>> + 'a;
 
 /// One Heun step of `dR/dt = R·[f(R, t)]×` with step `h`.
-pub fn heun_step(
-    r: &Rotation3<f64>,
-    t: f64,
-    h: f64,
-    f: &mut Field<'_>,
-) -> Rotation3<f64> {
+pub fn heun_step(r: &Rotation3<f64>, t: f64, h: f64, f: &mut Field<'_>) -> Rotation3<f64> {
     heun_steps(std::slice::from_ref(r), t, h, f)[0]
 }
 
 /// Heun steps for a batch of rotations (one network evaluation per stage for the whole batch).
-pub fn heun_steps(
-    rs: &[Rotation3<f64>],
-    t: f64,
-    h: f64,
-    f: &mut Field<'_>,
-) -> Vec<Rotation3<f64>> {
+pub fn heun_steps(rs: &[Rotation3<f64>], t: f64, h: f64, f: &mut Field<'_>) -> Vec<Rotation3<f64>> {
     let w1 = f(rs, t);
     let predicted: Vec<Rotation3<f64>> = rs.iter().zip(&w1).map(|(r, w)| r * exp(&(w * h))).collect();
     let w2 = f(&predicted, t + h);
