@@ -50,7 +50,8 @@ fn points_under(
 }
 
 impl Geometric {
-    fn estimate(&self, obs: &Observation, q: &ObjectQuery) -> Prediction {
+    /// The estimate of one queried object (what `predict` returns for it).
+    pub fn estimate(&self, obs: &Observation, q: &ObjectQuery) -> Prediction {
         let (w, h) = (obs.intrinsics.width_px as usize, obs.intrinsics.height_px as usize);
         let [bx, by, bw, bh] = q.bbox_xywh.map(|x| x as usize);
         let inside = [bx, by, (bx + bw).min(w), (by + bh).min(h)];

@@ -28,6 +28,32 @@ pub use so3::PathKind;
 pub const TEXT_BUCKETS: usize = 128;
 /// Width of the semantic input: text buckets + RGB mean and standard deviation.
 pub const SEMANTIC_DIM: usize = TEXT_BUCKETS + 6;
+/// Width of the coarse-prior features (centre offset, log size ratio, two rotation columns).
+pub const PRIOR_DIM: usize = 12;
+
+/// A coarse prior the model refines.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Prior {
+    /// None: the box is regressed from the points' centroid and radius, the rotation flows from
+    /// uniform starts only.
+    #[default]
+    None,
+    /// The training-free `geometric` estimate: its box conditions the network (as features), the
+    /// centre and size are regressed as its residuals, and one hypothesis starts from its rotation.
+    Geometric,
+}
+
+/// The box a model refines: the `geometric` estimate, or the points' centroid and radius.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PriorBox {
+    /// Centre in F, m.
+    pub centre_f_m: Vector3<f64>,
+    /// Size, m.
+    pub size_m: Vector3<f64>,
+    /// Rotation `F_from_object`, when the prior has one.
+    pub rotation_f: Option<Rotation3<f64>>,
+}
 
 /// Rotation head (the paper's "continuous representation vs SO(3) flow" ablation).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -77,6 +103,16 @@ pub struct FlowConfig {
     pub ball_radius: f64,
     /// Seed of the inference starts.
     pub seed: u64,
+    /// The coarse prior (`none` when absent from a config).
+    #[serde(default)]
+    pub prior: Prior,
+}
+
+impl FlowConfig {
+    /// Width of the semantic-stream input.
+    pub fn semantic_dim(&self) -> usize {
+        SEMANTIC_DIM + if self.prior == Prior::Geometric { PRIOR_DIM } else { 0 }
+    }
 }
 
 impl Default for FlowConfig {
@@ -92,6 +128,7 @@ impl Default for FlowConfig {
             group_size: 16,
             ball_radius: 0.4,
             seed: 20240806,
+            prior: Prior::None,
         }
     }
 }
@@ -111,6 +148,8 @@ pub struct ObjectInput {
     pub radius_m: f64,
     /// Rotation from the camera frame to F.
     pub f_from_camera: Rotation3<f64>,
+    /// The box the heads refine.
+    pub prior: PriorBox,
 }
 
 /// The gravity-aligned frame F of a camera: z = world up, x = the camera's horizontal view direction.
@@ -236,7 +275,35 @@ pub fn object_input(
         .map(|(i, _)| k.backproject((i % w) as f64, (i / w) as f64, f64::from(obs.depth_hxw_m[i])).coords)
         .collect();
     let semantic = TrigramColour.encode(obs, q);
-    input_from_points(&pts, f_from_camera(&obs.world_from_camera), semantic, cfg, q.instance_id)
+    let f_from_cam = f_from_camera(&obs.world_from_camera);
+    let mut input = input_from_points(&pts, f_from_cam, semantic, cfg, q.instance_id)?;
+    if cfg.prior == Prior::Geometric {
+        // Without a geometric fit, the centroid prior stands (its features say so: zero offset and
+        // rotation columns).
+        let fit = crate::geometric::Geometric::default().estimate(obs, q).ok();
+        let prior = fit.map(|e| PriorBox {
+            centre_f_m: f_from_cam * e.camera_from_object.translation_m,
+            size_m: e.size_m,
+            rotation_f: Some(f_from_cam * e.camera_from_object.rotation),
+        });
+        set_prior(&mut input, prior);
+    }
+    Ok(input)
+}
+
+/// Sets the coarse prior of an input and appends its features to the semantic vector.
+pub fn set_prior(input: &mut ObjectInput, prior: Option<PriorBox>) {
+    if let Some(p) = prior {
+        input.prior = p;
+    }
+    let r = input.radius_m;
+    let d = (input.prior.centre_f_m - input.centroid_f_m) / r;
+    let ls = input.prior.size_m.map(|x| (x / r).max(1e-3).ln());
+    let cols = input.prior.rotation_f.map_or([0.0; 6], |rot| {
+        let m = rot.matrix();
+        [m[(0, 0)], m[(1, 0)], m[(2, 0)], m[(0, 1)], m[(1, 1)], m[(2, 1)]]
+    });
+    input.semantic.extend([d.x, d.y, d.z, ls.x, ls.y, ls.z].iter().chain(cols.iter()).map(|x| *x as f32));
 }
 
 /// Builds the network input from an object's depth points in the camera frame (metres), the rotation
@@ -301,6 +368,7 @@ pub fn input_from_points(
         centroid_f_m: centroid,
         radius_m: radius,
         f_from_camera: f_from_cam,
+        prior: PriorBox { centre_f_m: centroid, size_m: Vector3::repeat(radius), rotation_f: None },
     })
 }
 
@@ -548,5 +616,61 @@ impl PosePredictor for FlowPredictor {
                 })
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+
+    fn cube_points() -> Vec<Vector3<f64>> {
+        let mut rng = Rng::new(4);
+        (0..600)
+            .map(|_| {
+                Vector3::new(rng.range(-0.03, 0.03), rng.range(-0.03, 0.03), 0.8 + rng.range(-0.03, 0.03))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn inputs_are_centred_scaled_and_grouped() {
+        let cfg = FlowConfig::default();
+        let inp = input_from_points(&cube_points(), Rotation3::identity(), vec![0.0; SEMANTIC_DIM], &cfg, 1)
+            .unwrap();
+        assert_eq!(inp.grouped.len(), cfg.groups * cfg.group_size * 3);
+        assert_eq!(inp.centres.len(), cfg.groups * 3);
+        assert!((inp.centroid_f_m - Vector3::new(0.0, 0.0, 0.8)).norm() < 0.005);
+        // Every grouped offset lies within the ball (divided by its radius).
+        assert!(
+            inp.grouped.chunks(3).all(|o| (o[0] * o[0] + o[1] * o[1] + o[2] * o[2]).sqrt() <= 1.0 + 1e-5)
+        );
+        assert_eq!(inp.prior.centre_f_m, inp.centroid_f_m);
+        let few =
+            input_from_points(&cube_points()[..5], Rotation3::identity(), vec![0.0; SEMANTIC_DIM], &cfg, 9);
+        assert!(matches!(few, Err(PredictError::TooFewPoints { instance_id: 9, .. })));
+    }
+
+    #[test]
+    fn a_geometric_prior_becomes_features_the_heads_refine() {
+        let cfg = FlowConfig { prior: Prior::Geometric, ..Default::default() };
+        let mut inp =
+            input_from_points(&cube_points(), Rotation3::identity(), vec![0.0; SEMANTIC_DIM], &cfg, 1)
+                .unwrap();
+        let prior = PriorBox {
+            centre_f_m: inp.centroid_f_m + Vector3::new(0.0, 0.0, 0.01),
+            size_m: Vector3::new(0.06, 0.06, 0.06),
+            rotation_f: Some(Rotation3::from_axis_angle(&Vector3::z_axis(), 0.3)),
+        };
+        set_prior(&mut inp, Some(prior));
+        assert_eq!(inp.semantic.len(), cfg.semantic_dim());
+        let f = &inp.semantic[SEMANTIC_DIM..];
+        assert!((f64::from(f[2]) - 0.01 / inp.radius_m).abs() < 1e-5);
+        assert!((f64::from(f[3]) - (0.06 / inp.radius_m).ln()).abs() < 1e-5);
+        assert!((f64::from(f[6]) - 0.3f64.cos()).abs() < 1e-6);
+        // A model with the prior takes the wider semantic input.
+        let (_, net) = train::fresh(&cfg, 1).unwrap();
+        let z = net.encode(&batch(&[&inp]), &Device::Cpu).unwrap();
+        assert_eq!(z.dims(), &[1, net::Z_DIM]);
     }
 }

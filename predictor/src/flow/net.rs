@@ -51,7 +51,7 @@ impl FlowNet {
             cfg: cfg.clone(),
             sa1: [linear(3, 32, vb.pp("sa1.0"))?, linear(32, 64, vb.pp("sa1.1"))?],
             sa2: [linear(67, 128, vb.pp("sa2.0"))?, linear(128, 128, vb.pp("sa2.1"))?],
-            sem: linear(super::SEMANTIC_DIM, 64, vb.pp("sem"))?,
+            sem: linear(cfg.semantic_dim(), 64, vb.pp("sem"))?,
             film_gamma: linear(64, 128, vb.pp("film.gamma"))?,
             film_beta: linear(64, 128, vb.pp("film.beta"))?,
             fuse: linear(fuse_in, Z_DIM, vb.pp("fuse"))?,
@@ -76,7 +76,7 @@ impl FlowNet {
         let h = Tensor::cat(&[&local, &centres], 2)?.reshape((b.n * m, 67))?;
         let h = self.sa2[1].forward(&self.sa2[0].forward(&h)?.relu()?)?;
         let g = h.reshape((b.n, m, 128))?.max(1)?; // [n, 128]
-        let sem = Tensor::from_slice(&b.semantic, (b.n, super::SEMANTIC_DIM), dev)?;
+        let sem = Tensor::from_slice(&b.semantic, (b.n, self.cfg.semantic_dim()), dev)?;
         let s = self.sem.forward(&sem)?.relu()?; // [n, 64]
         let fused = match self.cfg.fusion {
             Fusion::Film => {

@@ -128,7 +128,7 @@ pub fn train(
         let dt_target: Vec<f32> = chosen
             .iter()
             .flat_map(|s| {
-                let d = (s.centre_f_m - s.input.centroid_f_m) / s.input.radius_m;
+                let d = (s.centre_f_m - s.input.prior.centre_f_m) / s.input.radius_m;
                 [d.x as f32, d.y as f32, d.z as f32]
             })
             .collect();
