@@ -106,8 +106,11 @@ proptest! {
             prop_assert!(worse.vus[k] <= better.vus[k]);
         }
         prop_assert!(worse.deg_auc <= better.deg_auc && worse.sht_auc <= better.sht_auc);
-        // Tighter thresholds never pass more: AUC@75 ≤ AUC@50 ≤ AUC@25; 5°2cm ≤ 5°5cm ≤ 10°5cm.
-        prop_assert!(better.iou_auc[2] <= better.iou_auc[1] + 1e-12 && better.iou_auc[1] <= better.iou_auc[0] + 1e-12);
+        // Tighter thresholds never pass more — up to one cell of the coarser grid, since the reference
+        // integrates AUC@25 on a 0.075 grid (10 cells, weight 0.1 each) and AUC@50 on a 0.005 one
+        // (0.01 each): a lone IoU of 0.9617 gives AUC@25 0.9 but AUC@50 0.923. 5°2cm ≤ 5°5cm ≤ 10°5cm.
+        prop_assert!(better.iou_auc[2] <= better.iou_auc[1] + 0.01 + 1e-12 && better.iou_auc[1] <= better.iou_auc[0] + 0.1 + 1e-12,
+            "AUC@25 {} AUC@50 {} AUC@75 {}", better.iou_auc[0], better.iou_auc[1], better.iou_auc[2]);
         prop_assert!(better.vus[0] <= better.vus[1] + 1e-12 && better.vus[1] <= better.vus[3] + 1e-12);
     }
 }
