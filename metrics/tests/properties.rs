@@ -31,7 +31,13 @@ fn group() -> impl Strategy<Value = SymmetryGroup> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, .. ProptestConfig::default() })]
+    // A fixed seed: the same 256 cases on every machine, so CI cannot flake on a new random case
+    // (change the seed locally to explore; keep any shrunk failure in properties.proptest-regressions).
+    #![proptest_config(ProptestConfig {
+        cases: 256,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20261212),
+        .. ProptestConfig::default()
+    })]
 
     #[test]
     fn adds_never_exceeds_add(gt in oriented_box(), pred in oriented_box()) {
