@@ -4,21 +4,28 @@
 use nalgebra::{Vector2, Vector3};
 use posebench_core::rng::Rng;
 
+/// The upper median of a non-empty list (the element at index `len / 2` once sorted).
+pub fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// The coordinate-wise median of non-empty points.
+pub fn median_point(points: &[Vector3<f64>]) -> Vector3<f64> {
+    Vector3::new(
+        median(points.iter().map(|p| p.x).collect()),
+        median(points.iter().map(|p| p.y).collect()),
+        median(points.iter().map(|p| p.z).collect()),
+    )
+}
+
 /// Keeps points within `k` robust standard deviations (1.4826·MAD) of the median distance to the
 /// median point (plus `floor_m`).
 pub fn trim_outliers(points: &[Vector3<f64>], k: f64, floor_m: f64) -> Vec<Vector3<f64>> {
     if points.len() < 4 {
         return points.to_vec();
     }
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    let center = Vector3::new(
-        median(points.iter().map(|p| p.x).collect()),
-        median(points.iter().map(|p| p.y).collect()),
-        median(points.iter().map(|p| p.z).collect()),
-    );
+    let center = median_point(points);
     let d: Vec<f64> = points.iter().map(|p| (p - center).norm()).collect();
     let md = median(d.clone());
     let mad = median(d.iter().map(|x| (x - md).abs()).collect());

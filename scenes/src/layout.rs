@@ -57,6 +57,10 @@ pub struct LayoutPlan {
     pub lights: Vec<Light>,
 }
 
+/// The region every layout's objects must stay in (settling removes a body that leaves it); clutter
+/// rounds re-settle within the same one.
+pub const SCENE_WORKSPACE: Workspace = Workspace { min_m: [-3.0, -3.0, -0.2], max_m: [3.0, 3.0, 3.0] };
+
 /// Upright: object y along world z, then a yaw about world z.
 pub fn upright(yaw: f64) -> Rotation3<f64> {
     Rotation3::from_axis_angle(&Vector3::z_axis(), yaw)
@@ -246,12 +250,7 @@ pub fn plan(domain: Domain, rng: Rng, catalog: &Catalog, pool: &[String], max_ob
     }
     let key = b.rng.rangef(0.8, 1.2);
     let lights = lights(&mut b.rng, key);
-    LayoutPlan {
-        fixtures: b.fixtures,
-        placements: b.placements,
-        workspace: Workspace { min_m: [-3.0, -3.0, -0.2], max_m: [3.0, 3.0, 3.0] },
-        lights,
-    }
+    LayoutPlan { fixtures: b.fixtures, placements: b.placements, workspace: SCENE_WORKSPACE, lights }
 }
 
 fn supermarket(b: &mut Builder<'_>) {

@@ -325,16 +325,9 @@ pub fn input_from_points(
         pts = pts.into_iter().step_by(step).collect();
     }
     // Trim outliers: farther than 3× the median distance from the coordinate-wise median (+1 cm).
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    let med = Vector3::new(
-        median(pts.iter().map(|p| p.x).collect()),
-        median(pts.iter().map(|p| p.y).collect()),
-        median(pts.iter().map(|p| p.z).collect()),
-    );
-    let md = median(pts.iter().map(|p| (p - med).norm()).collect());
+    // (A simpler rule than `fit::trim_outliers`' MAD bound; the committed weights were trained with it.)
+    let med = crate::fit::median_point(&pts);
+    let md = crate::fit::median(pts.iter().map(|p| (p - med).norm()).collect());
     let kept: Vec<Vector3<f64>> =
         pts.iter().filter(|p| (*p - med).norm() <= 3.0 * md + 0.01).copied().collect();
     let pts = if kept.len() >= MIN_POINTS { kept } else { pts };
