@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The flow model's ablations (the paper's "Ablation Study" columns), each trained the same way from
-# configs/flow.toml with one setting changed, then run on suites/zero-shot-20.toml; plus the Heun-step
-# ablation (1/3/5/10 steps) on the FiLM/flow/geodesic model. Writes reports/flow-ablation.md.
+# configs/flow.toml with one setting changed, then run on suites/zero-shot-20.toml with the network's
+# own choices (`min_confidence=0`: no fallback to the fit's labelling, which would hide the
+# differences); plus the Heun-step ablation (1/3/5/10 steps) and the inference settings (refine, box,
+# the fallback) on the reference model. Writes reports/flow-ablation.md.
 #
 #   scripts/flow-ablation.sh                # STEPS=1500 training steps per variant (about 3 min each)
 #   STEPS=3000 OUT=runs/abl scripts/flow-ablation.sh
@@ -29,18 +31,24 @@ variant geometry_only fusion geometry_only
 variant semantic_only fusion semantic_only
 variant regression6d rotation regression6d
 variant paper_path path paper
+variant frame_gravity frame gravity
 
 run() { # name extra-args...
     local name=$1
     shift
     "$BIN" run suites/zero-shot-20.toml --predictor flow "$@" --out "$OUT/run-$name" > "$OUT/run-$name.log" 2>&1 || true
 }
-for v in film concat geometry_only semantic_only regression6d paper_path; do
-    run "$v" --flow-model "$OUT/$v"
+OWN=(--flow-set min_confidence=0)
+for v in film concat geometry_only semantic_only regression6d paper_path frame_gravity; do
+    run "$v" --flow-model "$OUT/$v" "${OWN[@]}"
 done
 for n in 1 3 10; do
-    run "film-steps$n" --flow-model "$OUT/film" --flow-steps "$n"
+    run "film-steps$n" --flow-model "$OUT/film" --flow-steps "$n" "${OWN[@]}"
 done
+run film-gated --flow-model "$OUT/film"
+run film-norefine --flow-model "$OUT/film" "${OWN[@]}" --flow-set refine=none --flow-set box=learned
+run film-completed --flow-model "$OUT/film" "${OWN[@]}" --flow-set box=completed
+run film-learnedbox --flow-model "$OUT/film" "${OWN[@]}" --flow-set box=learned
 "$BIN" run suites/zero-shot-20.toml --predictor geometric --out "$OUT/run-geometric" > "$OUT/run-geometric.log" 2>&1 || true
 
 python3 - "$OUT" "$STEPS" > reports/flow-ablation.md <<'PY'
@@ -48,12 +56,17 @@ import json, sys, os
 out, steps = sys.argv[1], sys.argv[2]
 rows = [
     ("geometric (training-free baseline)", "geometric"),
-    ("flow · FiLM · geodesic · 5 steps (reference)", "film"),
+    ("flow · FiLM · geodesic · 5 steps · fitted frame, snapped, fitted box (reference)", "film"),
+    ("reference with the fallback (min_confidence = 0.625, the committed setting)", "film-gated"),
     ("fusion = concat", "concat"),
     ("fusion = geometry_only (PointNet++ only)", "geometry_only"),
     ("fusion = semantic_only (semantics only)", "semantic_only"),
     ("rotation = regression6d", "regression6d"),
     ("path = paper (literal piecewise targets)", "paper_path"),
+    ("frame = gravity (the v1 recipe: no fitted frame, no snap, learned box)", "frame_gravity"),
+    ("refine = none, box = learned (the network's raw output)", "film-norefine"),
+    ("box = completed (learned extents grow the fitted box)", "film-completed"),
+    ("box = learned (snapped rotation, learned box)", "film-learnedbox"),
     ("steps = 1", "film-steps1"),
     ("steps = 3", "film-steps3"),
     ("steps = 5", "film"),
@@ -63,7 +76,8 @@ keys = ["AUC_IoU25", "AUC_IoU50", "AUC_IoU75", "VUS_5d2cm", "VUS_5d5cm"]
 print("# Flow model ablations on zero-shot-20\n")
 print(f"Each variant trained by `posebench train` from `configs/flow.toml` with one setting changed, "
       f"{steps} steps (same data, seed and schedule), then `posebench run suites/zero-shot-20.toml "
-      f"--predictor flow --flow-model DIR`. Produced by `scripts/flow-ablation.sh` (STEPS={steps}).\n")
+      f"--predictor flow --flow-model DIR --flow-set min_confidence=0` (the network's own choices; "
+      f"one row keeps the committed fallback). Produced by `scripts/flow-ablation.sh` (STEPS={steps}).\n")
 print("| configuration | AUC@25 | AUC@50 | AUC@75 | VUS@5°2cm | VUS@5°5cm | Deg | Sht (cm) | Time (ms) | val. rot. err (°) |")
 print("|:--|--:|--:|--:|--:|--:|--:|--:|--:|--:|")
 for label, name in rows:
@@ -72,7 +86,7 @@ for label, name in rows:
         print(f"| {label} | (run failed: see {out}/run-{name}.log) |")
         continue
     s = json.load(open(p))["summary"]
-    base = name.split("-steps")[0]
+    base = name.split("-")[0]
     tj = os.path.join(out, base, "flow.json")
     val = f"{json.load(open(tj))['validation_rot_err_deg']:.1f}" if os.path.exists(tj) and name != "geometric" else "—"
     cells = [f"{s[k]*100:.2f}" for k in keys] + [f"{s['deg_mean']:.2f}", f"{s['sht_mean']:.2f}", f"{s['time_ms_per_object']:.2f}", val]

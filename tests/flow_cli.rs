@@ -63,8 +63,38 @@ fn a_short_training_lowers_the_loss_and_beats_chance() {
         out.to_str().unwrap(),
         "--flow-steps",
         "3",
+        "--flow-set",
+        "min_confidence=0.5",
         "--out",
         run_dir.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{stdout}\n{stderr}");
+}
+
+#[test]
+fn a_bad_holdout_category_or_flow_setting_is_refused_by_name() {
+    let dir = tempdir("flow-holdout");
+    let config = dir.join("holdout.toml");
+    let text = std::fs::read_to_string(common::root().join("configs/flow.toml")).unwrap();
+    // `bottle` is a zero-shot category: it cannot be held out of data it never enters.
+    let text =
+        text.replace("validation_scenes = 5", "validation_scenes = 5\nholdout_categories = [\"bottle\"]");
+    std::fs::write(&config, text).unwrap();
+    let out = dir.join("model");
+    let (code, _, stderr) = posebench(&["train", config.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("holdout_categories") && stderr.contains("\"bottle\""), "{stderr}");
+    let run_dir = fresh_dir("flow-bad-set");
+    let (code, _, stderr) = posebench(&[
+        "run",
+        "suites/smoke.toml",
+        "--predictor",
+        "flow",
+        "--flow-set",
+        "box=huge",
+        "--out",
+        run_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("box=huge"), "{stderr}");
 }

@@ -13,7 +13,8 @@
 //! depth_model = "kinect"   # perfect | kinect | stereo
 //! segmenter = "degraded"   # perfect | degraded
 //! validation_scenes = 3    # the last scenes, held out for the validation error
-//! [model]                  # posebench_predictor::flow::FlowConfig (all fields)
+//! holdout_categories = []  # train-split categories left out (category-level validation)
+//! [model]                  # posebench_predictor::flow::FlowConfig (frame, refine, box, ... optional)
 //! [train]                  # posebench_predictor::flow::train::TrainConfig
 //! ```
 
@@ -45,6 +46,10 @@ pub struct DataConfig {
     pub segmenter: String,
     /// Scenes per domain held out for validation (the last ones).
     pub validation_scenes: usize,
+    /// Train-split categories left out of the data altogether (category-level validation: choose
+    /// inference settings for unseen categories on a suite of these, never on the zero-shot suite).
+    #[serde(default)]
+    pub holdout_categories: Vec<String>,
 }
 
 /// A training config file.
@@ -93,8 +98,16 @@ pub fn models(data: &DataConfig) -> Result<(DepthModel, SegmenterModel), String>
 /// sample (network input + ground truth in the frame F).
 pub fn generate(file: &TrainFile, renderer: &mut Renderer) -> anyhow::Result<Dataset> {
     let catalog = Catalog::builtin();
-    let categories: Vec<String> =
+    let mut categories: Vec<String> =
         catalog.category_names().into_iter().filter(|(_, _, s)| *s == Split::Train).map(|c| c.0).collect();
+    for h in &file.data.holdout_categories {
+        anyhow::ensure!(
+            categories.contains(h),
+            "[data] holdout_categories: {h:?} is not a train-split category (one of {})",
+            categories.join(", ")
+        );
+    }
+    categories.retain(|c| !file.data.holdout_categories.contains(c));
     let (depth, seg) = models(&file.data).map_err(anyhow::Error::msg)?;
     let mut specs = Vec::new();
     for (d, domain) in Domain::ALL.into_iter().enumerate() {

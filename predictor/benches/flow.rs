@@ -1,5 +1,7 @@
 //! `flow` inference per object: encoder + 5 Heun steps (10 network evaluations) over 8 hypotheses +
-//! merging, on the committed weights, for one object and for a batch of 16 (per object).
+//! merging, on the committed weights, for one object and for a batch of 16 (per object); and the whole
+//! `predict` of one object from a rendered-like observation (back-projection, the `geometric` fit
+//! that gives the working frame, preprocessing, network, refinement), next to `geometric` alone.
 //!
 //! Run on one core: `RAYON_NUM_THREADS=1 cargo bench -p posebench-predictor --bench flow`.
 //! Figures are in `reports/flow-bench.md`.
@@ -7,11 +9,14 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use nalgebra::{Rotation3, Vector3};
+use nalgebra::{Matrix3, Rotation3, Vector3};
 use posebench_core::rng::Rng;
+use posebench_core::{CameraIntrinsics, ObjectQuery, Observation, Pose};
+use posebench_predictor::PosePredictor;
 use posebench_predictor::flow::{
     FlowConfig, FlowPredictor, ObjectInput, input_from_points, semantic_features,
 };
+use posebench_predictor::geometric::Geometric;
 use std::hint::black_box;
 
 /// The visible surface of a 6 × 12 × 6 cm box 0.8 m in front of the camera, as depth points would give.
@@ -28,6 +33,65 @@ fn object(seed: u64, cfg: &FlowConfig) -> ObjectInput {
         .collect();
     let semantic = semantic_features("tea_box", [0.5, 0.4, 0.3, 0.1, 0.1, 0.1]);
     input_from_points(&pts, Rotation3::identity(), semantic, cfg, 1).unwrap()
+}
+
+/// A 320 × 240 z-depth view of a 6 × 6 × 12 cm box standing on the floor (z up), ray-cast from a
+/// camera 0.75 m away looking down at it; the box's pixels are its mask.
+fn observation() -> Observation {
+    let k = CameraIntrinsics {
+        width_px: 320,
+        height_px: 240,
+        fx_px: 300.0,
+        fy_px: 300.0,
+        cx_px: 160.0,
+        cy_px: 120.0,
+    };
+    let eye = Vector3::new(0.1, -0.6, 0.45);
+    let forward = (Vector3::new(0.0, 0.0, 0.06) - eye).normalize();
+    let right = forward.cross(&Vector3::z()).normalize();
+    let down = forward.cross(&right);
+    let world_from_camera =
+        Pose::new(Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[right, down, forward])), eye);
+    let (lo, hi) = (Vector3::new(-0.03, -0.03, 0.0), Vector3::new(0.03, 0.03, 0.12));
+    let (w, h) = (k.width_px as usize, k.height_px as usize);
+    let (mut depth, mut mask) = (vec![0f32; w * h], vec![false; w * h]);
+    for v in 0..h {
+        for u in 0..w {
+            let ray_c = Vector3::new((u as f64 - k.cx_px) / k.fx_px, (v as f64 - k.cy_px) / k.fy_px, 1.0);
+            let d = world_from_camera.rotation * ray_c;
+            // Slab test against the box, then the floor z = 0; t is the z-depth (ray_c.z = 1).
+            let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+            for a in 0..3 {
+                let (ta, tb) = ((lo[a] - eye[a]) / d[a], (hi[a] - eye[a]) / d[a]);
+                t0 = t0.max(ta.min(tb));
+                t1 = t1.min(ta.max(tb));
+            }
+            let i = v * w + u;
+            if t0 <= t1 {
+                depth[i] = t0 as f32;
+                mask[i] = true;
+            } else if d.z < 0.0 {
+                depth[i] = (-eye.z / d.z) as f32;
+            }
+        }
+    }
+    let (us, vs): (Vec<usize>, Vec<usize>) = (0..w * h).filter(|&i| mask[i]).map(|i| (i % w, i / w)).unzip();
+    let (u0, v0) = (*us.iter().min().unwrap(), *vs.iter().min().unwrap());
+    let (u1, v1) = (*us.iter().max().unwrap(), *vs.iter().max().unwrap());
+    Observation {
+        scene_id: "bench".into(),
+        view: "front".into(),
+        intrinsics: k,
+        world_from_camera,
+        rgb_hxwx3: vec![128; w * h * 3],
+        depth_hxw_m: depth,
+        objects: vec![ObjectQuery {
+            instance_id: 1,
+            category: "tea_box".into(),
+            bbox_xywh: [u0 as u32, v0 as u32, (u1 - u0 + 1) as u32, (v1 - v0 + 1) as u32],
+            mask_hxw: mask,
+        }],
+    }
 }
 
 fn bench(c: &mut Criterion) {
@@ -51,6 +115,12 @@ fn bench(c: &mut Criterion) {
         })
     });
     g.bench_function("preprocess_one_object", |b| b.iter(|| object(black_box(1), &cfg)));
+    let obs = observation();
+    let mut flow = FlowPredictor::committed().expect("committed weights load");
+    assert!(flow.predict(&obs)[0].is_ok(), "the committed model estimates the bench box");
+    g.bench_function("predict_one_object_from_observation", |b| b.iter(|| flow.predict(black_box(&obs))));
+    let mut geometric = Geometric::default();
+    g.bench_function("geometric_predict_one_object", |b| b.iter(|| geometric.predict(black_box(&obs))));
     g.finish();
 }
 

@@ -100,6 +100,11 @@ pub struct Args {
     /// With `--predictor flow`: hypotheses per object (default the model's, 8).
     #[arg(long, value_name = "N")]
     flow_hypotheses: Option<usize>,
+    /// With `--predictor flow`: set an inference field of the model's configuration, `KEY=VALUE`
+    /// (repeatable): `refine=none|snap`, `box=learned|fitted|completed`, `snap_deg=20`,
+    /// `min_confidence=0.5`, `steps=5`, `hypotheses=8`, `seed=N`.
+    #[arg(long, value_name = "KEY=VALUE")]
+    flow_set: Vec<String>,
     /// Timeout of one call to an external predictor (`exec:` / `tcp:`), seconds.
     #[arg(long, default_value_t = 60.0)]
     predictor_timeout_s: f64,
@@ -166,6 +171,10 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
             args.predictor_timeout_s
         );
     }
+    let flow_options = args.flow_model.is_some()
+        || args.flow_steps.is_some()
+        || args.flow_hypotheses.is_some()
+        || !args.flow_set.is_empty();
     let predictor = if let Some(endpoint) = external {
         let options = ExecOptions {
             timeout: Duration::from_secs_f64(args.predictor_timeout_s),
@@ -179,9 +188,7 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
             None => Default::default(),
         };
         PredictorChoice::Oracle(noise)
-    } else if args.predictor == "flow"
-        && (args.flow_model.is_some() || args.flow_steps.is_some() || args.flow_hypotheses.is_some())
-    {
+    } else if args.predictor == "flow" && flow_options {
         let mut p = match &args.flow_model {
             Some(dir) => posebench_predictor::flow::load_dir(dir).map_err(anyhow::Error::msg)?,
             None => posebench_predictor::flow::FlowPredictor::committed().map_err(anyhow::Error::msg)?,
@@ -194,13 +201,18 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
             anyhow::ensure!(n >= 1, "--flow-hypotheses {n}: must be at least 1");
             p.config_mut().hypotheses = n;
         }
+        for kv in &args.flow_set {
+            set_flow_field(p.config_mut(), kv)?;
+        }
         PredictorChoice::Registry(Box::new(p))
     } else {
         if args.oracle_noise.is_some() {
             anyhow::bail!("--oracle-noise applies to the oracle only, not to {:?}", args.predictor);
         }
-        if args.flow_model.is_some() || args.flow_steps.is_some() || args.flow_hypotheses.is_some() {
-            anyhow::bail!("--flow-model, --flow-steps and --flow-hypotheses apply to --predictor flow only");
+        if flow_options {
+            anyhow::bail!(
+                "--flow-model, --flow-steps, --flow-hypotheses and --flow-set apply to --predictor flow only"
+            );
         }
         PredictorChoice::Registry(
             entry.build.map(|b| b()).ok_or_else(|| anyhow::anyhow!("{} cannot be built", args.predictor))?,
@@ -292,4 +304,50 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
     print!("{table}");
     println!("\nwrote {}", args.out.display());
     Ok(if clean(&result) { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+/// Inference fields `--flow-set` may change (the others describe the trained network).
+const FLOW_INFERENCE_FIELDS: [&str; 7] =
+    ["refine", "box", "snap_deg", "min_confidence", "steps", "hypotheses", "seed"];
+
+/// Applies one `--flow-set KEY=VALUE` to a model configuration.
+fn set_flow_field(cfg: &mut posebench_predictor::flow::FlowConfig, kv: &str) -> anyhow::Result<()> {
+    let (key, value) =
+        kv.split_once('=').ok_or_else(|| anyhow::anyhow!("--flow-set {kv:?}: expected KEY=VALUE"))?;
+    anyhow::ensure!(
+        FLOW_INFERENCE_FIELDS.contains(&key),
+        "--flow-set {kv:?}: `{key}` is not an inference setting (one of {})",
+        FLOW_INFERENCE_FIELDS.join(", ")
+    );
+    let mut json = serde_json::to_value(&*cfg)?;
+    let parsed = serde_json::from_str(value).unwrap_or_else(|_| serde_json::Value::String(value.to_owned()));
+    json[key] = parsed;
+    *cfg = serde_json::from_value(json).map_err(|e| anyhow::anyhow!("--flow-set {kv:?}: {e}"))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+    use posebench_predictor::flow::{BoxSource, FlowConfig, Refine};
+
+    #[test]
+    fn flow_set_changes_inference_fields_and_names_what_is_wrong() {
+        let mut cfg = FlowConfig::default();
+        for kv in ["refine=snap", "box=completed", "snap_deg=180", "min_confidence=0.5", "steps=3"] {
+            set_flow_field(&mut cfg, kv).unwrap();
+        }
+        assert_eq!(cfg.refine, Refine::Snap);
+        assert_eq!(cfg.box_source, BoxSource::Completed);
+        assert_eq!((cfg.snap_deg, cfg.min_confidence, cfg.steps), (180.0, 0.5, 3));
+        let before = cfg.clone();
+        let e = set_flow_field(&mut cfg, "box=huge").unwrap_err().to_string();
+        assert!(e.contains("box=huge") && e.contains("learned"), "{e}");
+        let e = set_flow_field(&mut cfg, "points=64").unwrap_err().to_string();
+        assert!(e.contains("`points` is not an inference setting"), "{e}");
+        let e = set_flow_field(&mut cfg, "refine").unwrap_err().to_string();
+        assert!(e.contains("KEY=VALUE"), "{e}");
+        assert_eq!(cfg, before, "a refused setting changes nothing");
+    }
 }

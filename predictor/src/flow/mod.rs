@@ -55,6 +55,48 @@ pub struct PriorBox {
     pub rotation_f: Option<Rotation3<f64>>,
 }
 
+/// The frame the network works in.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Frame {
+    /// The gravity-aligned frame F of the camera ([`f_from_camera`]).
+    #[default]
+    Gravity,
+    /// The frame of the training-free `geometric` box G (y along the support normal, x along the
+    /// long side of its footprint), F when that fit fails. The network then learns what the fit
+    /// cannot know — which box axis is the category's up, long and front axis — and its residuals.
+    Geometric,
+}
+
+/// What follows the network at inference.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Refine {
+    /// The network's output as it is.
+    #[default]
+    None,
+    /// With `frame = "geometric"`: a rotation within `snap_deg` of an axis permutation of the
+    /// fitted box (one of the 24 rotations mapping the object's axes onto the box's) becomes that
+    /// permutation, so the depth fit's precision (support normal, footprint rectangle) is kept and the
+    /// network decides the discrete labelling.
+    Snap,
+}
+
+/// Where the box centre and size come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoxSource {
+    /// The network's heads.
+    #[default]
+    Learned,
+    /// With `frame = "geometric"` and a snapped rotation: the fitted box, its extents relabelled by the
+    /// permutation; otherwise the heads.
+    Fitted,
+    /// As `fitted`, and an extent the heads predict larger (an occluded back) grows the box away from
+    /// the camera; never smaller than what was observed, never along the support normal.
+    Completed,
+}
+
 /// Rotation head (the paper's "continuous representation vs SO(3) flow" ablation).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -106,6 +148,26 @@ pub struct FlowConfig {
     /// The coarse prior (`none` when absent from a config).
     #[serde(default)]
     pub prior: Prior,
+    /// The working frame (`gravity` when absent).
+    #[serde(default)]
+    pub frame: Frame,
+    /// Inference refinement (`none` when absent).
+    #[serde(default)]
+    pub refine: Refine,
+    /// Snap radius of `refine = "snap"`, degrees.
+    #[serde(default = "default_snap_deg")]
+    pub snap_deg: f64,
+    /// Box source at inference (`learned` when absent).
+    #[serde(default, rename = "box")]
+    pub box_source: BoxSource,
+    /// With `refine = "snap"`: a merged rotation whose hypotheses agree less than this (the share
+    /// within 15° of it) keeps the fit's own labelling (the identity in the fitted frame).
+    #[serde(default)]
+    pub min_confidence: f64,
+}
+
+fn default_snap_deg() -> f64 {
+    20.0
 }
 
 impl FlowConfig {
@@ -129,6 +191,11 @@ impl Default for FlowConfig {
             ball_radius: 0.4,
             seed: 20240806,
             prior: Prior::None,
+            frame: Frame::Gravity,
+            refine: Refine::None,
+            snap_deg: default_snap_deg(),
+            box_source: BoxSource::Learned,
+            min_confidence: 0.0,
         }
     }
 }
@@ -150,6 +217,9 @@ pub struct ObjectInput {
     pub f_from_camera: Rotation3<f64>,
     /// The box the heads refine.
     pub prior: PriorBox,
+    /// Whether the working frame is the fitted box's (`frame = "geometric"` and the fit succeeded):
+    /// `prior` is then that box, axes the identity.
+    pub in_fitted_frame: bool,
 }
 
 /// The gravity-aligned frame F of a camera: z = world up, x = the camera's horizontal view direction.
@@ -275,12 +345,30 @@ pub fn object_input(
         .map(|(i, _)| k.backproject((i % w) as f64, (i / w) as f64, f64::from(obs.depth_hxw_m[i])).coords)
         .collect();
     let semantic = TrigramColour.encode(obs, q);
-    let f_from_cam = f_from_camera(&obs.world_from_camera);
+    let fit = if cfg.prior == Prior::Geometric || cfg.frame == Frame::Geometric {
+        crate::geometric::Geometric::default().estimate(obs, q).ok()
+    } else {
+        None
+    };
+    let f_from_cam = match (&fit, cfg.frame) {
+        (Some(e), Frame::Geometric) => e.camera_from_object.rotation.inverse(),
+        _ => f_from_camera(&obs.world_from_camera),
+    };
     let mut input = input_from_points(&pts, f_from_cam, semantic, cfg, q.instance_id)?;
+    if cfg.frame == Frame::Geometric
+        && let Some(e) = &fit
+    {
+        // The fitted box in its own frame: centred at its centre, axes the identity.
+        input.prior = PriorBox {
+            centre_f_m: f_from_cam * e.camera_from_object.translation_m,
+            size_m: e.size_m,
+            rotation_f: Some(Rotation3::identity()),
+        };
+        input.in_fitted_frame = true;
+    }
     if cfg.prior == Prior::Geometric {
         // Without a geometric fit, the centroid prior stands (its features say so: zero offset and
         // rotation columns).
-        let fit = crate::geometric::Geometric::default().estimate(obs, q).ok();
         let prior = fit.map(|e| PriorBox {
             centre_f_m: f_from_cam * e.camera_from_object.translation_m,
             size_m: e.size_m,
@@ -362,6 +450,7 @@ pub fn input_from_points(
         radius_m: radius,
         f_from_camera: f_from_cam,
         prior: PriorBox { centre_f_m: centroid, size_m: Vector3::repeat(radius), rotation_f: None },
+        in_fitted_frame: false,
     })
 }
 
@@ -500,14 +589,99 @@ impl FlowPredictor {
         Ok((0..n)
             .map(|i| {
                 let inp = inputs[i];
-                let t = inp.centroid_f_m
+                // The heads regress residuals of the prior box's centre (what training targets).
+                let t = inp.prior.centre_f_m
                     + Vector3::new(f64::from(dt[i][0]), f64::from(dt[i][1]), f64::from(dt[i][2]))
                         * inp.radius_m;
                 let s = Vector3::new(f64::from(ls[i][0]), f64::from(ls[i][1]), f64::from(ls[i][2]))
-                    .map(|x| x.clamp(-5.0, 5.0).exp() * inp.radius_m);
-                (rotations[i].0, rotations[i].1, t, s)
+                    .map(|x| x.clamp(-5.0, 5.0).exp())
+                    .component_mul(&size_reference(inp));
+                refine(&self.cfg, inp, (rotations[i].0, rotations[i].1, t, s))
             })
             .collect())
+    }
+}
+
+/// The 24 rotations that map the coordinate axes onto signed coordinate axes (the cube's group).
+pub fn axis_permutations() -> Vec<Rotation3<f64>> {
+    let mut out = Vec::with_capacity(24);
+    for perm in [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]] {
+        for signs in 0..8u8 {
+            let mut m = Matrix3::zeros();
+            for (col, &row) in perm.iter().enumerate() {
+                m[(row, col)] = if signs >> col & 1 == 1 { -1.0 } else { 1.0 };
+            }
+            if m.determinant() > 0.0 {
+                out.push(Rotation3::from_matrix_unchecked(m));
+            }
+        }
+    }
+    out
+}
+
+/// The size target of a sample: the box's extents along the object's own axes, or — in the fitted
+/// frame — along the fitted box's axes (`Σ_j |R_ij| size_j`), so that the size head completes the
+/// fitted box whatever labelling the rotation head chooses.
+pub fn size_target(inp: &ObjectInput, rotation: &Rotation3<f64>, size_m: &Vector3<f64>) -> Vector3<f64> {
+    if inp.in_fitted_frame { rotation.matrix().abs() * size_m } else { *size_m }
+}
+
+/// What the size head's output scales: it regresses `ln(size / reference)` per axis, the reference
+/// being the fitted box's extents in its frame (so zero means "the fit is right" and the head learns
+/// only what the depth could not see) and the points' radius otherwise.
+pub fn size_reference(inp: &ObjectInput) -> Vector3<f64> {
+    if inp.in_fitted_frame { inp.prior.size_m.map(|x| x.max(1e-3)) } else { Vector3::repeat(inp.radius_m) }
+}
+
+/// The inference refinement ([`Refine`], [`BoxSource`]) of one estimate in the working frame (`s`:
+/// the size head's output, along the fitted box's axes when the input is in its frame).
+pub fn refine(cfg: &FlowConfig, inp: &ObjectInput, est: EstimateF) -> EstimateF {
+    let (r, conf, t, s) = est;
+    if !inp.in_fitted_frame {
+        return (r, conf, t, s);
+    }
+    let (nearest, d) = axis_permutations()
+        .into_iter()
+        .map(|p| (p, so3::angle(&r, &p)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap_or((Rotation3::identity(), 0.0));
+    // Object axis j lies (nearly) along the box's axis `row[j]`.
+    let rows = |p: &Rotation3<f64>| -> [usize; 3] {
+        let m = p.matrix();
+        [0, 1, 2].map(|j| (0..3).max_by(|&a, &b| m[(a, j)].abs().total_cmp(&m[(b, j)].abs())).unwrap_or(j))
+    };
+    let relabel = |g: &Vector3<f64>, p: &Rotation3<f64>| {
+        let row = rows(p);
+        Vector3::new(g[row[0]], g[row[1]], g[row[2]])
+    };
+    let snapped = if cfg.refine != Refine::Snap {
+        return (r, conf, t, relabel(&s, &nearest));
+    } else if conf < cfg.min_confidence {
+        Rotation3::identity()
+    } else if d <= cfg.snap_deg.to_radians() {
+        nearest
+    } else {
+        return (r, conf, t, relabel(&s, &nearest));
+    };
+    match cfg.box_source {
+        BoxSource::Learned => (snapped, conf, t, relabel(&s, &snapped)),
+        BoxSource::Fitted => (snapped, conf, inp.prior.centre_f_m, relabel(&inp.prior.size_m, &snapped)),
+        BoxSource::Completed => {
+            let mut size = inp.prior.size_m;
+            let mut centre = inp.prior.centre_f_m;
+            // Never along the support normal (the fitted box's y): its height is measured from the plane.
+            for i in [0, 2] {
+                if s[i] <= size[i] {
+                    continue;
+                }
+                let axis = Vector3::from_fn(|k, _| if k == i { 1.0 } else { 0.0 });
+                // The camera is the origin of the working frame: grow away from it.
+                let away = if centre.dot(&axis) >= 0.0 { 1.0 } else { -1.0 };
+                centre += axis * (away * (s[i] - size[i]) / 2.0);
+                size[i] = s[i];
+            }
+            (snapped, conf, centre, relabel(&size, &snapped))
+        }
     }
 }
 
@@ -665,5 +839,64 @@ mod tests {
         let (_, net) = train::fresh(&cfg, 1).unwrap();
         let z = net.encode(&batch(&[&inp]), &Device::Cpu).unwrap();
         assert_eq!(z.dims(), &[1, net::Z_DIM]);
+    }
+
+    #[test]
+    fn the_cube_group_has_24_proper_signed_permutations() {
+        let ps = axis_permutations();
+        assert_eq!(ps.len(), 24);
+        for (i, a) in ps.iter().enumerate() {
+            assert!((a.matrix().determinant() - 1.0).abs() < 1e-12);
+            assert!(a.matrix().iter().all(|x| *x == 0.0 || x.abs() == 1.0));
+            assert!(ps[i + 1..].iter().all(|b| so3::angle(a, b) > 1.0));
+        }
+    }
+
+    #[test]
+    fn snapping_keeps_the_fit_and_relabels_its_extents() {
+        let cfg = FlowConfig {
+            frame: Frame::Geometric,
+            refine: Refine::Snap,
+            box_source: BoxSource::Fitted,
+            ..Default::default()
+        };
+        let mut inp =
+            input_from_points(&cube_points(), Rotation3::identity(), vec![0.0; SEMANTIC_DIM], &cfg, 1)
+                .unwrap();
+        let centre = Vector3::new(0.1, 0.0, 1.0);
+        inp.prior = PriorBox {
+            centre_f_m: centre,
+            size_m: Vector3::new(0.2, 0.1, 0.05),
+            rotation_f: Some(Rotation3::identity()),
+        };
+        inp.in_fitted_frame = true;
+        let quarter = Rotation3::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2);
+        // The size target is along the box's axes: object x (0.1) lies along its y.
+        let truth = Vector3::new(0.1, 0.2, 0.05);
+        assert!((size_target(&inp, &quarter, &truth) - Vector3::new(0.2, 0.1, 0.05)).norm() < 1e-12);
+        let near = quarter * so3::exp(&Vector3::new(0.05, -0.08, 0.06));
+        // Learned extents along the box's axes x, y, z.
+        let learned = (Vector3::new(0.11, 0.02, 0.98), Vector3::new(0.3, 0.5, 0.04));
+        // Fitted: the rotation becomes the permutation, the extents follow it (object x lies along the
+        // box's y, object y along its x), the centre is the fit's.
+        let (r, _, t, s) = refine(&cfg, &inp, (near, 0.9, learned.0, learned.1));
+        assert!(so3::angle(&r, &quarter) < 1e-12);
+        assert_eq!(t, centre);
+        assert_eq!(s, truth);
+        // Completed: a larger learned extent grows the box away from the camera (+x here), except
+        // along the support normal (the box's y: 0.5 is ignored).
+        let cfg_c = FlowConfig { box_source: BoxSource::Completed, ..cfg.clone() };
+        let (_, _, t, s) = refine(&cfg_c, &inp, (near, 0.9, learned.0, learned.1));
+        assert!((s - Vector3::new(0.1, 0.3, 0.05)).norm() < 1e-12);
+        assert!((t - (centre + Vector3::new(0.05, 0.0, 0.0))).norm() < 1e-12);
+        // Hypotheses that disagree keep the fit's labelling.
+        let cfg_g = FlowConfig { min_confidence: 0.95, ..cfg.clone() };
+        let (r, _, _, s) = refine(&cfg_g, &inp, (near, 0.9, learned.0, learned.1));
+        assert_eq!((r, s), (Rotation3::identity(), Vector3::new(0.2, 0.1, 0.05)));
+        // Beyond the snap radius, or without the fitted frame, the network's rotation stands.
+        let far = quarter * so3::exp(&Vector3::new(0.4, 0.0, 0.0));
+        assert_eq!(refine(&cfg, &inp, (far, 0.9, learned.0, learned.1)).0, far);
+        inp.in_fitted_frame = false;
+        assert_eq!(refine(&cfg, &inp, (near, 0.9, learned.0, learned.1)).0, near);
     }
 }

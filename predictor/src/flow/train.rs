@@ -135,8 +135,9 @@ pub fn train(
         let ls_target: Vec<f32> = chosen
             .iter()
             .flat_map(|s| {
-                s.size_m
-                    .map(|x| (x / s.input.radius_m).max(1e-3).ln() as f32)
+                super::size_target(&s.input, &s.rotation_f, &s.size_m)
+                    .component_div(&super::size_reference(&s.input))
+                    .map(|x| x.max(1e-3).ln() as f32)
                     .iter()
                     .copied()
                     .collect::<Vec<_>>()

@@ -1,0 +1,95 @@
+#!/usr/bin/env bash
+# How the committed flow model's inference settings were chosen, and what they give. Writes
+# reports/flow-validation.md:
+#   1. suites/train-validation.toml (train-split categories, unseen scenes) with the committed model:
+#      the network's own labelling vs the fallback, and the box sources;
+#   2. suites/holdout-validation.toml (three train categories no training saw) with the model of
+#      configs/flow-holdout.toml: the fallback threshold min_confidence and the box sources for
+#      categories the network has not seen — the setting the zero-shot suite is in;
+#   3. suites/zero-shot-20.toml, run once per setting only to report it (nothing is chosen there).
+#
+#   scripts/flow-validation.sh                       # trains runs/flow-holdout if it is missing
+#   HOLDOUT=runs/flow-holdout BIN=target/release/posebench scripts/flow-validation.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+OUT=${OUT:-runs/flow-validation}
+HOLDOUT=${HOLDOUT:-runs/flow-holdout}
+export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp}
+if [ -z "${BIN:-}" ]; then
+    cargo build --release -p posebench --locked
+    BIN=target/release/posebench
+fi
+mkdir -p "$OUT"
+if [ ! -f "$HOLDOUT/flow.safetensors" ]; then
+    "$BIN" train configs/flow-holdout.toml --out "$HOLDOUT" > "$OUT/holdout.train.log" 2>&1
+fi
+
+run() { # name suite model(committed|dir) flow-set...
+    local name=$1 suite=$2 model=$3
+    shift 3
+    local args=(run "suites/$suite.toml" --out "$OUT/$name")
+    if [ "$model" = geometric ]; then
+        args+=(--predictor geometric)
+    else
+        args+=(--predictor flow)
+        [ "$model" = committed ] || args+=(--flow-model "$model")
+        for kv in "$@"; do args+=(--flow-set "$kv"); done
+    fi
+    "$BIN" "${args[@]}" > "$OUT/$name.log" 2>&1 || true
+}
+
+for suite in train-validation holdout-validation zero-shot-20; do
+    model=committed
+    [ "$suite" = holdout-validation ] && model=$HOLDOUT
+    run "$suite-geometric" "$suite" geometric
+    run "$suite-default" "$suite" "$model" min_confidence=0.625
+    for c in 0 0.25 0.375 0.5 0.75 1.0; do
+        run "$suite-conf$c" "$suite" "$model" "min_confidence=$c"
+    done
+    run "$suite-raw" "$suite" "$model" refine=none box=learned min_confidence=0
+    run "$suite-completed" "$suite" "$model" box=completed min_confidence=0
+    run "$suite-learnedbox" "$suite" "$model" box=learned min_confidence=0
+    run "$suite-completed-gated" "$suite" "$model" box=completed
+done
+
+python3 - "$OUT" "$HOLDOUT" > reports/flow-validation.md <<'PY'
+import json, os, sys
+out, holdout = sys.argv[1], sys.argv[2]
+keys = ["AUC_IoU25", "AUC_IoU50", "AUC_IoU75", "VUS_5d2cm", "VUS_5d5cm"]
+rows = [
+    ("geometric (training-free baseline)", "geometric"),
+    ("flow, committed settings (snap, fitted box, min_confidence 0.625)", "default"),
+    ("flow, min_confidence 0 (the network's own labelling)", "conf0"),
+    ("flow, min_confidence 0.25", "conf0.25"),
+    ("flow, min_confidence 0.375", "conf0.375"),
+    ("flow, min_confidence 0.5", "conf0.5"),
+    ("flow, min_confidence 0.75", "conf0.75"),
+    ("flow, min_confidence 1.0 (only unanimous hypotheses relabel)", "conf1.0"),
+    ("flow, raw network output (refine none, learned box)", "raw"),
+    ("flow, box completed (learned extents grow the fit), no fallback", "completed"),
+    ("flow, box learned (snapped rotation), no fallback", "learnedbox"),
+    ("flow, box completed, committed fallback", "completed-gated"),
+]
+print("# How the flow model's inference settings were chosen\n")
+print("Produced by `scripts/flow-validation.sh`. Settings are chosen on the two validation suites, never on "
+      "zero-shot-20, which is shown last only to report it. `train-validation` and `zero-shot-20` use the "
+      "committed model; `holdout-validation` uses the model of `configs/flow-holdout.toml` "
+      f"(`{holdout}`: the committed recipe without ketchup_bottle, tissue_box and frying_pan), so that its "
+      "three categories are unseen, as the zero-shot ones are.\n")
+for suite, what in [("train-validation", "train-split categories, unseen scenes"),
+                    ("holdout-validation", "categories the network never saw (category-level validation)"),
+                    ("zero-shot-20", "the benchmark (reported, not tuned on)")]:
+    print(f"## {suite} — {what}\n")
+    print("| setting | AUC@25 | AUC@50 | AUC@75 | VUS@5°2cm | VUS@5°5cm | Deg | Sht (cm) | n |")
+    print("|:--|--:|--:|--:|--:|--:|--:|--:|--:|")
+    for label, name in rows:
+        p = os.path.join(out, f"{suite}-{name}", "metrics.json")
+        if not os.path.exists(p):
+            print(f"| {label} | (failed: see {out}/{suite}-{name}.log) |")
+            continue
+        s = json.load(open(p))["summary"]
+        cells = [f"{s[k]*100:.2f}" for k in keys] + [f"{s['deg_mean']:.2f}", f"{s['sht_mean']:.2f}", str(s["n_objects"])]
+        print(f"| {label} | " + " | ".join(cells) + " |")
+    print()
+PY
+echo "wrote reports/flow-validation.md"
