@@ -8,6 +8,7 @@
 #   scripts/flow-ablation.sh                # STEPS=1500 training steps per variant (about 3 min each)
 #   STEPS=3000 OUT=runs/abl scripts/flow-ablation.sh
 #   BIN=/path/to/posebench scripts/flow-ablation.sh   # a given binary, no build
+#   REPORT_ONLY=1 BIN=target/release/posebench scripts/flow-ablation.sh   # the table only
 set -euo pipefail
 cd "$(dirname "$0")/.."
 STEPS=${STEPS:-1500}
@@ -18,6 +19,8 @@ if [ -z "${BIN:-}" ]; then
     BIN=target/release/posebench
 fi
 mkdir -p "$OUT"
+# REPORT_ONLY=1: rewrite the table from the runs already in $OUT.
+if [ -z "${REPORT_ONLY:-}" ]; then
 
 variant() { # name key value
     local name=$1 key=$2 value=$3
@@ -50,9 +53,12 @@ run film-norefine --flow-model "$OUT/film" "${OWN[@]}" --flow-set refine=none --
 run film-completed --flow-model "$OUT/film" "${OWN[@]}" --flow-set box=completed
 run film-learnedbox --flow-model "$OUT/film" "${OWN[@]}" --flow-set box=learned
 "$BIN" run suites/zero-shot-20.toml --predictor geometric --out "$OUT/run-geometric" > "$OUT/run-geometric.log" 2>&1 || true
+fi
 
 python3 - "$OUT" "$STEPS" > reports/flow-ablation.md <<'PY'
 import json, sys, os
+sys.path.insert(0, "scripts")
+import flow_report
 out, steps = sys.argv[1], sys.argv[2]
 rows = [
     ("geometric (training-free baseline)", "geometric"),
@@ -72,24 +78,21 @@ rows = [
     ("steps = 5", "film"),
     ("steps = 10", "film-steps10"),
 ]
-keys = ["AUC_IoU25", "AUC_IoU50", "AUC_IoU75", "VUS_5d2cm", "VUS_5d5cm"]
 print("# Flow model ablations on zero-shot-20\n")
 print(f"Each variant trained by `posebench train` from `configs/flow.toml` with one setting changed, "
       f"{steps} steps (same data, seed and schedule), then `posebench run suites/zero-shot-20.toml "
       f"--predictor flow --flow-model DIR --flow-set min_confidence=0` (the network's own choices; "
-      f"one row keeps the committed fallback). Produced by `scripts/flow-ablation.sh` (STEPS={steps}).\n")
-print("| configuration | AUC@25 | AUC@50 | AUC@75 | VUS@5°2cm | VUS@5°5cm | Deg | Sht (cm) | Time (ms) | val. rot. err (°) |")
-print("|:--|--:|--:|--:|--:|--:|--:|--:|--:|--:|")
+      f"one row keeps the committed fallback). The validation error is `posebench train`'s, measured "
+      f"with the committed inference settings (fallback included: a regressor's confidence is always "
+      f"1, so its error is the network's own). Produced by `scripts/flow-ablation.sh` (STEPS={steps}).\n")
+print(flow_report.header("configuration", ["Time (ms)", "val. rot. err (°)"]))
+def extra(name):
+    def cells(s):
+        tj = os.path.join(out, name.split("-")[0], "flow.json")
+        val = f"{json.load(open(tj))['validation_rot_err_deg']:.1f}" if os.path.exists(tj) and name != "geometric" else "—"
+        return [f"{s['time_ms_per_object']:.2f}", val]
+    return cells
 for label, name in rows:
-    p = os.path.join(out, f"run-{name}", "metrics.json")
-    if not os.path.exists(p):
-        print(f"| {label} | (run failed: see {out}/run-{name}.log) |")
-        continue
-    s = json.load(open(p))["summary"]
-    base = name.split("-")[0]
-    tj = os.path.join(out, base, "flow.json")
-    val = f"{json.load(open(tj))['validation_rot_err_deg']:.1f}" if os.path.exists(tj) and name != "geometric" else "—"
-    cells = [f"{s[k]*100:.2f}" for k in keys] + [f"{s['deg_mean']:.2f}", f"{s['sht_mean']:.2f}", f"{s['time_ms_per_object']:.2f}", val]
-    print(f"| {label} | " + " | ".join(cells) + " |")
+    print(flow_report.row(label, os.path.join(out, f"run-{name}"), f"{out}/run-{name}.log", extra(name)))
 PY
 echo "wrote reports/flow-ablation.md"

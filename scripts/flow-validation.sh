@@ -10,6 +10,7 @@
 #
 #   scripts/flow-validation.sh                       # trains runs/flow-holdout if it is missing
 #   HOLDOUT=runs/flow-holdout BIN=target/release/posebench scripts/flow-validation.sh
+#   REPORT_ONLY=1 BIN=target/release/posebench scripts/flow-validation.sh   # tables only
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${OUT:-runs/flow-validation}
@@ -20,6 +21,8 @@ if [ -z "${BIN:-}" ]; then
     BIN=target/release/posebench
 fi
 mkdir -p "$OUT"
+# REPORT_ONLY=1: rewrite the tables from the runs already in $OUT.
+if [ -z "${REPORT_ONLY:-}" ]; then
 if [ ! -f "$HOLDOUT/flow.safetensors" ]; then
     "$BIN" train configs/flow-holdout.toml --out "$HOLDOUT" > "$OUT/holdout.train.log" 2>&1
 fi
@@ -51,11 +54,13 @@ for suite in train-validation holdout-validation zero-shot-20; do
     run "$suite-learnedbox" "$suite" "$model" box=learned min_confidence=0
     run "$suite-completed-gated" "$suite" "$model" box=completed
 done
+fi
 
 python3 - "$OUT" "$HOLDOUT" > reports/flow-validation.md <<'PY'
-import json, os, sys
+import os, sys
+sys.path.insert(0, "scripts")
+import flow_report
 out, holdout = sys.argv[1], sys.argv[2]
-keys = ["AUC_IoU25", "AUC_IoU50", "AUC_IoU75", "VUS_5d2cm", "VUS_5d5cm"]
 rows = [
     ("geometric (training-free baseline)", "geometric"),
     ("flow, committed settings (snap, fitted box, min_confidence 0.625)", "default"),
@@ -80,16 +85,10 @@ for suite, what in [("train-validation", "train-split categories, unseen scenes"
                     ("holdout-validation", "categories the network never saw (category-level validation)"),
                     ("zero-shot-20", "the benchmark (reported, not tuned on)")]:
     print(f"## {suite} — {what}\n")
-    print("| setting | AUC@25 | AUC@50 | AUC@75 | VUS@5°2cm | VUS@5°5cm | Deg | Sht (cm) | n |")
-    print("|:--|--:|--:|--:|--:|--:|--:|--:|--:|")
+    print(flow_report.header("setting", ["n"]))
     for label, name in rows:
-        p = os.path.join(out, f"{suite}-{name}", "metrics.json")
-        if not os.path.exists(p):
-            print(f"| {label} | (failed: see {out}/{suite}-{name}.log) |")
-            continue
-        s = json.load(open(p))["summary"]
-        cells = [f"{s[k]*100:.2f}" for k in keys] + [f"{s['deg_mean']:.2f}", f"{s['sht_mean']:.2f}", str(s["n_objects"])]
-        print(f"| {label} | " + " | ".join(cells) + " |")
+        print(flow_report.row(label, os.path.join(out, f"{suite}-{name}"), f"{out}/{suite}-{name}.log",
+                              lambda s: [s["n_objects"]]))
     print()
 PY
 echo "wrote reports/flow-validation.md"
