@@ -3,10 +3,12 @@
 //! on SO(3) integrated with Heun's method from uniformly drawn starts, several hypotheses merged into
 //! one rotation with a confidence.
 //!
-//! Frames: the network works in a gravity-aligned frame F known from the camera calibration
-//! (`world_from_camera`, as a robot has): z up, x the horizontal direction the camera looks along.
-//! Points are centred on their centroid and scaled by their radius; translation is predicted as an
-//! offset from the centroid in radii, size as log(size / radius).
+//! Frames ([`Frame`]): the network works either in a gravity-aligned frame F known from the camera
+//! calibration (`world_from_camera`, as a robot has: z up, x the horizontal direction the camera looks
+//! along), or — the committed model — in the frame of the training-free `geometric` box, where it
+//! learns the box's labelling and residuals and [`refine`] snaps its rotation to the box's axis
+//! permutations. Points are centred on their centroid and scaled by their radius; translation is
+//! predicted as an offset from the prior box's centre in radii, size as ln(size / [`size_reference`]).
 //!
 //! The semantic stream ([`semantic_features`]): the category text as hashed character trigrams (so
 //! that an unseen `ketchup_bottle` shares features with a seen `bottle`), plus mean and spread of the
