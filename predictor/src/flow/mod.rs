@@ -49,11 +49,11 @@ pub enum Prior {
 /// The box a model refines: the `geometric` estimate, or the points' centroid and radius.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PriorBox {
-    /// Centre in F, m.
+    /// Centre in the working frame, m.
     pub centre_f_m: Vector3<f64>,
     /// Size, m.
     pub size_m: Vector3<f64>,
-    /// Rotation `F_from_object`, when the prior has one.
+    /// Rotation `working_from_object`, when the prior has one.
     pub rotation_f: Option<Rotation3<f64>>,
 }
 
@@ -211,11 +211,12 @@ pub struct ObjectInput {
     pub centres: Vec<f32>,
     /// Semantic features `[SEMANTIC_DIM]`.
     pub semantic: Vec<f32>,
-    /// Centroid of the points in F, m.
+    /// Centroid of the points in the working frame, m.
     pub centroid_f_m: Vector3<f64>,
     /// Radius of the points, m.
     pub radius_m: f64,
-    /// Rotation from the camera frame to F.
+    /// Rotation from the camera frame to the working frame: F, or with `frame = "geometric"` the
+    /// fitted box's frame (every `_f` quantity of the input, its prior and its estimate is in it).
     pub f_from_camera: Rotation3<f64>,
     /// The box the heads refine.
     pub prior: PriorBox,
@@ -656,14 +657,10 @@ pub fn refine(cfg: &FlowConfig, inp: &ObjectInput, est: EstimateF) -> EstimateF 
         let row = rows(p);
         Vector3::new(g[row[0]], g[row[1]], g[row[2]])
     };
-    let snapped = if cfg.refine != Refine::Snap {
-        return (r, conf, t, relabel(&s, &nearest));
-    } else if conf < cfg.min_confidence {
-        Rotation3::identity()
-    } else if d <= cfg.snap_deg.to_radians() {
-        nearest
-    } else {
-        return (r, conf, t, relabel(&s, &nearest));
+    let snapped = match cfg.refine {
+        Refine::Snap if conf < cfg.min_confidence => Rotation3::identity(),
+        Refine::Snap if d <= cfg.snap_deg.to_radians() => nearest,
+        _ => return (r, conf, t, relabel(&s, &nearest)),
     };
     match cfg.box_source {
         BoxSource::Learned => (snapped, conf, t, relabel(&s, &snapped)),
