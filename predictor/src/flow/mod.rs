@@ -358,26 +358,22 @@ pub fn object_input(
         _ => f_from_camera(&obs.world_from_camera),
     };
     let mut input = input_from_points(&pts, f_from_cam, semantic, cfg, q.instance_id)?;
+    // The fit in the working frame (in its own frame: centred at its centre, axes the identity).
+    let fitted = fit.map(|e| PriorBox {
+        centre_f_m: f_from_cam * e.camera_from_object.translation_m,
+        size_m: e.size_m,
+        rotation_f: Some(f_from_cam * e.camera_from_object.rotation),
+    });
     if cfg.frame == Frame::Geometric
-        && let Some(e) = &fit
+        && let Some(b) = fitted
     {
-        // The fitted box in its own frame: centred at its centre, axes the identity.
-        input.prior = PriorBox {
-            centre_f_m: f_from_cam * e.camera_from_object.translation_m,
-            size_m: e.size_m,
-            rotation_f: Some(Rotation3::identity()),
-        };
+        input.prior = b;
         input.in_fitted_frame = true;
     }
     if cfg.prior == Prior::Geometric {
         // Without a geometric fit, the centroid prior stands (its features say so: zero offset and
         // rotation columns).
-        let prior = fit.map(|e| PriorBox {
-            centre_f_m: f_from_cam * e.camera_from_object.translation_m,
-            size_m: e.size_m,
-            rotation_f: Some(f_from_cam * e.camera_from_object.rotation),
-        });
-        set_prior(&mut input, prior);
+        set_prior(&mut input, fitted);
     }
     Ok(input)
 }
