@@ -52,7 +52,7 @@ for suite in train-validation holdout-validation zero-shot-20; do
     run "$suite-raw" "$suite" "$model" refine=none box=learned min_confidence=0
     run "$suite-completed" "$suite" "$model" box=completed min_confidence=0
     run "$suite-learnedbox" "$suite" "$model" box=learned min_confidence=0
-    run "$suite-completed-gated" "$suite" "$model" box=completed
+    run "$suite-completed-gated" "$suite" "$model" box=completed min_confidence=0.625
 done
 fi
 
