@@ -94,9 +94,27 @@ pub enum BoxSource {
     /// With `frame = "geometric"` and a snapped rotation: the fitted box, its extents relabelled by the
     /// permutation; otherwise the heads.
     Fitted,
+    /// The fitted box's extents (relabelled as in `fitted`) around the translation head's centre.
+    Centre,
     /// As `fitted`, and an extent the heads predict larger (an occluded back) grows the box away from
     /// the camera; never smaller than what was observed, never along the support normal.
     Completed,
+}
+
+/// Which of the network's relabellings of the fitted box `refine = "snap"` accepts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Relabel {
+    /// Any of the 24 axis permutations.
+    #[default]
+    Any,
+    /// Only those that move the object's up axis (y) off the fitted box's (the support normal's):
+    /// the network decides whether the object stands or lies on its side, and where it stands the
+    /// fit's own labelling (footprint long side = x, front towards the camera) is kept. A lying
+    /// labelling is also checked against the fitted box: the extent that becomes the object's y must
+    /// be at least `tip_ratio` × each of the other two (what lies on its side is an object elongated
+    /// along its up axis; a squat one rests on its base).
+    UpAxis,
 }
 
 /// Rotation head (the paper's "continuous representation vs SO(3) flow" ablation).
@@ -163,9 +181,17 @@ pub struct FlowConfig {
     #[serde(default, rename = "box")]
     pub box_source: BoxSource,
     /// With `refine = "snap"`: a merged rotation whose hypotheses agree less than this (the share
-    /// within 15° of it) keeps the fit's own labelling (the identity in the fitted frame).
+    /// within 15° of it; with `relabel = "up_axis"`, the share that puts the object's y along the same
+    /// box axis) keeps the fit's own labelling (the identity in the fitted frame).
     #[serde(default)]
     pub min_confidence: f64,
+    /// With `refine = "snap"`: which relabellings are accepted (`any` when absent).
+    #[serde(default)]
+    pub relabel: Relabel,
+    /// With `relabel = "up_axis"`: the least ratio of the new up extent to the fitted box's other two
+    /// extents for a lying labelling to be accepted (0 when absent: no check).
+    #[serde(default)]
+    pub tip_ratio: f64,
 }
 
 fn default_snap_deg() -> f64 {
@@ -198,6 +224,8 @@ impl Default for FlowConfig {
             snap_deg: default_snap_deg(),
             box_source: BoxSource::Learned,
             min_confidence: 0.0,
+            relabel: Relabel::Any,
+            tip_ratio: 0.0,
         }
     }
 }
@@ -582,7 +610,16 @@ impl FlowPredictor {
                 if let Some(e) = err {
                     return Err(e);
                 }
-                rs.chunks(k).map(|c| so3::merge(c, 15f64.to_radians())).collect()
+                let up_axis = self.cfg.relabel == Relabel::UpAxis;
+                rs.chunks(k)
+                    .map(|c| {
+                        let (r, conf) = so3::merge(c, 15f64.to_radians());
+                        if !up_axis {
+                            return (r, conf);
+                        }
+                        (r, up_axis_agreement(c, &r))
+                    })
+                    .collect()
             }
         };
         Ok((0..n)
@@ -655,12 +692,19 @@ pub fn refine(cfg: &FlowConfig, inp: &ObjectInput, est: EstimateF) -> EstimateF 
     };
     let snapped = match cfg.refine {
         Refine::Snap if conf < cfg.min_confidence => Rotation3::identity(),
+        // The object's y stays on the box's y: it stands as the fit found it.
+        Refine::Snap
+            if cfg.relabel == Relabel::UpAxis && !tips(cfg, &inp.prior.size_m, rows(&nearest)[1]) =>
+        {
+            Rotation3::identity()
+        }
         Refine::Snap if d <= cfg.snap_deg.to_radians() => nearest,
         _ => return (r, conf, t, relabel(&s, &nearest)),
     };
     match cfg.box_source {
         BoxSource::Learned => (snapped, conf, t, relabel(&s, &snapped)),
         BoxSource::Fitted => (snapped, conf, inp.prior.centre_f_m, relabel(&inp.prior.size_m, &snapped)),
+        BoxSource::Centre => (snapped, conf, t, relabel(&inp.prior.size_m, &snapped)),
         BoxSource::Completed => {
             let mut size = inp.prior.size_m;
             let mut centre = inp.prior.centre_f_m;
@@ -678,6 +722,25 @@ pub fn refine(cfg: &FlowConfig, inp: &ObjectInput, est: EstimateF) -> EstimateF 
             (snapped, conf, centre, relabel(&size, &snapped))
         }
     }
+}
+
+/// The working-frame axis the object's y lies nearest (0, 1 or 2, sign ignored).
+fn up_row(r: &Rotation3<f64>) -> usize {
+    let m = r.matrix();
+    (0..3).max_by(|&a, &b| m[(a, 1)].abs().total_cmp(&m[(b, 1)].abs())).unwrap_or(1)
+}
+
+/// The confidence of `relabel = "up_axis"`, which decides only which box axis the object's y lies
+/// along: the share of hypotheses that put it along the same axis as the merged rotation.
+pub fn up_axis_agreement(hypotheses: &[Rotation3<f64>], merged: &Rotation3<f64>) -> f64 {
+    let up = up_row(merged);
+    hypotheses.iter().filter(|h| up_row(h) == up).count() as f64 / hypotheses.len().max(1) as f64
+}
+
+/// Whether `relabel = "up_axis"` accepts making the fitted box's axis `up` the object's y: another
+/// axis than the support normal (1), at least `tip_ratio` × as long as each of the other two.
+fn tips(cfg: &FlowConfig, fitted_m: &Vector3<f64>, up: usize) -> bool {
+    up != 1 && (0..3).filter(|&i| i != up).all(|i| fitted_m[up] >= cfg.tip_ratio * fitted_m[i])
 }
 
 /// Stands in for `flow` when its weights cannot be loaded: every object fails with the reason.
@@ -893,5 +956,53 @@ mod tests {
         assert_eq!(refine(&cfg, &inp, (far, 0.9, learned.0, learned.1)).0, far);
         inp.in_fitted_frame = false;
         assert_eq!(refine(&cfg, &inp, (near, 0.9, learned.0, learned.1)).0, near);
+    }
+
+    #[test]
+    fn up_axis_relabelling_tips_only_boxes_elongated_along_the_new_up() {
+        let cfg = FlowConfig {
+            frame: Frame::Geometric,
+            refine: Refine::Snap,
+            box_source: BoxSource::Fitted,
+            relabel: Relabel::UpAxis,
+            ..Default::default()
+        };
+        let mut inp =
+            input_from_points(&cube_points(), Rotation3::identity(), vec![0.0; SEMANTIC_DIM], &cfg, 1)
+                .unwrap();
+        // The fit: 0.2 along x (its footprint's long side), 0.1 high (y), 0.05 deep.
+        let fitted = Vector3::new(0.2, 0.1, 0.05);
+        inp.prior = PriorBox {
+            centre_f_m: Vector3::new(0.0, 0.0, 1.0),
+            size_m: fitted,
+            rotation_f: Some(Rotation3::identity()),
+        };
+        inp.in_fitted_frame = true;
+        let wobble = so3::exp(&Vector3::new(0.03, -0.02, 0.04));
+        let head = (Vector3::zeros(), Vector3::repeat(0.1));
+        // Lying: the object's y along the box's x (0.2, the longest extent) — accepted.
+        let lying = Rotation3::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2);
+        let (r, _, _, s) = refine(&cfg, &inp, (lying * wobble, 0.9, head.0, head.1));
+        assert!(so3::angle(&r, &lying) < 1e-12);
+        assert_eq!(s, Vector3::new(0.1, 0.2, 0.05));
+        // Standing, turned a quarter about its up axis: the fit's own labelling is kept.
+        let turned = Rotation3::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2);
+        let (r, _, _, s) = refine(&cfg, &inp, (turned * wobble, 0.9, head.0, head.1));
+        assert_eq!((r, s), (Rotation3::identity(), fitted));
+        // Lying along the box's z (0.05, shorter than the height): no tip once tip_ratio asks for
+        // an up extent at least as long as the others; the same for the x tip at tip_ratio 2.5.
+        let onto_z = Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
+        assert!(so3::angle(&refine(&cfg, &inp, (onto_z, 0.9, head.0, head.1)).0, &onto_z) < 1e-12);
+        let strict = FlowConfig { tip_ratio: 1.0, ..cfg.clone() };
+        assert_eq!(refine(&strict, &inp, (onto_z, 0.9, head.0, head.1)).0, Rotation3::identity());
+        assert!(so3::angle(&refine(&strict, &inp, (lying, 0.9, head.0, head.1)).0, &lying) < 1e-12);
+        let stricter = FlowConfig { tip_ratio: 2.5, ..cfg.clone() };
+        assert_eq!(refine(&stricter, &inp, (lying, 0.9, head.0, head.1)).0, Rotation3::identity());
+        // The confidence counts hypotheses by the axis the object's y lies along, whatever their
+        // turn about it: three of four put y along the box's x here.
+        let hs = [lying, lying * so3::exp(&Vector3::new(0.0, 2.0, 0.0)), lying * wobble, turned];
+        assert!((up_axis_agreement(&hs, &lying) - 0.75).abs() < 1e-12);
+        let gated = FlowConfig { min_confidence: 0.8, ..cfg.clone() };
+        assert_eq!(refine(&gated, &inp, (lying, 0.75, head.0, head.1)).0, Rotation3::identity());
     }
 }
