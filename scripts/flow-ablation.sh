@@ -41,14 +41,20 @@ run() { # name extra-args...
     shift
     "$BIN" run suites/zero-shot-20.toml --predictor flow "$@" --out "$OUT/run-$name" > "$OUT/run-$name.log" 2>&1 || true
 }
-OWN=(--flow-set min_confidence=0)
+OWN=(--flow-set relabel=any --flow-set min_confidence=0)
+# The committed inference settings (predictor/weights/flow.json), for the second table.
+mapfile -t COMMITTED < <(python3 -c 'import json; m = json.load(open("predictor/weights/flow.json"))["model"]
+for k, d in (("relabel", "any"), ("tip_ratio", 0), ("min_confidence", 0)): print("--flow-set"); print(f"{k}={m.get(k, d)}")')
 for v in film concat geometry_only semantic_only regression6d paper_path frame_gravity; do
     run "$v" --flow-model "$OUT/$v" "${OWN[@]}"
+done
+for v in film concat geometry_only semantic_only regression6d paper_path frame_gravity; do
+    run "$v-committed" --flow-model "$OUT/$v" "${COMMITTED[@]}"
 done
 for n in 1 3 10; do
     run "film-steps$n" --flow-model "$OUT/film" --flow-steps "$n" "${OWN[@]}"
 done
-run film-gated --flow-model "$OUT/film"
+run film-gated --flow-model "$OUT/film" --flow-set relabel=any --flow-set min_confidence=0.625
 run film-norefine --flow-model "$OUT/film" "${OWN[@]}" --flow-set refine=none --flow-set box=learned
 run film-completed --flow-model "$OUT/film" "${OWN[@]}" --flow-set box=completed
 run film-learnedbox --flow-model "$OUT/film" "${OWN[@]}" --flow-set box=learned
@@ -63,7 +69,7 @@ out, steps = sys.argv[1], sys.argv[2]
 rows = [
     ("geometric (training-free baseline)", "geometric"),
     ("flow · FiLM · geodesic · 5 steps · fitted frame, snapped, fitted box (reference)", "film"),
-    ("reference with the fallback (min_confidence = 0.625, the committed setting)", "film-gated"),
+    ("reference with the flow-v2 fallback (relabel any, min_confidence = 0.625)", "film-gated"),
     ("fusion = concat", "concat"),
     ("fusion = geometry_only (PointNet++ only)", "geometry_only"),
     ("fusion = semantic_only (semantics only)", "semantic_only"),
@@ -78,13 +84,17 @@ rows = [
     ("steps = 5", "film"),
     ("steps = 10", "film-steps10"),
 ]
+fm = os.path.join(out, "film", "flow.json")
+tm = json.load(open(fm))["model"] if os.path.exists(fm) else {}
+trained_with = ", ".join(f"{k} {tm.get(k, d)}" for k, d in (("relabel", "any"), ("min_confidence", 0)))
 print("# Flow model ablations on zero-shot-20\n")
 print(f"Each variant trained by `posebench train` from `configs/flow.toml` with one setting changed, "
       f"{steps} steps (same data, seed and schedule), then `posebench run suites/zero-shot-20.toml "
-      f"--predictor flow --flow-model DIR --flow-set min_confidence=0` (the network's own choices; "
-      f"one row keeps the committed fallback). The validation error is `posebench train`'s, measured "
-      f"with the committed inference settings (fallback included: a regressor's confidence is always "
-      f"1, so its error is the network's own). Produced by `scripts/flow-ablation.sh` (STEPS={steps}).\n")
+      f"--predictor flow --flow-model DIR --flow-set relabel=any --flow-set min_confidence=0` (the network's own choices; "
+      f"one row keeps the flow-v2 fallback). The validation error is `posebench train`'s, measured "
+      f"with the inference settings of `configs/flow.toml` when the variant was trained ({trained_with}; "
+      f"a regressor's confidence is always 1, so its error is the network's own). Produced by "
+      f"`scripts/flow-ablation.sh` (STEPS={steps}).\n")
 print(flow_report.header("configuration", ["Time (ms)", "val. rot. err (°)"]))
 def extra(name):
     def cells(s):
@@ -94,5 +104,19 @@ def extra(name):
     return cells
 for label, name in rows:
     print(flow_report.row(label, os.path.join(out, f"run-{name}"), f"{out}/run-{name}.log", extra(name)))
+m = json.load(open("predictor/weights/flow.json"))["model"]
+settings = ", ".join(f"{k} = {m.get(k, d)}" for k, d in (("relabel", "any"), ("tip_ratio", 0), ("min_confidence", 0)))
+print(f"\n## The same models with the committed inference settings ({settings})\n")
+print("What each architecture gives as the benchmark runs it: the network decides only what the "
+      "committed relabelling rule lets it decide (`--flow-set` of those three fields).\n")
+print(flow_report.header("configuration", ["Time (ms)"]))
+print(flow_report.row("geometric (training-free baseline)", os.path.join(out, "run-geometric"),
+                      f"{out}/run-geometric.log", lambda s: [f"{s['time_ms_per_object']:.2f}"]))
+trained = ["film", "concat", "geometry_only", "semantic_only", "regression6d", "paper_path", "frame_gravity"]
+for name in trained:
+    label = next(label for label, n in rows if n == name)
+    run = f"run-{name}-committed"
+    print(flow_report.row(label.replace(" (reference)", ""), os.path.join(out, run), f"{out}/{run}.log",
+                          lambda s: [f"{s['time_ms_per_object']:.2f}"]))
 PY
 echo "wrote reports/flow-ablation.md"

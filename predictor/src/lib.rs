@@ -111,7 +111,7 @@ pub fn registry() -> BTreeMap<&'static str, Entry> {
     r.insert(
         "flow",
         Entry {
-            description: "OMNI-PoseX-style: PointNet++ geometry + text/colour semantics, FiLM, SO(3) flow matching (Heun, 5 steps, 8 hypotheses) in the geometric fit's frame, snapped to its axes; committed weights",
+            description: "OMNI-PoseX-style: PointNet++ geometry + text/colour semantics, FiLM, SO(3) flow matching (Heun, 5 steps, 8 hypotheses) in the geometric fit's frame, snapped to its axes, its standing/lying decision kept; committed weights",
             oracle: false,
             build: Some(flow::build_committed),
         },

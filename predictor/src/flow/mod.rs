@@ -7,7 +7,8 @@
 //! calibration (`world_from_camera`, as a robot has: z up, x the horizontal direction the camera looks
 //! along), or — the committed model — in the frame of the training-free `geometric` box, where it
 //! learns the box's labelling and residuals and [`refine`] snaps its rotation to the box's axis
-//! permutations. Points are centred on their centroid and scaled by their radius; translation is
+//! permutations ([`Relabel`]: all of them, or — the committed setting — only those that decide whether
+//! the object stands or lies, with the hypotheses' agreement on that as the confidence). Points are centred on their centroid and scaled by their radius; translation is
 //! predicted as an offset from the prior box's centre in radii, size as ln(size / [`size_reference`]).
 //!
 //! The semantic stream ([`semantic_features`]): the category text as hashed character trigrams (so
