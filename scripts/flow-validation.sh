@@ -11,11 +11,15 @@
 #   scripts/flow-validation.sh                       # trains the holdout models if they are missing
 #   HOLDOUT=runs/flow-holdout HOLDOUT_B=runs/flow-holdout-b BIN=target/release/posebench scripts/flow-validation.sh
 #   REPORT_ONLY=1 BIN=target/release/posebench scripts/flow-validation.sh   # tables only
+#   MODEL=runs/flow-train OUT=runs/flow-validation-new scripts/flow-validation.sh   # a retrained model
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${OUT:-runs/flow-validation}
 HOLDOUT=${HOLDOUT:-runs/flow-holdout}
 HOLDOUT_B=${HOLDOUT_B:-runs/flow-holdout-b}
+# MODEL: the model of train-validation and zero-shot-20 (a trained folder; default the committed one).
+MODEL=${MODEL:-committed}
+REPORT=${REPORT:-reports/flow-validation.md}
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp}
 if [ -z "${BIN:-}" ]; then
     cargo build --release -p posebench --locked
@@ -50,7 +54,7 @@ run() { # name suite model(committed|dir) flow-set...
 }
 
 for suite in train-validation holdout-validation holdout-b-validation zero-shot-20; do
-    model=committed
+    model=$MODEL
     [ "$suite" = holdout-validation ] && model=$HOLDOUT
     [ "$suite" = holdout-b-validation ] && model=$HOLDOUT_B
     run "$suite-geometric" "$suite" geometric
@@ -70,11 +74,12 @@ for suite in train-validation holdout-validation holdout-b-validation zero-shot-
 done
 fi
 
-python3 - "$OUT" "$HOLDOUT" "$HOLDOUT_B" "${COMMITTED[*]}" > reports/flow-validation.md <<'PY'
+python3 - "$OUT" "$HOLDOUT" "$HOLDOUT_B" "${COMMITTED[*]}" "$MODEL" > "$REPORT" <<'PY'
 import json, os, sys
 sys.path.insert(0, "scripts")
 import flow_report
-out, holdout, holdout_b, committed = sys.argv[1:5]
+out, holdout, holdout_b, committed, model = sys.argv[1:6]
+model = "the committed model" if model == "committed" else f"the model in `{model}`"
 rows = [
     ("geometric (training-free baseline)", "geometric"),
     (f"flow, committed settings (snap, fitted box, {committed})", "default"),
@@ -95,8 +100,8 @@ suites = [("train-validation", "train-split categories, unseen scenes"),
           ("zero-shot-20", "the benchmark (reported, not tuned on)")]
 print("# How the flow model's inference settings were chosen\n")
 print("Produced by `scripts/flow-validation.sh`. Settings are chosen on the validation suites, never on "
-      "zero-shot-20, which is shown last only to report it. `train-validation` and `zero-shot-20` use the "
-      "committed model; the two holdout suites use the models of `configs/flow-holdout.toml` "
+      "zero-shot-20, which is shown last only to report it. `train-validation` and `zero-shot-20` use "
+      f"{model}; the two holdout suites use the models of `configs/flow-holdout.toml` "
       f"(`{holdout}`) and `configs/flow-holdout-b.toml` (`{holdout_b}`): the committed recipe without "
       "their suite's three categories, so that those are unseen, as the zero-shot ones are.\n")
 
@@ -136,4 +141,4 @@ for suite, what in suites:
                               lambda s: [s["n_objects"]]))
     print()
 PY
-echo "wrote reports/flow-validation.md"
+echo "wrote $REPORT"
