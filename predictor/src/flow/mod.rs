@@ -911,6 +911,16 @@ mod tests {
         }
     }
 
+    /// An input in the frame of a fitted box with this centre and these extents.
+    fn fitted_input(cfg: &FlowConfig, centre: Vector3<f64>, size: Vector3<f64>) -> ObjectInput {
+        let mut inp =
+            input_from_points(&cube_points(), Rotation3::identity(), vec![0.0; SEMANTIC_DIM], cfg, 1)
+                .unwrap();
+        inp.prior = PriorBox { centre_f_m: centre, size_m: size, rotation_f: Some(Rotation3::identity()) };
+        inp.in_fitted_frame = true;
+        inp
+    }
+
     #[test]
     fn snapping_keeps_the_fit_and_relabels_its_extents() {
         let cfg = FlowConfig {
@@ -919,16 +929,8 @@ mod tests {
             box_source: BoxSource::Fitted,
             ..Default::default()
         };
-        let mut inp =
-            input_from_points(&cube_points(), Rotation3::identity(), vec![0.0; SEMANTIC_DIM], &cfg, 1)
-                .unwrap();
         let centre = Vector3::new(0.1, 0.0, 1.0);
-        inp.prior = PriorBox {
-            centre_f_m: centre,
-            size_m: Vector3::new(0.2, 0.1, 0.05),
-            rotation_f: Some(Rotation3::identity()),
-        };
-        inp.in_fitted_frame = true;
+        let mut inp = fitted_input(&cfg, centre, Vector3::new(0.2, 0.1, 0.05));
         let quarter = Rotation3::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2);
         // The size target is along the box's axes: object x (0.1) lies along its y.
         let truth = Vector3::new(0.1, 0.2, 0.05);
@@ -968,17 +970,9 @@ mod tests {
             relabel: Relabel::UpAxis,
             ..Default::default()
         };
-        let mut inp =
-            input_from_points(&cube_points(), Rotation3::identity(), vec![0.0; SEMANTIC_DIM], &cfg, 1)
-                .unwrap();
         // The fit: 0.2 along x (its footprint's long side), 0.1 high (y), 0.05 deep.
         let fitted = Vector3::new(0.2, 0.1, 0.05);
-        inp.prior = PriorBox {
-            centre_f_m: Vector3::new(0.0, 0.0, 1.0),
-            size_m: fitted,
-            rotation_f: Some(Rotation3::identity()),
-        };
-        inp.in_fitted_frame = true;
+        let inp = fitted_input(&cfg, Vector3::new(0.0, 0.0, 1.0), fitted);
         let wobble = so3::exp(&Vector3::new(0.03, -0.02, 0.04));
         let head = (Vector3::zeros(), Vector3::repeat(0.1));
         // Lying: the object's y along the box's x (0.2, the longest extent) — accepted.
