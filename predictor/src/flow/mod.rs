@@ -8,8 +8,9 @@
 //! along), or — the committed model — in the frame of the training-free `geometric` box, where it
 //! learns the box's labelling and residuals and [`refine`] snaps its rotation to the box's axis
 //! permutations ([`Relabel`]: all of them, or — the committed setting — only those that decide whether
-//! the object stands or lies, with the hypotheses' agreement on that as the confidence). Points are centred on their centroid and scaled by their radius; translation is
-//! predicted as an offset from the prior box's centre in radii, size as ln(size / [`size_reference`]).
+//! the object stands or lies, with the hypotheses' agreement on that as the confidence). Points are
+//! centred on their centroid and scaled by their radius; translation is predicted as an offset from
+//! the prior box's centre in radii, size as ln(size / [`size_reference`]).
 //!
 //! The semantic stream ([`semantic_features`]): the category text as hashed character trigrams (so
 //! that an unseen `ketchup_bottle` shares features with a seen `bottle`), plus mean and spread of the
@@ -615,10 +616,7 @@ impl FlowPredictor {
                 rs.chunks(k)
                     .map(|c| {
                         let (r, conf) = so3::merge(c, 15f64.to_radians());
-                        if !up_axis {
-                            return (r, conf);
-                        }
-                        (r, up_axis_agreement(c, &r))
+                        (r, if up_axis { up_axis_agreement(c, &r) } else { conf })
                     })
                     .collect()
             }
@@ -682,20 +680,15 @@ pub fn refine(cfg: &FlowConfig, inp: &ObjectInput, est: EstimateF) -> EstimateF 
         .map(|p| (p, so3::angle(&r, &p)))
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .unwrap_or((Rotation3::identity(), 0.0));
-    // Object axis j lies (nearly) along the box's axis `row[j]`.
-    let rows = |p: &Rotation3<f64>| -> [usize; 3] {
-        let m = p.matrix();
-        [0, 1, 2].map(|j| (0..3).max_by(|&a, &b| m[(a, j)].abs().total_cmp(&m[(b, j)].abs())).unwrap_or(j))
-    };
     let relabel = |g: &Vector3<f64>, p: &Rotation3<f64>| {
-        let row = rows(p);
+        let row = box_axes(p);
         Vector3::new(g[row[0]], g[row[1]], g[row[2]])
     };
     let snapped = match cfg.refine {
         Refine::Snap if conf < cfg.min_confidence => Rotation3::identity(),
         // The object's y stays on the box's y: it stands as the fit found it.
         Refine::Snap
-            if cfg.relabel == Relabel::UpAxis && !tips(cfg, &inp.prior.size_m, rows(&nearest)[1]) =>
+            if cfg.relabel == Relabel::UpAxis && !tips(cfg, &inp.prior.size_m, box_axes(&nearest)[1]) =>
         {
             Rotation3::identity()
         }
@@ -725,17 +718,17 @@ pub fn refine(cfg: &FlowConfig, inp: &ObjectInput, est: EstimateF) -> EstimateF 
     }
 }
 
-/// The working-frame axis the object's y lies nearest (0, 1 or 2, sign ignored).
-fn up_row(r: &Rotation3<f64>) -> usize {
+/// For each object axis j, the working-frame axis it lies nearest (sign ignored).
+fn box_axes(r: &Rotation3<f64>) -> [usize; 3] {
     let m = r.matrix();
-    (0..3).max_by(|&a, &b| m[(a, 1)].abs().total_cmp(&m[(b, 1)].abs())).unwrap_or(1)
+    [0, 1, 2].map(|j| (0..3).max_by(|&a, &b| m[(a, j)].abs().total_cmp(&m[(b, j)].abs())).unwrap_or(j))
 }
 
 /// The confidence of `relabel = "up_axis"`, which decides only which box axis the object's y lies
 /// along: the share of hypotheses that put it along the same axis as the merged rotation.
 pub fn up_axis_agreement(hypotheses: &[Rotation3<f64>], merged: &Rotation3<f64>) -> f64 {
-    let up = up_row(merged);
-    hypotheses.iter().filter(|h| up_row(h) == up).count() as f64 / hypotheses.len().max(1) as f64
+    let up = box_axes(merged)[1];
+    hypotheses.iter().filter(|h| box_axes(h)[1] == up).count() as f64 / hypotheses.len().max(1) as f64
 }
 
 /// Whether `relabel = "up_axis"` accepts making the fitted box's axis `up` the object's y: another
