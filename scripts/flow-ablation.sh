@@ -43,8 +43,8 @@ run() { # name extra-args...
 }
 OWN=(--flow-set relabel=any --flow-set min_confidence=0)
 # The committed inference settings (predictor/weights/flow.json), for the second table.
-mapfile -t COMMITTED < <(python3 -c 'import json; m = json.load(open("predictor/weights/flow.json"))["model"]
-for k, d in (("relabel", "any"), ("tip_ratio", 0), ("min_confidence", 0)): print("--flow-set"); print(f"{k}={m.get(k, d)}")')
+COMMITTED=()
+while read -r kv; do COMMITTED+=(--flow-set "$kv"); done < <(python3 scripts/flow_report.py)
 for v in film concat geometry_only semantic_only regression6d paper_path frame_gravity; do
     run "$v" --flow-model "$OUT/$v" "${OWN[@]}"
 done
@@ -84,9 +84,8 @@ rows = [
     ("steps = 5", "film"),
     ("steps = 10", "film-steps10"),
 ]
-fm = os.path.join(out, "film", "flow.json")
-tm = json.load(open(fm))["model"] if os.path.exists(fm) else {}
-trained_with = ", ".join(f"{k} {tm.get(k, d)}" for k, d in (("relabel", "any"), ("min_confidence", 0)))
+trained_with = ", ".join(f"{k} {v}" for k, v in flow_report.relabel_settings(os.path.join(out, "film", "flow.json"))
+                         if k != "tip_ratio")
 print("# Flow model ablations on zero-shot-20\n")
 print(f"Each variant trained by `posebench train` from `configs/flow.toml` with one setting changed, "
       f"{steps} steps (same data, seed and schedule), then `posebench run suites/zero-shot-20.toml "
@@ -104,8 +103,7 @@ def extra(name):
     return cells
 for label, name in rows:
     print(flow_report.row(label, os.path.join(out, f"run-{name}"), f"{out}/run-{name}.log", extra(name)))
-m = json.load(open("predictor/weights/flow.json"))["model"]
-settings = ", ".join(f"{k} = {m.get(k, d)}" for k, d in (("relabel", "any"), ("tip_ratio", 0), ("min_confidence", 0)))
+settings = ", ".join(f"{k} = {v}" for k, v in flow_report.relabel_settings())
 print(f"\n## The same models with the committed inference settings ({settings})\n")
 print("What each architecture gives as the benchmark runs it: the network decides only what the "
       "committed relabelling rule lets it decide (`--flow-set` of those three fields).\n")

@@ -28,8 +28,7 @@ fi
 mkdir -p "$OUT"
 # The committed inference settings (predictor/weights/flow.json), passed explicitly so that the
 # holdout models run with them too.
-mapfile -t COMMITTED < <(python3 -c 'import json; m = json.load(open("predictor/weights/flow.json"))["model"]
-for k, d in (("relabel", "any"), ("tip_ratio", 0), ("min_confidence", 0)): print(f"{k}={m.get(k, d)}")')
+mapfile -t COMMITTED < <(python3 scripts/flow_report.py)
 # REPORT_ONLY=1: rewrite the tables from the runs already in $OUT.
 if [ -z "${REPORT_ONLY:-}" ]; then
 if [ ! -f "$HOLDOUT/flow.safetensors" ]; then

@@ -23,3 +23,21 @@ def row(label, run_dir, log, extra=lambda summary: []):
     s = json.load(open(p))["summary"]
     cells = [f"{s[k] * 100:.2f}" for k in KEYS] + [f"{s['deg_mean']:.2f}", f"{s['sht_mean']:.2f}"]
     return f"| {label} | " + " | ".join(cells + [str(c) for c in extra(s)]) + " |"
+
+
+# The relabelling fields of a flow model's configuration, with their defaults when a config lacks them.
+RELABEL_FIELDS = (("relabel", "any"), ("tip_ratio", 0), ("min_confidence", 0))
+
+
+def relabel_settings(flow_json="predictor/weights/flow.json"):
+    """`(key, value)` of the relabelling fields of the model whose `flow.json` this is (the committed
+    one by default); an empty dict's defaults when the file is missing."""
+    m = json.load(open(flow_json))["model"] if os.path.exists(flow_json) else {}
+    return [(k, m.get(k, d)) for k, d in RELABEL_FIELDS]
+
+
+if __name__ == "__main__":
+    # `python3 scripts/flow_report.py`: the committed relabelling settings as KEY=VALUE lines (for
+    # `posebench run --flow-set`).
+    for k, v in relabel_settings():
+        print(f"{k}={v}")
