@@ -1,8 +1,9 @@
 //! Small geometric fits for the training-free baseline: robust trimming, a RANSAC support plane, a 2D
 //! convex hull and the minimum-area enclosing rectangle (rotating calipers).
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::{Matrix3, SymmetricEigen, Vector2, Vector3};
 use posebench_core::rng::Rng;
+use serde::{Deserialize, Serialize};
 
 /// The upper median of a non-empty list (the element at index `len / 2` once sorted).
 pub fn median(mut v: Vec<f64>) -> f64 {
@@ -42,12 +43,32 @@ pub struct Plane {
     pub offset: f64,
 }
 
-/// RANSAC plane whose normal is within `max_tilt_deg` of `up`, seeded. `None` with too few inliers.
+/// Which RANSAC candidate [`support_plane`] keeps.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Support {
+    /// The highest candidate holding at least a fifth of the points (the default): what an object
+    /// rests on is the top level around it (a shelf board, a box lid), while a floor or lower shelf
+    /// further down is often larger in view.
+    #[default]
+    Highest,
+    /// The candidate with the most inliers (classic RANSAC), if it holds a fifth of the points.
+    Largest,
+}
+
+/// The support plane under an object: RANSAC over the points around it, seeded.
+///
+/// With `max_tilt_deg <= 0` the support is horizontal (normal `up`, one sampled point fixes a
+/// candidate); otherwise three points do and the normal may tilt up to `max_tilt_deg` from `up` (with
+/// `refine_normal`, refit to the inliers by least squares). `rule` picks among the candidates (inliers within `tol_m`); the
+/// offset is the inliers' mean. `None` when no candidate holds a fifth of the points.
 pub fn support_plane(
     points: &[Vector3<f64>],
     up: &Vector3<f64>,
     max_tilt_deg: f64,
     tol_m: f64,
+    rule: Support,
+    refine_normal: bool,
     seed: u64,
 ) -> Option<Plane> {
     if points.len() < 10 {
@@ -55,38 +76,52 @@ pub fn support_plane(
     }
     let mut rng = Rng::for_stage(seed, 0, "ransac");
     let cos_tilt = max_tilt_deg.to_radians().cos();
+    let inliers_of = |pl: Plane| points.iter().filter(move |p| (pl.normal.dot(p) - pl.offset).abs() < tol_m);
     let mut best: Option<(usize, Plane)> = None;
     for _ in 0..200 {
-        let (a, b, c) = (
-            points[rng.below(points.len())],
-            points[rng.below(points.len())],
-            points[rng.below(points.len())],
-        );
-        let n = (b - a).cross(&(c - a));
-        if n.norm() < 1e-9 {
-            continue;
-        }
-        let mut n = n.normalize();
-        if n.dot(up) < 0.0 {
-            n = -n;
-        }
-        if n.dot(up) < cos_tilt {
-            continue;
-        }
-        let offset = n.dot(&a);
-        let inliers = points.iter().filter(|p| (n.dot(p) - offset).abs() < tol_m).count();
-        if best.as_ref().is_none_or(|(k, _)| inliers > *k) {
-            best = Some((inliers, Plane { normal: n, offset }));
+        let a = points[rng.below(points.len())];
+        let normal = if max_tilt_deg <= 0.0 {
+            *up
+        } else {
+            let (b, c) = (points[rng.below(points.len())], points[rng.below(points.len())]);
+            let n = (b - a).cross(&(c - a));
+            if n.norm() < 1e-9 {
+                continue;
+            }
+            let n = n.normalize() * n.dot(up).signum();
+            if n.dot(up) < cos_tilt {
+                continue;
+            }
+            n
+        };
+        let candidate = Plane { normal, offset: normal.dot(&a) };
+        let count = inliers_of(candidate).count();
+        let better = best.as_ref().is_none_or(|(k, b)| match rule {
+            Support::Highest => candidate.offset > b.offset,
+            Support::Largest => count > *k,
+        });
+        if count * 5 >= points.len() && better {
+            best = Some((count, candidate));
         }
     }
-    let (count, plane) = best?;
-    if count < points.len() / 5 {
-        return None;
+    let (_, plane) = best?;
+    let inliers: Vec<Vector3<f64>> = inliers_of(plane).copied().collect();
+    let mean = inliers.iter().sum::<Vector3<f64>>() / inliers.len() as f64;
+    let mut normal = plane.normal;
+    if max_tilt_deg > 0.0 && refine_normal {
+        let mut cov = Matrix3::zeros();
+        for p in &inliers {
+            let d = p - mean;
+            cov += d * d.transpose();
+        }
+        let eig = SymmetricEigen::new(cov);
+        let n: Vector3<f64> = eig.eigenvectors.column(eig.eigenvalues.imin()).into_owned();
+        let n = n * n.dot(up).signum();
+        if n.dot(up) >= cos_tilt {
+            normal = n;
+        }
     }
-    // Refine the offset on the inliers (normal kept: it is the robust part).
-    let inl: Vec<f64> =
-        points.iter().map(|p| plane.normal.dot(p)).filter(|d| (d - plane.offset).abs() < tol_m).collect();
-    Some(Plane { offset: inl.iter().sum::<f64>() / inl.len() as f64, ..plane })
+    Some(Plane { normal, offset: normal.dot(&mean) })
 }
 
 /// Convex hull of 2D points (Andrew's monotone chain), counter-clockwise.
@@ -195,7 +230,29 @@ mod tests {
                 0.8 + (i % 7) as f64 * 0.01,
             ));
         }
-        let p = support_plane(&pts, &Vector3::z(), 30.0, 0.004, 1).unwrap();
-        assert!((p.offset - 0.75).abs() < 1e-6 && (p.normal - Vector3::z()).norm() < 1e-6);
+        for tilt_deg in [30.0, 0.0] {
+            let p = support_plane(&pts, &Vector3::z(), tilt_deg, 0.004, Support::Highest, true, 1).unwrap();
+            assert!((p.offset - 0.75).abs() < 1e-6 && (p.normal - Vector3::z()).norm() < 1e-6, "{p:?}");
+        }
+    }
+
+    #[test]
+    fn the_highest_well_supported_level_is_the_support() {
+        // Around an object on a shelf board (z = 0.4, 600 points), more of the floor (z = 0, 1400)
+        // shows; a few points of a box lid higher up (z = 0.5, 100: under a fifth) are not a support.
+        let level = |z: f64, n: usize| {
+            (0..n).map(move |i| Vector3::new((i % 40) as f64 * 0.01, (i / 40) as f64 * 0.01, z))
+        };
+        let pts: Vec<Vector3<f64>> = level(0.0, 1400).chain(level(0.4, 600)).chain(level(0.5, 100)).collect();
+        for tilt_deg in [0.0, 10.0] {
+            let p = support_plane(&pts, &Vector3::z(), tilt_deg, 0.004, Support::Highest, true, 2).unwrap();
+            assert!((p.offset - 0.4).abs() < 1e-9, "tilt {tilt_deg}: {p:?}");
+            // Classic RANSAC takes the floor.
+            let p = support_plane(&pts, &Vector3::z(), tilt_deg, 0.004, Support::Largest, true, 2).unwrap();
+            assert!(p.offset.abs() < 1e-9, "tilt {tilt_deg}: {p:?}");
+        }
+        // Nothing with a fifth of the points: no support.
+        let sparse: Vec<Vector3<f64>> = (0..12).flat_map(|k| level(k as f64 * 0.05, 20)).collect();
+        assert_eq!(support_plane(&sparse, &Vector3::z(), 0.0, 0.004, Support::Highest, true, 3), None);
     }
 }

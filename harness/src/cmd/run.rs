@@ -105,6 +105,11 @@ pub struct Args {
     /// `min_confidence=0.5`, `relabel=any|up_axis`, `tip_ratio=1.25`, `steps=5`, `hypotheses=8`, `seed=N`.
     #[arg(long, value_name = "KEY=VALUE")]
     flow_set: Vec<String>,
+    /// With `--predictor geometric`: set a parameter of the baseline, `KEY=VALUE` (repeatable):
+    /// `max_tilt_deg=25`, `support=highest|largest`, `plane_tol_m=0.006`, `ring_px=10`, `trim_k=3`,
+    /// `min_points=30`. The committed values are the defaults (reports/geometric.md).
+    #[arg(long, value_name = "KEY=VALUE")]
+    geometric_set: Vec<String>,
     /// Timeout of one call to an external predictor (`exec:` / `tcp:`), seconds.
     #[arg(long, default_value_t = 60.0)]
     predictor_timeout_s: f64,
@@ -205,6 +210,12 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
             set_flow_field(p.config_mut(), kv)?;
         }
         PredictorChoice::Registry(Box::new(p))
+    } else if args.predictor == "geometric" && !args.geometric_set.is_empty() {
+        let mut g = posebench_predictor::geometric::Geometric::default();
+        for kv in &args.geometric_set {
+            g = set_field("--geometric-set", &g, kv)?;
+        }
+        PredictorChoice::Registry(Box::new(g))
     } else {
         if args.oracle_noise.is_some() {
             anyhow::bail!("--oracle-noise applies to the oracle only, not to {:?}", args.predictor);
@@ -212,6 +223,12 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
         if flow_options {
             anyhow::bail!(
                 "--flow-model, --flow-steps, --flow-hypotheses and --flow-set apply to --predictor flow only"
+            );
+        }
+        if !args.geometric_set.is_empty() {
+            anyhow::bail!(
+                "--geometric-set applies to --predictor geometric only, not to {:?}",
+                args.predictor
             );
         }
         PredictorChoice::Registry(
@@ -312,18 +329,34 @@ const FLOW_INFERENCE_FIELDS: [&str; 9] =
 
 /// Applies one `--flow-set KEY=VALUE` to a model configuration.
 fn set_flow_field(cfg: &mut posebench_predictor::flow::FlowConfig, kv: &str) -> anyhow::Result<()> {
-    let (key, value) =
-        kv.split_once('=').ok_or_else(|| anyhow::anyhow!("--flow-set {kv:?}: expected KEY=VALUE"))?;
+    let key = kv.split_once('=').map_or(kv, |(k, _)| k);
     anyhow::ensure!(
-        FLOW_INFERENCE_FIELDS.contains(&key),
+        !kv.contains('=') || FLOW_INFERENCE_FIELDS.contains(&key),
         "--flow-set {kv:?}: `{key}` is not an inference setting (one of {})",
         FLOW_INFERENCE_FIELDS.join(", ")
     );
-    let mut json = serde_json::to_value(&*cfg)?;
-    let parsed = serde_json::from_str(value).unwrap_or_else(|_| serde_json::Value::String(value.to_owned()));
-    json[key] = parsed;
-    *cfg = serde_json::from_value(json).map_err(|e| anyhow::anyhow!("--flow-set {kv:?}: {e}"))?;
+    *cfg = set_field("--flow-set", &*cfg, kv)?;
     Ok(())
+}
+
+/// `value` with one field changed by `KEY=VALUE` (the value parsed as JSON, else taken as a string),
+/// through its serde form: an unknown key or a bad value is an error naming `flag`, key and value.
+fn set_field<T: serde::Serialize + serde::de::DeserializeOwned>(
+    flag: &str,
+    value: &T,
+    kv: &str,
+) -> anyhow::Result<T> {
+    let (key, raw) =
+        kv.split_once('=').ok_or_else(|| anyhow::anyhow!("{flag} {kv:?}: expected KEY=VALUE"))?;
+    let mut json = serde_json::to_value(value)?;
+    let fields = json.as_object().map(|o| o.keys().cloned().collect::<Vec<_>>()).unwrap_or_default();
+    anyhow::ensure!(
+        fields.iter().any(|f| f == key),
+        "{flag} {kv:?}: no field `{key}` (one of {})",
+        fields.join(", ")
+    );
+    json[key] = serde_json::from_str(raw).unwrap_or_else(|_| serde_json::Value::String(raw.to_owned()));
+    serde_json::from_value(json).map_err(|e| anyhow::anyhow!("{flag} {kv:?}: {e}"))
 }
 
 #[cfg(test)]
@@ -357,5 +390,21 @@ mod tests {
         let e = set_flow_field(&mut cfg, "refine").unwrap_err().to_string();
         assert!(e.contains("KEY=VALUE"), "{e}");
         assert_eq!(cfg, before, "a refused setting changes nothing");
+    }
+
+    #[test]
+    fn geometric_set_changes_the_baselines_parameters_and_names_what_is_wrong() {
+        use posebench_predictor::fit::Support;
+        use posebench_predictor::geometric::Geometric;
+        let g = set_field("--geometric-set", &Geometric::default(), "max_tilt_deg=25").unwrap();
+        let g = set_field("--geometric-set", &g, "support=largest").unwrap();
+        assert_eq!((g.max_tilt_deg, g.support), (25.0, Support::Largest));
+        assert_eq!(Geometric { max_tilt_deg: 0.0, support: Support::Highest, ..g }, Geometric::default());
+        let e = set_field("--geometric-set", &g, "tilt=3").unwrap_err().to_string();
+        assert!(e.contains("--geometric-set") && e.contains("`tilt`") && e.contains("max_tilt_deg"), "{e}");
+        let e = set_field("--geometric-set", &g, "support=lowest").unwrap_err().to_string();
+        assert!(e.contains("support=lowest") && e.contains("highest"), "{e}");
+        let e = set_field("--geometric-set", &g, "ring_px=-2").unwrap_err().to_string();
+        assert!(e.contains("ring_px=-2"), "{e}");
     }
 }

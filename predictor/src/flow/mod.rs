@@ -194,6 +194,26 @@ pub struct FlowConfig {
     /// extents for a lying labelling to be accepted (0 when absent: no check).
     #[serde(default)]
     pub tip_ratio: f64,
+    /// The training-free fit behind `prior = "geometric"` and `frame = "geometric"`: the `geometric`
+    /// baseline's parameters, its defaults when absent from a config. A saved model (`flow.json`)
+    /// without it was trained against `Geometric::legacy()`, and is run with that (see
+    /// [`config_from_meta`]).
+    #[serde(default)]
+    pub fit: crate::geometric::Geometric,
+}
+
+/// The configuration in a saved model's metadata (`flow.json`'s `model`). Models saved before the
+/// fit was part of the configuration name none; they were trained against `Geometric::legacy()`.
+pub fn config_from_meta(meta: &serde_json::Value) -> Result<FlowConfig, String> {
+    let mut model = meta["model"].clone();
+    if let Some(m) = model.as_object_mut()
+        && !m.contains_key("fit")
+    {
+        let legacy =
+            serde_json::to_value(crate::geometric::Geometric::legacy()).map_err(|e| e.to_string())?;
+        m.insert("fit".into(), legacy);
+    }
+    serde_json::from_value(model).map_err(|e| format!("field `model`: {e}"))
 }
 
 fn default_snap_deg() -> f64 {
@@ -228,6 +248,7 @@ impl Default for FlowConfig {
             min_confidence: 0.0,
             relabel: Relabel::Any,
             tip_ratio: 0.0,
+            fit: Default::default(),
         }
     }
 }
@@ -379,7 +400,7 @@ pub fn object_input(
         .collect();
     let semantic = TrigramColour.encode(obs, q);
     let fit = if cfg.prior == Prior::Geometric || cfg.frame == Frame::Geometric {
-        crate::geometric::Geometric::default().estimate(obs, q).ok()
+        cfg.fit.estimate(obs, q).ok()
     } else {
         None
     };
@@ -539,8 +560,7 @@ impl FlowPredictor {
     pub fn committed() -> Result<Self, String> {
         let meta: serde_json::Value =
             serde_json::from_str(COMMITTED_CONFIG).map_err(|e| format!("weights/flow.json: {e}"))?;
-        let cfg: FlowConfig = serde_json::from_value(meta["model"].clone())
-            .map_err(|e| format!("weights/flow.json: field `model`: {e}"))?;
+        let cfg = config_from_meta(&meta).map_err(|e| format!("weights/flow.json: {e}"))?;
         Self::from_bytes(COMMITTED_WEIGHTS.to_vec(), cfg)
     }
 
@@ -774,8 +794,7 @@ pub fn load_dir(dir: &std::path::Path) -> Result<FlowPredictor, String> {
     let meta: serde_json::Value = std::fs::read_to_string(&j)
         .map_err(|e| format!("{}: cannot read: {e}", j.display()))
         .and_then(|t| serde_json::from_str(&t).map_err(|e| format!("{}: {e}", j.display())))?;
-    let cfg: FlowConfig = serde_json::from_value(meta["model"].clone())
-        .map_err(|e| format!("{}: field `model`: {e}", j.display()))?;
+    let cfg = config_from_meta(&meta).map_err(|e| format!("{}: {e}", j.display()))?;
     FlowPredictor::from_bytes(weights, cfg).map_err(|e| format!("{}: {e}", w.display()))
 }
 
@@ -992,5 +1011,28 @@ mod tests {
         assert!((up_axis_agreement(&hs, &lying) - 0.75).abs() < 1e-12);
         let gated = FlowConfig { min_confidence: 0.8, ..cfg.clone() };
         assert_eq!(refine(&gated, &inp, (lying, 0.75, head.0, head.1)).0, Rotation3::identity());
+    }
+
+    #[test]
+    fn a_saved_model_carries_its_fit_and_an_old_one_gets_the_legacy_fit() {
+        use crate::geometric::Geometric;
+        let cfg = FlowConfig { frame: Frame::Geometric, ..Default::default() };
+        assert_eq!(cfg.fit, Geometric::default());
+        // Saved with its fit: read back as saved.
+        let custom =
+            FlowConfig { fit: Geometric { max_tilt_deg: 10.0, ..Geometric::default() }, ..cfg.clone() };
+        let meta = serde_json::json!({ "model": custom });
+        assert_eq!(config_from_meta(&meta).unwrap(), custom);
+        // Saved before the fit was recorded: the fit it was trained against.
+        let mut old = serde_json::to_value(&cfg).unwrap();
+        old.as_object_mut().unwrap().remove("fit");
+        let read = config_from_meta(&serde_json::json!({ "model": old })).unwrap();
+        assert_eq!(read, FlowConfig { fit: Geometric::legacy(), ..cfg });
+        assert_ne!(Geometric::legacy(), Geometric::default());
+        // A bad fit field is named.
+        let mut bad = serde_json::to_value(&custom).unwrap();
+        bad["fit"]["support"] = "lowest".into();
+        let e = config_from_meta(&serde_json::json!({ "model": bad })).unwrap_err();
+        assert!(e.contains("model") && e.contains("lowest"), "{e}");
     }
 }
