@@ -9,6 +9,7 @@
 #   STEPS=3000 OUT=runs/abl scripts/flow-ablation.sh
 #   BIN=/path/to/posebench scripts/flow-ablation.sh   # a given binary, no build
 #   REPORT_ONLY=1 BIN=target/release/posebench scripts/flow-ablation.sh   # the table only
+#   TRAIN_ONLY_MISSING=1 scripts/flow-ablation.sh   # reuse the variants already trained in $OUT
 set -euo pipefail
 cd "$(dirname "$0")/.."
 STEPS=${STEPS:-1500}
@@ -22,8 +23,11 @@ mkdir -p "$OUT"
 # REPORT_ONLY=1: rewrite the table from the runs already in $OUT.
 if [ -z "${REPORT_ONLY:-}" ]; then
 
-variant() { # name key value
+variant() { # name key value; TRAIN_ONLY_MISSING=1 keeps a variant already trained in $OUT
     local name=$1 key=$2 value=$3
+    if [ -n "${TRAIN_ONLY_MISSING:-}" ] && [ -f "$OUT/$name/flow.safetensors" ]; then
+        return
+    fi
     sed -E "s/^$key = .*/$key = \"$value\"/" configs/flow.toml > "$OUT/$name.toml"
     "$BIN" train "$OUT/$name.toml" --steps "$STEPS" --out "$OUT/$name" > "$OUT/$name.train.log" 2>&1
 }
