@@ -6,7 +6,10 @@
 #   2. suites/holdout-validation.toml and suites/holdout-b-validation.toml (three train categories
 #      each, unseen by the models of configs/flow-holdout.toml and configs/flow-holdout-b.toml): the
 #      same settings for categories the network has not seen — the setting the zero-shot suite is in;
-#   3. suites/zero-shot-20.toml, run once per setting only to report it (nothing is chosen there).
+#   3. suites/zero-shot-20.toml, run once per setting only to report it (nothing is chosen there);
+#   4. suites/holdout-validation-2.toml and suites/holdout-b-validation-2.toml (the same held-out
+#      categories, another seed, twice the scenes), the relabelling settings only: they break exact
+#      ties of the rule and replicate it on fresh scenes.
 #
 #   scripts/flow-validation.sh                       # trains the holdout models if they are missing
 #   HOLDOUT=runs/flow-holdout HOLDOUT_B=runs/flow-holdout-b BIN=target/release/posebench scripts/flow-validation.sh
@@ -52,10 +55,13 @@ run() { # name suite model(committed|dir) flow-set...
     "$BIN" "${args[@]}" > "$OUT/$name.log" 2>&1 || true
 }
 
-for suite in train-validation holdout-validation holdout-b-validation zero-shot-20; do
+for suite in train-validation holdout-validation holdout-b-validation zero-shot-20 \
+    holdout-validation-2 holdout-b-validation-2; do
     model=$MODEL
-    [ "$suite" = holdout-validation ] && model=$HOLDOUT
-    [ "$suite" = holdout-b-validation ] && model=$HOLDOUT_B
+    case $suite in
+        holdout-validation*) model=$HOLDOUT ;;
+        holdout-b-validation*) model=$HOLDOUT_B ;;
+    esac
     run "$suite-geometric" "$suite" geometric
     run "$suite-default" "$suite" "$model" "${COMMITTED[@]}"
     for c in 0 0.25 0.375 0.5 0.625 0.75 1.0; do
@@ -66,6 +72,8 @@ for suite in train-validation holdout-validation holdout-b-validation zero-shot-
             run "$suite-up-k$k-c$c" "$suite" "$model" relabel=up_axis "tip_ratio=$k" "min_confidence=$c"
         done
     done
+    # The second draws only break ties and replicate the relabelling settings.
+    case $suite in *-2) continue ;; esac
     run "$suite-raw" "$suite" "$model" refine=none box=learned min_confidence=0
     run "$suite-completed" "$suite" "$model" box=completed relabel=any min_confidence=0
     run "$suite-learnedbox" "$suite" "$model" box=learned relabel=any min_confidence=0
@@ -96,7 +104,9 @@ rows += [
 suites = [("train-validation", "train-split categories, unseen scenes"),
           ("holdout-validation", "ketchup_bottle, tissue_box, frying_pan: unseen by the holdout model"),
           ("holdout-b-validation", "egg_carton, book, salt_shaker: unseen by the holdout-b model"),
-          ("zero-shot-20", "the benchmark (reported, not tuned on)")]
+          ("zero-shot-20", "the benchmark (reported, not tuned on)"),
+          ("holdout-validation-2", "second draw of holdout-validation (seed 101, 24 scenes; tie-break)"),
+          ("holdout-b-validation-2", "second draw of holdout-b-validation (seed 101, 24 scenes; tie-break)")]
 print("# How the flow model's inference settings were chosen\n")
 print("Produced by `scripts/flow-validation.sh`. Settings are chosen on the validation suites, never on "
       "zero-shot-20, which is shown last only to report it. `train-validation` and `zero-shot-20` use "
@@ -121,21 +131,45 @@ for label, name in cands:
         continue
     scored.append((label, (s[0]["VUS_5d5cm"] + s[1]["VUS_5d5cm"]) * 50, s[2]["VUS_5d5cm"] * 100,
                    (s[0]["AUC_IoU50"] + s[1]["AUC_IoU50"]) * 50))
+def second_draw(name):
+    s = [summary(x, name) for x in ("holdout-validation-2", "holdout-b-validation-2")]
+    return None if None in s else (s[0]["VUS_5d5cm"] + s[1]["VUS_5d5cm"]) * 50
+
+
 if scored:
     top = max(v for _, v, _, _ in scored)
     best = max((x for x in scored if x[1] >= top - 0.1), key=lambda x: (x[2], x[3]))
+    # An exact tie on all three (settings that change no object of the first draws differently) is
+    # broken by the mean VUS@5°5cm over the second draws of the holdout suites (seed 101, twice the
+    # scenes); still tied, the first listed.
+    tied = [x for x in scored if x[1:] == best[1:]]
+    names = dict(cands)
+    if len(tied) > 1:
+        draws = [(second_draw(names[x[0]]), i, x) for i, x in enumerate(tied)]
+        if all(d is not None for d, _, _ in draws):
+            best = max(draws, key=lambda d: (d[0], -d[1]))[2]
     print("## The choice\n")
     print("Rule: the highest mean VUS@5°5cm over the two holdout suites; among settings within 0.1 of it, "
-          "the highest train-validation VUS@5°5cm, then the highest mean holdout AUC@50.\n")
-    print("| setting | holdout mean VUS@5°5cm | train-validation VUS@5°5cm | holdout mean AUC@50 |\n|:--|--:|--:|--:|")
+          "the highest train-validation VUS@5°5cm, then the highest mean holdout AUC@50; settings tied "
+          "exactly on all three, by the mean VUS@5°5cm over the second draws of the holdout suites "
+          "(`suites/holdout-validation-2.toml`, `suites/holdout-b-validation-2.toml`: seed 101, 24 "
+          "scenes each), then the first listed. The last column replicates the first on those draws.\n")
+    print("| setting | holdout mean VUS@5°5cm | train-validation VUS@5°5cm | holdout mean AUC@50 "
+          "| second draws: holdout mean VUS@5°5cm |\n|:--|--:|--:|--:|--:|")
     for label, a, b, c in sorted(scored, key=lambda x: -x[1]):
         mark = " **(chosen)**" if label == best[0] else ""
-        print(f"| {label}{mark} | {a:.2f} | {b:.2f} | {c:.2f} |")
+        d = second_draw(names[label])
+        print(f"| {label}{mark} | {a:.2f} | {b:.2f} | {c:.2f} | " + ("—" if d is None else f"{d:.2f}") + " |")
+    if len(tied) > 1:
+        print(f"\n{len(tied)} settings tied exactly on the three first-draw criteria: "
+              + ", ".join(f"`{x[0]}`" for x in tied) + "; the second draws decided.")
     print()
 for suite, what in suites:
     print(f"## {suite} — {what}\n")
     print(flow_report.header("setting", ["n"]))
     for label, name in rows:
+        if suite.endswith("-2") and not os.path.exists(os.path.join(out, f"{suite}-{name}")):
+            continue
         print(flow_report.row(label, os.path.join(out, f"{suite}-{name}"), f"{out}/{suite}-{name}.log",
                               lambda s: [s["n_objects"]]))
     print()
