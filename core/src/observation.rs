@@ -18,6 +18,29 @@ pub struct ObjectQuery {
     pub mask_hxw: Vec<bool>,
 }
 
+impl ObjectQuery {
+    /// A query from a row-major mask `width_px` wide, its box the mask's bounding box (`[0; 4]` for an
+    /// empty mask).
+    pub fn from_mask(
+        instance_id: u32,
+        category: impl Into<String>,
+        mask_hxw: Vec<bool>,
+        width_px: usize,
+    ) -> Self {
+        let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+        for (i, _) in mask_hxw.iter().enumerate().filter(|(_, m)| **m) {
+            (x0, y0, x1, y1) =
+                (x0.min(i % width_px), y0.min(i / width_px), x1.max(i % width_px), y1.max(i / width_px));
+        }
+        let bbox_xywh = if x0 == usize::MAX {
+            [0; 4]
+        } else {
+            [x0 as u32, y0 as u32, (x1 - x0 + 1) as u32, (y1 - y0 + 1) as u32]
+        };
+        ObjectQuery { instance_id, category: category.into(), bbox_xywh, mask_hxw }
+    }
+}
+
 /// A camera frame as the predictor gets it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Observation {
@@ -48,4 +71,20 @@ pub struct PoseEstimate {
     pub size_m: Vector3<f64>,
     /// Confidence in [0, 1].
     pub score: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_query_boxes_its_mask() {
+        // 4 wide, 3 tall: pixels (1, 0) and (2, 2).
+        let mut mask = vec![false; 12];
+        mask[1] = true;
+        mask[2 * 4 + 2] = true;
+        let q = ObjectQuery::from_mask(7, "cup", mask, 4);
+        assert_eq!((q.instance_id, q.category.as_str(), q.bbox_xywh), (7, "cup", [1, 0, 2, 3]));
+        assert_eq!(ObjectQuery::from_mask(1, "cup", vec![false; 12], 4).bbox_xywh, [0; 4]);
+    }
 }

@@ -218,20 +218,6 @@ pub struct RunResult {
     pub clutter: Vec<(String, ClutterResult)>,
 }
 
-fn bbox(mask: &[bool], w: usize) -> [u32; 4] {
-    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
-    for (i, &m) in mask.iter().enumerate() {
-        if m {
-            let (x, y) = (i % w, i / w);
-            x0 = x0.min(x);
-            y0 = y0.min(y);
-            x1 = x1.max(x);
-            y1 = y1.max(y);
-        }
-    }
-    if x0 == usize::MAX { [0; 4] } else { [x0 as u32, y0 as u32, (x1 - x0 + 1) as u32, (y1 - y0 + 1) as u32] }
-}
-
 /// Progress of a run, reported by stage. Every method defaults to nothing (`&()` observes nothing); the
 /// CLI implements it with indicatif bars.
 pub trait RunObserver: Sync {
@@ -666,12 +652,11 @@ pub(crate) fn observe(
         .iter()
         .filter(|(_, m)| m.iter().filter(|&&x| x).count() >= 20)
         .filter_map(|(id, m)| {
-            scene.objects.iter().find(|o| o.instance_id == *id).map(|o| ObjectQuery {
-                instance_id: *id,
-                category: o.category.clone(),
-                bbox_xywh: bbox(m, w),
-                mask_hxw: m.clone(),
-            })
+            scene
+                .objects
+                .iter()
+                .find(|o| o.instance_id == *id)
+                .map(|o| ObjectQuery::from_mask(*id, o.category.clone(), m.clone(), w))
         })
         .collect();
     Observation {

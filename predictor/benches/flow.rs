@@ -75,9 +75,6 @@ fn observation() -> Observation {
             }
         }
     }
-    let (us, vs): (Vec<usize>, Vec<usize>) = (0..w * h).filter(|&i| mask[i]).map(|i| (i % w, i / w)).unzip();
-    let (u0, v0) = (*us.iter().min().unwrap(), *vs.iter().min().unwrap());
-    let (u1, v1) = (*us.iter().max().unwrap(), *vs.iter().max().unwrap());
     Observation {
         scene_id: "bench".into(),
         view: "front".into(),
@@ -85,12 +82,7 @@ fn observation() -> Observation {
         world_from_camera,
         rgb_hxwx3: vec![128; w * h * 3],
         depth_hxw_m: depth,
-        objects: vec![ObjectQuery {
-            instance_id: 1,
-            category: "tea_box".into(),
-            bbox_xywh: [u0 as u32, v0 as u32, (u1 - u0 + 1) as u32, (v1 - v0 + 1) as u32],
-            mask_hxw: mask,
-        }],
+        objects: vec![ObjectQuery::from_mask(1, "tea_box", mask, w)],
     }
 }
 

@@ -300,10 +300,6 @@ mod tests {
                 }
             }
         }
-        let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
-        for (i, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
-            (x0, y0, x1, y1) = (x0.min(i % w), y0.min(i / w), x1.max(i % w + 1), y1.max(i / w + 1));
-        }
         Observation {
             scene_id: "synthetic".into(),
             view: "oblique".into(),
@@ -311,12 +307,7 @@ mod tests {
             world_from_camera,
             rgb_hxwx3: vec![128; w * h * 3],
             depth_hxw_m: depth,
-            objects: vec![ObjectQuery {
-                instance_id: 1,
-                category: "box".into(),
-                bbox_xywh: [x0 as u32, y0 as u32, (x1 - x0) as u32, (y1 - y0) as u32],
-                mask_hxw: mask,
-            }],
+            objects: vec![ObjectQuery::from_mask(1, "box", mask, w)],
         }
     }
 
