@@ -60,8 +60,9 @@ pub enum Support {
 ///
 /// With `max_tilt_deg <= 0` the support is horizontal (normal `up`, one sampled point fixes a
 /// candidate); otherwise three points do and the normal may tilt up to `max_tilt_deg` from `up` (with
-/// `refine_normal`, refit to the inliers by least squares). `rule` picks among the candidates (inliers within `tol_m`); the
-/// offset is the inliers' mean. `None` when no candidate holds a fifth of the points.
+/// `refine_normal`, refit to the inliers by least squares). `rule` picks among the candidates
+/// (inliers: points within `tol_m`); the offset is the inliers' mean. `None` when no candidate holds
+/// a fifth of the points.
 pub fn support_plane(
     points: &[Vector3<f64>],
     up: &Vector3<f64>,
