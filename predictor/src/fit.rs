@@ -43,6 +43,17 @@ pub struct Plane {
     pub offset: f64,
 }
 
+/// The scatter matrix of the points about `mean`: Σ (p − mean)(p − mean)ᵀ (the covariance times their
+/// number; its eigenvectors are the principal axes).
+pub fn scatter(points: &[Vector3<f64>], mean: &Vector3<f64>) -> Matrix3<f64> {
+    let mut m = Matrix3::zeros();
+    for p in points {
+        let d = p - mean;
+        m += d * d.transpose();
+    }
+    m
+}
+
 /// Which RANSAC candidate [`support_plane`] keeps.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -110,12 +121,7 @@ pub fn support_plane(
     let mean = inliers.iter().sum::<Vector3<f64>>() / inliers.len() as f64;
     let mut normal = plane.normal;
     if max_tilt_deg > 0.0 && refine_normal {
-        let mut cov = Matrix3::zeros();
-        for p in &inliers {
-            let d = p - mean;
-            cov += d * d.transpose();
-        }
-        let eig = SymmetricEigen::new(cov);
+        let eig = SymmetricEigen::new(scatter(&inliers, &mean));
         let n: Vector3<f64> = eig.eigenvectors.column(eig.eigenvalues.imin()).into_owned();
         let n = n * n.dot(up).signum();
         if n.dot(up) >= cos_tilt {

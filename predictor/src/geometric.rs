@@ -7,14 +7,14 @@
 //! Height is the highest point above the plane. Without a plane (no support visible) it falls back to
 //! a PCA box of the points.
 
-use crate::fit::{Plane, Support, min_area_rect, support_plane, trim_outliers};
+use crate::fit::{Plane, Support, min_area_rect, scatter, support_plane, trim_outliers};
 use crate::{PosePredictor, PredictError, Prediction};
 use nalgebra::{Matrix3, Rotation3, SymmetricEigen, Vector2, Vector3};
 use posebench_core::{ObjectQuery, Observation, Pose, PoseEstimate};
 use serde::{Deserialize, Serialize};
 
-/// Parameters. `Default` is what the benchmark runs (and what `flow`'s fitted frame uses);
-/// `posebench run --predictor geometric --geometric-set KEY=VALUE` changes one for a run.
+/// Parameters. `Default` is what the benchmark runs (and what a `flow` configuration's `fit` defaults
+/// to); `posebench run --predictor geometric --geometric-set KEY=VALUE` changes one for a run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Geometric {
@@ -201,13 +201,7 @@ fn faces(obs: &Observation, u: usize, v: usize, up_c: &Vector3<f64>) -> Option<f
 /// A PCA box: axes from the covariance, extents from the projections.
 fn pca_box(pts: &[Vector3<f64>]) -> (Pose, Vector3<f64>) {
     let mean = pts.iter().sum::<Vector3<f64>>() / pts.len() as f64;
-    let mut cov = Matrix3::zeros();
-    for p in pts {
-        let d = p - mean;
-        cov += d * d.transpose();
-    }
-    let eig = SymmetricEigen::new(cov / pts.len() as f64);
-    let mut axes = eig.eigenvectors;
+    let mut axes = SymmetricEigen::new(scatter(pts, &mean) / pts.len() as f64).eigenvectors;
     if axes.determinant() < 0.0 {
         let c = -axes.column(2);
         axes.set_column(2, &c);

@@ -106,8 +106,9 @@ pub struct Args {
     #[arg(long, value_name = "KEY=VALUE")]
     flow_set: Vec<String>,
     /// With `--predictor geometric`: set a parameter of the baseline, `KEY=VALUE` (repeatable):
-    /// `max_tilt_deg=25`, `support=highest|largest`, `plane_tol_m=0.006`, `ring_px=10`, `trim_k=3`,
-    /// `min_points=30`. The committed values are the defaults (reports/geometric.md).
+    /// `max_tilt_deg=25`, `support=highest|largest`, `support_facing_deg=90`, `refine_normal=false`,
+    /// `plane_tol_m=0.006`, `ring_px=10`, `trim_k=3`, `min_points=30`. The committed values are the
+    /// defaults (reports/geometric.md).
     #[arg(long, value_name = "KEY=VALUE")]
     geometric_set: Vec<String>,
     /// Timeout of one call to an external predictor (`exec:` / `tcp:`), seconds.
@@ -329,12 +330,14 @@ const FLOW_INFERENCE_FIELDS: [&str; 9] =
 
 /// Applies one `--flow-set KEY=VALUE` to a model configuration.
 fn set_flow_field(cfg: &mut posebench_predictor::flow::FlowConfig, kv: &str) -> anyhow::Result<()> {
-    let key = kv.split_once('=').map_or(kv, |(k, _)| k);
-    anyhow::ensure!(
-        !kv.contains('=') || FLOW_INFERENCE_FIELDS.contains(&key),
-        "--flow-set {kv:?}: `{key}` is not an inference setting (one of {})",
-        FLOW_INFERENCE_FIELDS.join(", ")
-    );
+    // Without `=`, `set_field` names the missing value.
+    if let Some((key, _)) = kv.split_once('=') {
+        anyhow::ensure!(
+            FLOW_INFERENCE_FIELDS.contains(&key),
+            "--flow-set {kv:?}: `{key}` is not an inference setting (one of {})",
+            FLOW_INFERENCE_FIELDS.join(", ")
+        );
+    }
     *cfg = set_field("--flow-set", &*cfg, kv)?;
     Ok(())
 }
