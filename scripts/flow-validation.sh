@@ -3,16 +3,18 @@
 # reports/flow-validation.md:
 #   1. suites/train-validation.toml (train-split categories, unseen scenes) with the committed model:
 #      the network's own labelling vs the fallback, the relabelling rules, and the box sources;
-#   2. suites/holdout-validation.toml and suites/holdout-b-validation.toml (three train categories
-#      each, unseen by the models of configs/flow-holdout.toml and configs/flow-holdout-b.toml): the
-#      same settings for categories the network has not seen — the setting the zero-shot suite is in;
-#   3. suites/zero-shot-20.toml, run once per setting only to report it (nothing is chosen there);
-#   4. suites/holdout-validation-2.toml and suites/holdout-b-validation-2.toml (the same held-out
-#      categories, another seed, twice the scenes), the relabelling settings only: they break exact
-#      ties of the rule and replicate it on fresh scenes.
+#   2. four-fold category-level validation: the twelve train categories in four folds of three, each
+#      left out of one model's data (configs/flow-holdout.toml, flow-holdout-b.toml, flow-holdout-c.toml,
+#      flow-holdout-d.toml), each fold's categories on two draws of scenes no training run uses
+#      (suites/holdout{,-b,-c,-d}-validation.toml, seed 99, 12 scenes; the -2 suites, seed 101, 24
+#      scenes): the same settings for categories the network has not seen, the setting the zero-shot
+#      suite is in. The rule (in the report) chooses on these eight suites;
+#   3. suites/zero-shot-20.toml, run once per setting only to report it (nothing is chosen there).
 #
 #   scripts/flow-validation.sh                       # trains the holdout models if they are missing
-#   HOLDOUT=runs/flow-holdout HOLDOUT_B=runs/flow-holdout-b BIN=target/release/posebench scripts/flow-validation.sh
+#   HOLDOUT=runs/flow-holdout HOLDOUT_B=runs/flow-holdout-b HOLDOUT_C=runs/flow-holdout-c \
+#       HOLDOUT_D=runs/flow-holdout-d BIN=target/release/posebench scripts/flow-validation.sh
+#   SKIP_EXISTING=1 scripts/flow-validation.sh       # only the runs that have no metrics.json yet
 #   REPORT_ONLY=1 BIN=target/release/posebench scripts/flow-validation.sh   # tables only
 #   MODEL=runs/flow-train OUT=runs/flow-validation-new scripts/flow-validation.sh   # a retrained model
 set -euo pipefail
@@ -20,6 +22,8 @@ cd "$(dirname "$0")/.."
 OUT=${OUT:-runs/flow-validation}
 HOLDOUT=${HOLDOUT:-runs/flow-holdout}
 HOLDOUT_B=${HOLDOUT_B:-runs/flow-holdout-b}
+HOLDOUT_C=${HOLDOUT_C:-runs/flow-holdout-c}
+HOLDOUT_D=${HOLDOUT_D:-runs/flow-holdout-d}
 # MODEL: the model of train-validation and zero-shot-20 (a trained folder; default the committed one).
 MODEL=${MODEL:-committed}
 REPORT=${REPORT:-reports/flow-validation.md}
@@ -34,16 +38,19 @@ mkdir -p "$OUT"
 mapfile -t COMMITTED < <(python3 scripts/flow_report.py)
 # REPORT_ONLY=1: rewrite the tables from the runs already in $OUT.
 if [ -z "${REPORT_ONLY:-}" ]; then
-if [ ! -f "$HOLDOUT/flow.safetensors" ]; then
-    "$BIN" train configs/flow-holdout.toml --out "$HOLDOUT" > "$OUT/holdout.train.log" 2>&1
-fi
-if [ ! -f "$HOLDOUT_B/flow.safetensors" ]; then
-    "$BIN" train configs/flow-holdout-b.toml --out "$HOLDOUT_B" > "$OUT/holdout-b.train.log" 2>&1
-fi
+for fold in "":"$HOLDOUT" -b:"$HOLDOUT_B" -c:"$HOLDOUT_C" -d:"$HOLDOUT_D"; do
+    dir=${fold#*:}
+    if [ ! -f "$dir/flow.safetensors" ]; then
+        "$BIN" train "configs/flow-holdout${fold%%:*}.toml" --out "$dir" > "$OUT/holdout${fold%%:*}.train.log" 2>&1
+    fi
+done
 
 run() { # name suite model(committed|dir) flow-set...
     local name=$1 suite=$2 model=$3
     shift 3
+    if [ -n "${SKIP_EXISTING:-}" ] && [ -f "$OUT/$name/metrics.json" ]; then
+        return
+    fi
     local args=(run "suites/$suite.toml" --out "$OUT/$name")
     if [ "$model" = geometric ]; then
         args+=(--predictor geometric)
@@ -55,12 +62,15 @@ run() { # name suite model(committed|dir) flow-set...
     "$BIN" "${args[@]}" > "$OUT/$name.log" 2>&1 || true
 }
 
-for suite in train-validation holdout-validation holdout-b-validation zero-shot-20 \
-    holdout-validation-2 holdout-b-validation-2; do
+for suite in train-validation holdout-validation holdout-b-validation holdout-c-validation \
+    holdout-d-validation zero-shot-20 holdout-validation-2 holdout-b-validation-2 holdout-c-validation-2 \
+    holdout-d-validation-2; do
     model=$MODEL
     case $suite in
         holdout-validation*) model=$HOLDOUT ;;
         holdout-b-validation*) model=$HOLDOUT_B ;;
+        holdout-c-validation*) model=$HOLDOUT_C ;;
+        holdout-d-validation*) model=$HOLDOUT_D ;;
     esac
     run "$suite-geometric" "$suite" geometric
     run "$suite-default" "$suite" "$model" "${COMMITTED[@]}"
@@ -72,7 +82,7 @@ for suite in train-validation holdout-validation holdout-b-validation zero-shot-
             run "$suite-up-k$k-c$c" "$suite" "$model" relabel=up_axis "tip_ratio=$k" "min_confidence=$c"
         done
     done
-    # The second draws only break ties and replicate the relabelling settings.
+    # The second draws: the relabelling settings only (what the rule chooses among).
     case $suite in *-2) continue ;; esac
     run "$suite-raw" "$suite" "$model" refine=none box=learned min_confidence=0
     run "$suite-completed" "$suite" "$model" box=completed relabel=any min_confidence=0
@@ -81,11 +91,11 @@ for suite in train-validation holdout-validation holdout-b-validation zero-shot-
 done
 fi
 
-python3 - "$OUT" "$HOLDOUT" "$HOLDOUT_B" "${COMMITTED[*]}" "$MODEL" > "$REPORT" <<'PY'
+python3 - "$OUT" "$HOLDOUT" "$HOLDOUT_B" "$HOLDOUT_C" "$HOLDOUT_D" "${COMMITTED[*]}" "$MODEL" > "$REPORT" <<'PY'
 import json, os, sys
 sys.path.insert(0, "scripts")
 import flow_report
-out, holdout, holdout_b, committed, model = sys.argv[1:6]
+out, holdout, holdout_b, holdout_c, holdout_d, committed, model = sys.argv[1:8]
 model = "the committed model" if model == "committed" else f"the model in `{model}`"
 rows = [
     ("geometric (training-free baseline)", "geometric"),
@@ -101,18 +111,24 @@ rows += [
     ("flow, box learned (snapped rotation), relabel any, no fallback", "learnedbox"),
     ("flow, box centre (learned centre, fitted extents), committed relabelling", "centre"),
 ]
-suites = [("train-validation", "train-split categories, unseen scenes"),
-          ("holdout-validation", "ketchup_bottle, tissue_box, frying_pan: unseen by the holdout model"),
-          ("holdout-b-validation", "egg_carton, book, salt_shaker: unseen by the holdout-b model"),
-          ("zero-shot-20", "the benchmark (reported, not tuned on)"),
-          ("holdout-validation-2", "second draw of holdout-validation (seed 101, 24 scenes; tie-break)"),
-          ("holdout-b-validation-2", "second draw of holdout-b-validation (seed 101, 24 scenes; tie-break)")]
+# The four folds: suite stem, held-out categories, model folder.
+folds = [("holdout", "ketchup_bottle, tissue_box, frying_pan", holdout),
+         ("holdout-b", "egg_carton, book, salt_shaker", holdout_b),
+         ("holdout-c", "banana, tea_box, parcel_tube", holdout_c),
+         ("holdout-d", "spray_bottle, candle, jerrycan", holdout_d)]
+holdout_suites = [f"{f}-validation{d}" for f, _, _ in folds for d in ("", "-2")]
+suites = [("train-validation", "train-split categories, unseen scenes")]
+suites += [(f"{f}-validation", f"{cats}: unseen by the {f} model") for f, cats, _ in folds]
+suites += [("zero-shot-20", "the benchmark (reported, not tuned on)")]
+suites += [(f"{f}-validation-2", f"second draw of {f}-validation (seed 101, 24 scenes)") for f, _, _ in folds]
 print("# How the flow model's inference settings were chosen\n")
 print("Produced by `scripts/flow-validation.sh`. Settings are chosen on the validation suites, never on "
-      "zero-shot-20, which is shown last only to report it. `train-validation` and `zero-shot-20` use "
-      f"{model}; the two holdout suites use the models of `configs/flow-holdout.toml` "
-      f"(`{holdout}`) and `configs/flow-holdout-b.toml` (`{holdout_b}`): the committed recipe without "
-      "their suite's three categories, so that those are unseen, as the zero-shot ones are.\n")
+      "zero-shot-20, which is shown only to report it. `train-validation` and `zero-shot-20` use "
+      f"{model}. The holdout suites are a four-fold category-level validation: the twelve train "
+      "categories in four folds of three, each fold left out of one model's data — the committed recipe "
+      "with `[data] holdout_categories` (" + ", ".join(f"`configs/flow-{f}.toml` in `{d}`" for f, _, d in folds)
+      + ") — and run on two draws of scenes no training uses, so that its categories are unseen, as the "
+      "zero-shot ones are.\n")
 
 
 def summary(suite, name):
@@ -120,49 +136,63 @@ def summary(suite, name):
     return json.load(open(p))["summary"] if os.path.exists(p) else None
 
 
-# The rule, fixed before the holdout-b model existed: the highest mean VUS@5°5cm over the two holdout
-# suites (unseen categories, what zero-shot is); within 0.1 of it, the highest train-validation
-# VUS@5°5cm, then the highest mean holdout AUC@50. Only settings that keep the fitted box compete.
+def mean(suites, name, key):
+    s = [summary(x, name) for x in suites]
+    return None if None in s else 100 * sum(x[key] for x in s) / len(s)
+
+
+# The rule, fixed before folds C and D had been trained or run: the highest mean VUS@5°5cm over the
+# eight holdout suites (four folds of unseen categories, two draws each, each suite weighing the same);
+# within 0.1 of it, the highest train-validation VUS@5°5cm, then the highest mean AUC@50 over the eight;
+# exact ties, the first listed. Only settings that keep the fitted box compete. (Until folds C and D,
+# the rule used folds A and B's first draws and their second draws only to break ties; with four folds
+# there is data enough to use every draw, and the second draws had shown that one draw is not enough:
+# the up-axis decision's lead over the fallback flipped sign between them.)
 cands = [(label, name) for label, name in rows if name.startswith(("conf", "up-"))]
 scored = []
 for label, name in cands:
-    s = [summary(x, name) for x in ("holdout-validation", "holdout-b-validation", "train-validation")]
-    if None in s:
-        continue
-    scored.append((label, (s[0]["VUS_5d5cm"] + s[1]["VUS_5d5cm"]) * 50, s[2]["VUS_5d5cm"] * 100,
-                   (s[0]["AUC_IoU50"] + s[1]["AUC_IoU50"]) * 50))
-def second_draw(name):
-    s = [summary(x, name) for x in ("holdout-validation-2", "holdout-b-validation-2")]
-    return None if None in s else (s[0]["VUS_5d5cm"] + s[1]["VUS_5d5cm"]) * 50
-
-
+    crit = (mean(holdout_suites, name, "VUS_5d5cm"), mean(["train-validation"], name, "VUS_5d5cm"),
+            mean(holdout_suites, name, "AUC_IoU50"))
+    if None not in crit:
+        scored.append((label, name) + crit)
 if scored:
-    top = max(v for _, v, _, _ in scored)
-    best = max((x for x in scored if x[1] >= top - 0.1), key=lambda x: (x[2], x[3]))
-    # An exact tie on all three (settings that change no object of the first draws differently) is
-    # broken by the mean VUS@5°5cm over the second draws of the holdout suites (seed 101, twice the
-    # scenes); still tied, the first listed.
-    tied = [x for x in scored if x[1:] == best[1:]]
-    names = dict(cands)
-    if len(tied) > 1:
-        draws = [(second_draw(names[x[0]]), i, x) for i, x in enumerate(tied)]
-        if all(d is not None for d, _, _ in draws):
-            best = max(draws, key=lambda d: (d[0], -d[1]))[2]
+    top = max(x[2] for x in scored)
+    best = max((x for x in scored if x[2] >= top - 0.1), key=lambda x: (x[3], x[4]))
     print("## The choice\n")
-    print("Rule: the highest mean VUS@5°5cm over the two holdout suites; among settings within 0.1 of it, "
-          "the highest train-validation VUS@5°5cm, then the highest mean holdout AUC@50; settings tied "
-          "exactly on all three, by the mean VUS@5°5cm over the second draws of the holdout suites "
-          "(`suites/holdout-validation-2.toml`, `suites/holdout-b-validation-2.toml`: seed 101, 24 "
-          "scenes each), then the first listed. The last column replicates the first on those draws.\n")
-    print("| setting | holdout mean VUS@5°5cm | train-validation VUS@5°5cm | holdout mean AUC@50 "
-          "| second draws: holdout mean VUS@5°5cm |\n|:--|--:|--:|--:|--:|")
-    for label, a, b, c in sorted(scored, key=lambda x: -x[1]):
+    print("Rule: the highest mean VUS@5°5cm over the eight holdout suites (four folds, two draws each); "
+          "among settings within 0.1 of it, the highest train-validation VUS@5°5cm, then the highest "
+          "mean AUC@50 over the eight; exact ties, the first listed. The fold columns are each fold's "
+          "mean VUS@5°5cm over its two draws.\n")
+    print("| setting | holdout mean VUS@5°5cm (8 suites) | " + " | ".join(f"fold {f}" for f, _, _ in folds)
+          + " | train-validation VUS@5°5cm | holdout mean AUC@50 | zero-shot-20 VUS@5°5cm (reported) |")
+    print("|:--" + "|--:" * (3 + len(folds) + 1) + "|")
+    for label, name, a, b, c in sorted(scored, key=lambda x: -x[2]):
         mark = " **(chosen)**" if label == best[0] else ""
-        d = second_draw(names[label])
-        print(f"| {label}{mark} | {a:.2f} | {b:.2f} | {c:.2f} | " + ("—" if d is None else f"{d:.2f}") + " |")
-    if len(tied) > 1:
-        print(f"\n{len(tied)} settings tied exactly on the three first-draw criteria: "
-              + ", ".join(f"`{x[0]}`" for x in tied) + "; the second draws decided.")
+        per_fold = [mean([f"{f}-validation", f"{f}-validation-2"], name, "VUS_5d5cm") for f, _, _ in folds]
+        zs = mean(["zero-shot-20"], name, "VUS_5d5cm")
+        cells = [f"{a:.2f}"] + ["—" if v is None else f"{v:.2f}" for v in per_fold]
+        cells += [f"{b:.2f}", f"{c:.2f}", "—" if zs is None else f"{zs:.2f}"]
+        print(f"| {label}{mark} | " + " | ".join(cells) + " |")
+    g = mean(holdout_suites, "geometric", "VUS_5d5cm")
+    if g is not None:
+        print(f"\n`geometric` on the same eight suites: mean VUS@5°5cm {g:.2f}.")
+    # What the rule of the previous stops (folds A and B, first draws; second draws for exact ties)
+    # would pick, for the record.
+    old = []
+    for label, name, *_ in scored:
+        o = (mean(["holdout-validation", "holdout-b-validation"], name, "VUS_5d5cm"),
+             mean(["train-validation"], name, "VUS_5d5cm"),
+             mean(["holdout-validation", "holdout-b-validation"], name, "AUC_IoU50"),
+             mean(["holdout-validation-2", "holdout-b-validation-2"], name, "VUS_5d5cm"))
+        if None not in o:
+            old.append((label,) + o)
+    if old:
+        top = max(x[1] for x in old)
+        first = max((x for x in old if x[1] >= top - 0.1), key=lambda x: (x[2], x[3]))
+        tied = [x for x in old if x[1:4] == first[1:4]]
+        pick = max(enumerate(tied), key=lambda t: (t[1][4], -t[0]))[1]
+        print(f"\nThe previous rule (folds A and B's first draws; their second draws for exact ties) picks "
+              f"`{pick[0]}`.")
     print()
 for suite, what in suites:
     print(f"## {suite} — {what}\n")
