@@ -73,7 +73,7 @@ fn zero_shot_20_has_the_benchmark_shape() {
 #[test]
 fn bad_suite_files_name_the_key_and_allowed_values() {
     let d = tempdir("bad");
-    let cases: [(&str, &str, &[&str]); 5] = [
+    let cases: [(&str, &str, &[&str]); 7] = [
         (
             "unknown_key",
             "name='x'\nseed=1\nsplit='zero_shot'\ncolour='red'\n[[scenes]]\ndomain='household'\ncount=1\nobjects=3\n",
@@ -98,6 +98,16 @@ fn bad_suite_files_name_the_key_and_allowed_values() {
             "bad_category",
             "name='x'\nseed=1\nsplit='all'\ncategories=['unicorn']\n[[scenes]]\ndomain='household'\ncount=1\nobjects=3\n",
             &["categories[0]", "unicorn", "known:"],
+        ),
+        (
+            "missing_split",
+            "name='x'\nseed=1\n[[scenes]]\ndomain='household'\ncount=1\nobjects=3\n",
+            &["`split`", "missing", "zero_shot"],
+        ),
+        (
+            "split_mismatch",
+            "name='x'\nseed=1\nsplit='zero_shot'\ncategories=['mug', 'banana']\n[[scenes]]\ndomain='household'\ncount=1\nobjects=3\n",
+            &["categories[1]", "banana", "train category", "zero_shot"],
         ),
     ];
     for (name, text, needles) in cases {

@@ -7,7 +7,8 @@
 //! name = "smoke"
 //! seed = 20261212
 //! split = "zero_shot"                 # zero_shot | train | all: which categories scenes draw from
-//! categories = []                     # optional explicit list (overrides split)
+//! categories = []                     # optional explicit list: instead of the split's whole pool;
+//!                                     # with `split` too, every listed category must be of it
 //! asset_manifests = ["../../shared/assets/manifest.json"]   # relative to the suite file
 //!
 //! [[scenes]]
@@ -41,6 +42,33 @@ pub enum SplitChoice {
     All,
 }
 
+impl SplitChoice {
+    /// Whether a category of `split` belongs to this choice.
+    pub fn admits(self, split: Split) -> bool {
+        match self {
+            SplitChoice::ZeroShot => split == Split::ZeroShot,
+            SplitChoice::Train => split == Split::Train,
+            SplitChoice::All => true,
+        }
+    }
+
+    /// The name a suite file spells it with.
+    pub fn name(self) -> &'static str {
+        match self {
+            SplitChoice::ZeroShot => "zero_shot",
+            SplitChoice::Train => "train",
+            SplitChoice::All => "all",
+        }
+    }
+}
+
+fn split_name(split: Split) -> &'static str {
+    match split {
+        Split::ZeroShot => "zero_shot",
+        Split::Train => "train",
+    }
+}
+
 /// One group of scenes.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -64,9 +92,11 @@ pub struct SuiteConfig {
     pub description: String,
     /// The suite seed.
     pub seed: u64,
-    /// Category split.
-    pub split: SplitChoice,
-    /// Explicit category list (overrides `split` when not empty).
+    /// Category split: the pool scenes draw from, or with `categories` the split every listed one must
+    /// be of. Required unless `categories` lists the pool.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub split: Option<SplitChoice>,
+    /// Explicit category list (the pool instead of the split's when not empty).
     #[serde(default)]
     pub categories: Vec<String>,
     /// Asset manifests, relative to the suite file.
@@ -159,6 +189,12 @@ pub fn read_suite(path: &Path) -> Result<SuiteConfig, SuiteError> {
     if config.scenes.is_empty() {
         return Err(invalid("scenes", "at least one [[scenes]] group is required".into()));
     }
+    if config.split.is_none() && config.categories.is_empty() {
+        return Err(invalid(
+            "split",
+            "missing: zero_shot, train or all (or list the pool in `categories`)".into(),
+        ));
+    }
     for (i, s) in config.scenes.iter().enumerate() {
         if s.count == 0 || s.count > 1000 {
             return Err(invalid(
@@ -192,22 +228,28 @@ pub fn resolve_suite(path: &Path) -> Result<SuitePlan, SuiteError> {
     let pool: Vec<String> = if config.categories.is_empty() {
         names
             .iter()
-            .filter(|(_, _, split)| match config.split {
-                SplitChoice::ZeroShot => *split == Split::ZeroShot,
-                SplitChoice::Train => *split == Split::Train,
-                SplitChoice::All => true,
-            })
+            .filter(|(_, _, split)| config.split.is_none_or(|choice| choice.admits(*split)))
             .map(|(n, _, _)| n.clone())
             .collect()
     } else {
         for (i, c) in config.categories.iter().enumerate() {
-            if !names.iter().any(|(n, _, _)| n == c) {
+            let invalid = |problem| SuiteError::Invalid {
+                path: path.to_owned(),
+                key: format!("categories[{i}]"),
+                problem,
+            };
+            let Some((_, _, split)) = names.iter().find(|(n, _, _)| n == c) else {
                 let known: Vec<&str> = names.iter().map(|(n, _, _)| n.as_str()).collect();
-                return Err(SuiteError::Invalid {
-                    path: path.to_owned(),
-                    key: format!("categories[{i}]"),
-                    problem: format!("unknown category {c:?}; known: {}", known.join(", ")),
-                });
+                return Err(invalid(format!("unknown category {c:?}; known: {}", known.join(", "))));
+            };
+            if let Some(choice) = config.split.filter(|choice| !choice.admits(*split)) {
+                // A zero-shot suite that lists a train category would claim what it does not test.
+                return Err(invalid(format!(
+                    "{c:?} is a {} category, and the suite's split is {}: list it with split = \"all\" \
+                     or without `split`",
+                    split_name(*split),
+                    choice.name()
+                )));
             }
         }
         config.categories.clone()
@@ -231,4 +273,46 @@ pub fn resolve_suite(path: &Path) -> Result<SuitePlan, SuiteError> {
         }
     }
     Ok(SuitePlan { config, path: path.to_owned(), catalog, scenes, warnings })
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+
+    fn write(name: &str, text: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("posebench-suite-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        path
+    }
+
+    #[test]
+    fn a_listed_pool_needs_no_split_and_a_split_pool_is_the_splits() {
+        let scenes = "[[scenes]]\ndomain='household'\ncount=2\nobjects=3\n";
+        let listed = resolve_suite(&write(
+            "listed.toml",
+            &format!("name='x'\nseed=1\ncategories=['mug', 'banana']\n{scenes}"),
+        ))
+        .unwrap();
+        assert_eq!(listed.config.split, None);
+        assert!(listed.scenes.iter().all(|s| s.categories == ["mug", "banana"]));
+        let train =
+            resolve_suite(&write("train.toml", &format!("name='x'\nseed=1\nsplit='train'\n{scenes}")))
+                .unwrap();
+        let names = train.catalog.category_names();
+        for s in &train.scenes {
+            assert!(!s.categories.is_empty());
+            for c in &s.categories {
+                assert!(names.iter().any(|(n, _, split)| n == c && *split == Split::Train), "{c}");
+            }
+        }
+        // With both, a listed category of the split is fine.
+        resolve_suite(&write(
+            "both.toml",
+            &format!("name='x'\nseed=1\nsplit='train'\ncategories=['banana']\n{scenes}"),
+        ))
+        .unwrap();
+    }
 }
