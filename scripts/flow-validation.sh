@@ -78,7 +78,7 @@ for suite in train-validation holdout-validation holdout-b-validation holdout-c-
         run "$suite-conf$c" "$suite" "$model" relabel=any "min_confidence=$c"
     done
     for k in 0 1.0 1.25; do
-        for c in 0 0.5 0.75; do
+        for c in 0 0.5 0.625 0.75 0.875 1.0; do
             run "$suite-up-k$k-c$c" "$suite" "$model" relabel=up_axis "tip_ratio=$k" "min_confidence=$c"
         done
     done
@@ -104,7 +104,7 @@ rows = [
 rows += [(f"flow, relabel any, min_confidence {c}" + (" (the network's own labelling)" if c == "0" else ""),
           f"conf{c}") for c in ["0", "0.25", "0.375", "0.5", "0.625", "0.75", "1.0"]]
 rows += [(f"flow, relabel up_axis, tip_ratio {k}, min_confidence {c}", f"up-k{k}-c{c}")
-         for k in ["0", "1.0", "1.25"] for c in ["0", "0.5", "0.75"]]
+         for k in ["0", "1.0", "1.25"] for c in ["0", "0.5", "0.625", "0.75", "0.875", "1.0"]]
 rows += [
     ("flow, raw network output (refine none, learned box)", "raw"),
     ("flow, box completed (learned extents grow the fit), relabel any, no fallback", "completed"),
