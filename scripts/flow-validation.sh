@@ -17,6 +17,11 @@
 #   SKIP_EXISTING=1 scripts/flow-validation.sh       # only the runs that have no metrics.json yet
 #   REPORT_ONLY=1 BIN=target/release/posebench scripts/flow-validation.sh   # tables only
 #   MODEL=runs/flow-train OUT=runs/flow-validation-new scripts/flow-validation.sh   # a retrained model
+#   MODEL=runs/flow-textdrop HOLDOUT=runs/flow-textdrop-holdout HOLDOUT_B=runs/flow-textdrop-holdout-b \
+#       HOLDOUT_C=runs/flow-textdrop-holdout-c HOLDOUT_D=runs/flow-textdrop-holdout-d \
+#       HOLDOUT_CONFIG=configs/flow-textdrop-holdout GRID=relabel \
+#       OUT=runs/flow-validation-textdrop REPORT=reports/flow-validation-textdrop.md scripts/flow-validation.sh
+#       # another recipe with its own fold models (configs/flow-textdrop*.toml), relabelling grid only
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${OUT:-runs/flow-validation}
@@ -24,6 +29,8 @@ HOLDOUT=${HOLDOUT:-runs/flow-holdout}
 HOLDOUT_B=${HOLDOUT_B:-runs/flow-holdout-b}
 HOLDOUT_C=${HOLDOUT_C:-runs/flow-holdout-c}
 HOLDOUT_D=${HOLDOUT_D:-runs/flow-holdout-d}
+# The fold models' configs, trained where a HOLDOUT* folder has no model: PREFIX.toml, PREFIX-b.toml, ...
+HOLDOUT_CONFIG=${HOLDOUT_CONFIG:-configs/flow-holdout}
 # MODEL: the model of train-validation and zero-shot-20 (a trained folder; default the committed one).
 MODEL=${MODEL:-committed}
 REPORT=${REPORT:-reports/flow-validation.md}
@@ -41,7 +48,7 @@ if [ -z "${REPORT_ONLY:-}" ]; then
 for fold in "":"$HOLDOUT" -b:"$HOLDOUT_B" -c:"$HOLDOUT_C" -d:"$HOLDOUT_D"; do
     dir=${fold#*:}
     if [ ! -f "$dir/flow.safetensors" ]; then
-        "$BIN" train "configs/flow-holdout${fold%%:*}.toml" --out "$dir" > "$OUT/holdout${fold%%:*}.train.log" 2>&1
+        "$BIN" train "$HOLDOUT_CONFIG${fold%%:*}.toml" --out "$dir" > "$OUT/holdout${fold%%:*}.train.log" 2>&1
     fi
 done
 
@@ -82,8 +89,10 @@ for suite in train-validation holdout-validation holdout-b-validation holdout-c-
             run "$suite-up-k$k-c$c" "$suite" "$model" relabel=up_axis "tip_ratio=$k" "min_confidence=$c"
         done
     done
-    # The second draws: the relabelling settings only (what the rule chooses among).
+    # The second draws (and with GRID=relabel every suite): the relabelling settings only, what the
+    # rule chooses among.
     case $suite in *-2) continue ;; esac
+    [ "${GRID:-}" = relabel ] && continue
     run "$suite-raw" "$suite" "$model" refine=none box=learned min_confidence=0
     run "$suite-completed" "$suite" "$model" box=completed relabel=any min_confidence=0
     run "$suite-learnedbox" "$suite" "$model" box=learned relabel=any min_confidence=0
@@ -91,11 +100,12 @@ for suite in train-validation holdout-validation holdout-b-validation holdout-c-
 done
 fi
 
-python3 - "$OUT" "$HOLDOUT" "$HOLDOUT_B" "$HOLDOUT_C" "$HOLDOUT_D" "${COMMITTED[*]}" "$MODEL" > "$REPORT" <<'PY'
+python3 - "$OUT" "$HOLDOUT" "$HOLDOUT_B" "$HOLDOUT_C" "$HOLDOUT_D" "${COMMITTED[*]}" "$MODEL" "$HOLDOUT_CONFIG" \
+    > "$REPORT" <<'PY'
 import json, os, sys
 sys.path.insert(0, "scripts")
 import flow_report
-out, holdout, holdout_b, holdout_c, holdout_d, committed, model = sys.argv[1:8]
+out, holdout, holdout_b, holdout_c, holdout_d, committed, model, holdout_config = sys.argv[1:9]
 model = "the committed model" if model == "committed" else f"the model in `{model}`"
 rows = [
     ("geometric (training-free baseline)", "geometric"),
@@ -125,8 +135,9 @@ print("# How the flow model's inference settings were chosen\n")
 print("Produced by `scripts/flow-validation.sh`. Settings are chosen on the validation suites, never on "
       "zero-shot-20, which is shown only to report it. `train-validation` and `zero-shot-20` use "
       f"{model}. The holdout suites are a four-fold category-level validation: the twelve train "
-      "categories in four folds of three, each fold left out of one model's data — the committed recipe "
-      "with `[data] holdout_categories` (" + ", ".join(f"`configs/flow-{f}.toml` in `{d}`" for f, _, d in folds)
+      "categories in four folds of three, each fold left out of one model's data — the same recipe "
+      "with `[data] holdout_categories` (" + ", ".join(
+          f"`{holdout_config}{f[len('holdout'):]}.toml` in `{d}`" for f, _, d in folds)
       + ") — and run on two draws of scenes no training uses, so that its categories are unseen, as the "
       "zero-shot ones are.\n")
 

@@ -102,7 +102,8 @@ pub struct Args {
     flow_hypotheses: Option<usize>,
     /// With `--predictor flow`: set an inference field of the model's configuration, `KEY=VALUE`
     /// (repeatable): `refine=none|snap`, `box=learned|fitted|centre|completed`, `snap_deg=20`,
-    /// `min_confidence=0.5`, `relabel=any|up_axis`, `tip_ratio=1.25`, `steps=5`, `hypotheses=8`, `seed=N`.
+    /// `min_confidence=0.5`, `relabel=any|up_axis`, `tip_ratio=1.25`, `unseen_text=keep|drop`, `steps=5`,
+    /// `hypotheses=8`, `seed=N`.
     #[arg(long, value_name = "KEY=VALUE")]
     flow_set: Vec<String>,
     /// With `--predictor geometric`: set a parameter of the baseline, `KEY=VALUE` (repeatable):
@@ -325,8 +326,18 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
 }
 
 /// Inference fields `--flow-set` may change (the others describe the trained network).
-const FLOW_INFERENCE_FIELDS: [&str; 9] =
-    ["refine", "box", "snap_deg", "min_confidence", "relabel", "tip_ratio", "steps", "hypotheses", "seed"];
+const FLOW_INFERENCE_FIELDS: [&str; 10] = [
+    "refine",
+    "box",
+    "snap_deg",
+    "min_confidence",
+    "relabel",
+    "tip_ratio",
+    "unseen_text",
+    "steps",
+    "hypotheses",
+    "seed",
+];
 
 /// Applies one `--flow-set KEY=VALUE` to a model configuration.
 fn set_flow_field(cfg: &mut posebench_predictor::flow::FlowConfig, kv: &str) -> anyhow::Result<()> {
@@ -366,7 +377,7 @@ fn set_field<T: serde::Serialize + serde::de::DeserializeOwned>(
 mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
-    use posebench_predictor::flow::{BoxSource, FlowConfig, Refine, Relabel};
+    use posebench_predictor::flow::{BoxSource, FlowConfig, Refine, Relabel, UnseenText};
 
     #[test]
     fn flow_set_changes_inference_fields_and_names_what_is_wrong() {
@@ -377,6 +388,7 @@ mod tests {
             "snap_deg=180",
             "min_confidence=0.5",
             "relabel=up_axis",
+            "unseen_text=drop",
             "steps=3",
         ] {
             set_flow_field(&mut cfg, kv).unwrap();
@@ -384,6 +396,7 @@ mod tests {
         assert_eq!(cfg.refine, Refine::Snap);
         assert_eq!(cfg.box_source, BoxSource::Completed);
         assert_eq!(cfg.relabel, Relabel::UpAxis);
+        assert_eq!(cfg.unseen_text, UnseenText::Drop);
         assert_eq!((cfg.snap_deg, cfg.min_confidence, cfg.steps), (180.0, 0.5, 3));
         let before = cfg.clone();
         let e = set_flow_field(&mut cfg, "box=huge").unwrap_err().to_string();

@@ -200,6 +200,29 @@ pub struct FlowConfig {
     /// [`config_from_meta`]).
     #[serde(default)]
     pub fit: crate::geometric::Geometric,
+    /// The text features of a category the model was not trained on (`keep` when absent): its hashed
+    /// trigrams as for any name, or none (`drop`: zeros, what a model trained with
+    /// `[train] text_dropout` has seen for every category — a name it never saw then tells it nothing).
+    #[serde(default)]
+    pub unseen_text: UnseenText,
+}
+
+/// What `flow` does with the text of a category name outside its training vocabulary.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UnseenText {
+    /// Its hashed trigrams, as for a seen name.
+    #[default]
+    Keep,
+    /// Zeros in place of the text features (the colour features stay).
+    Drop,
+}
+
+/// Zeros the text part of semantic features (the first [`TEXT_BUCKETS`]), leaving the colour and
+/// prior features.
+pub fn drop_text(semantic: &mut [f32]) {
+    let n = TEXT_BUCKETS.min(semantic.len());
+    semantic[..n].fill(0.0);
 }
 
 /// The configuration in a saved model's metadata (`flow.json`'s `model`). Models saved before the
@@ -249,6 +272,7 @@ impl Default for FlowConfig {
             relabel: Relabel::Any,
             tip_ratio: 0.0,
             fit: Default::default(),
+            unseen_text: UnseenText::Keep,
         }
     }
 }
@@ -553,6 +577,9 @@ pub struct FlowPredictor {
     net: net::FlowNet,
     cfg: FlowConfig,
     dev: Device,
+    /// The categories the model was trained on (`flow.json`'s `categories`; empty: not known, every
+    /// name counts as unseen for `unseen_text`).
+    vocabulary: Vec<String>,
 }
 
 impl FlowPredictor {
@@ -561,7 +588,18 @@ impl FlowPredictor {
         let meta: serde_json::Value =
             serde_json::from_str(COMMITTED_CONFIG).map_err(|e| format!("weights/flow.json: {e}"))?;
         let cfg = config_from_meta(&meta).map_err(|e| format!("weights/flow.json: {e}"))?;
-        Self::from_bytes(COMMITTED_WEIGHTS.to_vec(), cfg)
+        Ok(Self::from_bytes(COMMITTED_WEIGHTS.to_vec(), cfg)?.with_vocabulary(vocabulary(&meta)))
+    }
+
+    /// The same model knowing the categories it was trained on (for `unseen_text`).
+    pub fn with_vocabulary(mut self, categories: Vec<String>) -> Self {
+        self.vocabulary = categories;
+        self
+    }
+
+    /// Whether `category` is outside the training vocabulary.
+    pub fn is_unseen(&self, category: &str) -> bool {
+        !self.vocabulary.iter().any(|c| c == category)
     }
 
     /// A model from safetensors bytes and its configuration.
@@ -571,12 +609,12 @@ impl FlowPredictor {
             .map_err(|e| e.to_string())?;
         let net =
             net::FlowNet::new(&cfg, vb).map_err(|e| format!("weights do not fit the configuration: {e}"))?;
-        Ok(FlowPredictor { net, cfg, dev })
+        Ok(FlowPredictor { net, cfg, dev, vocabulary: Vec::new() })
     }
 
     /// A model around an already built network (training evaluates through this).
     pub fn from_net(net: net::FlowNet, cfg: FlowConfig) -> Self {
-        FlowPredictor { net, cfg, dev: Device::Cpu }
+        FlowPredictor { net, cfg, dev: Device::Cpu, vocabulary: Vec::new() }
     }
 
     /// The configuration (inference settings such as `steps` may be changed).
@@ -795,7 +833,17 @@ pub fn load_dir(dir: &std::path::Path) -> Result<FlowPredictor, String> {
         .map_err(|e| format!("{}: cannot read: {e}", j.display()))
         .and_then(|t| serde_json::from_str(&t).map_err(|e| format!("{}: {e}", j.display())))?;
     let cfg = config_from_meta(&meta).map_err(|e| format!("{}: {e}", j.display()))?;
-    FlowPredictor::from_bytes(weights, cfg).map_err(|e| format!("{}: {e}", w.display()))
+    Ok(FlowPredictor::from_bytes(weights, cfg)
+        .map_err(|e| format!("{}: {e}", w.display()))?
+        .with_vocabulary(vocabulary(&meta)))
+}
+
+/// The training categories a saved model's metadata lists (`categories`; none when absent).
+fn vocabulary(meta: &serde_json::Value) -> Vec<String> {
+    meta["categories"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|c| c.as_str().map(str::to_owned)).collect())
+        .unwrap_or_default()
 }
 
 impl PosePredictor for FlowPredictor {
@@ -804,8 +852,17 @@ impl PosePredictor for FlowPredictor {
     }
 
     fn predict(&mut self, obs: &Observation) -> Vec<Prediction> {
-        let inputs: Vec<Result<ObjectInput, PredictError>> =
-            obs.objects.iter().map(|q| object_input(obs, q, &self.cfg)).collect();
+        let inputs: Vec<Result<ObjectInput, PredictError>> = obs
+            .objects
+            .iter()
+            .map(|q| {
+                let mut input = object_input(obs, q, &self.cfg)?;
+                if self.cfg.unseen_text == UnseenText::Drop && self.is_unseen(&q.category) {
+                    drop_text(&mut input.semantic);
+                }
+                Ok(input)
+            })
+            .collect();
         let ok: Vec<&ObjectInput> = inputs.iter().filter_map(|r| r.as_ref().ok()).collect();
         let mut rngs: Vec<Rng> = obs
             .objects
@@ -910,6 +967,43 @@ mod tests {
         let (_, net) = train::fresh(&cfg, 1).unwrap();
         let z = net.encode(&batch(&[&inp]), &Device::Cpu).unwrap();
         assert_eq!(z.dims(), &[1, net::Z_DIM]);
+    }
+
+    #[test]
+    fn text_dropout_trains_a_textless_pathway_and_unseen_names_can_drop_their_text() {
+        let cfg = FlowConfig { points: 64, groups: 16, group_size: 8, hypotheses: 2, ..Default::default() };
+        let stats = [0.5, 0.4, 0.3, 0.1, 0.1, 0.1];
+        let mut sem = semantic_features("tea box", stats);
+        drop_text(&mut sem);
+        assert!(sem[..TEXT_BUCKETS].iter().all(|x| *x == 0.0));
+        assert_eq!(&sem[TEXT_BUCKETS..], &stats, "the colour features stay");
+        let samples: Vec<train::TrainSample> = (0..4)
+            .map(|i| train::TrainSample {
+                input: input_from_points(
+                    &cube_points(),
+                    Rotation3::identity(),
+                    semantic_features(["tea box", "book"][i % 2], stats),
+                    &cfg,
+                    i as u32,
+                )
+                .unwrap(),
+                rotation_f: Rotation3::from_axis_angle(&Vector3::z_axis(), 0.2 * i as f64),
+                centre_f_m: Vector3::new(0.0, 0.0, 0.8),
+                size_m: Vector3::repeat(0.06),
+                symmetry: posebench_core::SymLabel::NONE,
+                category: "tea_box".into(),
+            })
+            .collect();
+        let curve = |text_dropout: f64| {
+            let tc = train::TrainConfig { steps: 25, batch: 4, draws: 2, lr: 1e-3, seed: 3, text_dropout };
+            let (varmap, net) = train::fresh(&cfg, 5).unwrap();
+            train::train(&varmap, &net, &cfg, &samples, &tc, &mut |_| {}).unwrap()
+        };
+        assert_eq!(curve(0.5), curve(0.5), "deterministic given the seed");
+        assert_ne!(curve(0.0), curve(0.5), "dropped text must change what the network sees");
+        let (_, net) = train::fresh(&cfg, 5).unwrap();
+        let p = FlowPredictor::from_net(net, cfg).with_vocabulary(vec!["tea_box".into(), "book".into()]);
+        assert!(!p.is_unseen("tea_box") && p.is_unseen("teapot"));
     }
 
     #[test]

@@ -44,6 +44,12 @@ pub struct TrainConfig {
     pub lr: f64,
     /// Seed of initialisation, batches and draws.
     pub seed: u64,
+    /// Share of the objects of each batch whose text features are zeroed (0 when absent), so that the
+    /// network also learns to work from shape and colour alone — what `unseen_text = "drop"` gives it
+    /// for a category name it was not trained on. Drawn from a stream of its own: 0 leaves every
+    /// other draw, and so the weights, as without it.
+    #[serde(default)]
+    pub text_dropout: f64,
 }
 
 /// One point of the training curve.
@@ -113,6 +119,7 @@ pub fn train(
     let mut opt =
         AdamW::new(varmap.all_vars(), ParamsAdamW { lr: tc.lr, weight_decay: 1e-4, ..Default::default() })?;
     let mut rng = Rng::for_stage(tc.seed, 1, "train");
+    let mut text_rng = Rng::for_stage(tc.seed, 2, "text_dropout");
     let mut curve = Vec::new();
     let mut acc = [0f64; 4];
     let mut acc_n = 0;
@@ -122,7 +129,18 @@ pub fn train(
         }
         let idx: Vec<usize> = (0..tc.batch).map(|_| rng.below(samples.len())).collect();
         let chosen: Vec<&TrainSample> = idx.iter().map(|&i| &samples[i]).collect();
-        let inputs: Vec<&ObjectInput> = chosen.iter().map(|s| &s.input).collect();
+        let without_text: Vec<Option<ObjectInput>> = chosen
+            .iter()
+            .map(|s| {
+                (tc.text_dropout > 0.0 && text_rng.chance(tc.text_dropout)).then(|| {
+                    let mut input = s.input.clone();
+                    super::drop_text(&mut input.semantic);
+                    input
+                })
+            })
+            .collect();
+        let inputs: Vec<&ObjectInput> =
+            chosen.iter().zip(&without_text).map(|(s, d)| d.as_ref().unwrap_or(&s.input)).collect();
         let z = net.encode(&batch(&inputs), &dev)?;
         let (dt, ls) = net.box_heads(&z)?;
         let dt_target: Vec<f32> = chosen
