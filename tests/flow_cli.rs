@@ -98,3 +98,18 @@ fn a_bad_holdout_category_or_flow_setting_is_refused_by_name() {
     assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("box=huge"), "{stderr}");
 }
+
+#[test]
+fn the_committed_config_is_the_one_the_weights_were_trained_with_and_run_with() {
+    // An inference setting re-chosen without retraining must change both files.
+    let text = std::fs::read_to_string(common::root().join("configs/flow.toml")).unwrap();
+    let file: posebench::train::TrainFile = toml::from_str(&text).unwrap();
+    let meta = read_json(&common::root().join("predictor/weights/flow.json"));
+    assert_eq!(meta["name"], file.name.as_str());
+    assert_eq!(posebench_predictor::flow::config_from_meta(&meta).unwrap(), file.model);
+    let data: posebench::train::DataConfig = serde_json::from_value(meta["data"].clone()).unwrap();
+    assert_eq!(data, file.data);
+    let train: posebench_predictor::flow::train::TrainConfig =
+        serde_json::from_value(meta["train"].clone()).unwrap();
+    assert_eq!(train, file.train);
+}
