@@ -10,10 +10,13 @@
 #   BIN=/path/to/posebench scripts/flow-ablation.sh   # a given binary, no build
 #   REPORT_ONLY=1 BIN=target/release/posebench scripts/flow-ablation.sh   # the table only
 #   TRAIN_ONLY_MISSING=1 scripts/flow-ablation.sh   # reuse the variants already trained in $OUT
+#   BASE=configs/flow-v3.toml scripts/flow-ablation.sh   # another recipe (the committed table's)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 STEPS=${STEPS:-1500}
 OUT=${OUT:-runs/flow-ablation}
+# The recipe every variant changes one setting of.
+BASE=${BASE:-configs/flow.toml}
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp}
 if [ -z "${BIN:-}" ]; then
     cargo build --release -p posebench --locked
@@ -28,7 +31,7 @@ variant() { # name key value; TRAIN_ONLY_MISSING=1 keeps a variant already train
     if [ -n "${TRAIN_ONLY_MISSING:-}" ] && [ -f "$OUT/$name/flow.safetensors" ]; then
         return
     fi
-    sed -E "s/^$key = .*/$key = \"$value\"/" configs/flow.toml > "$OUT/$name.toml"
+    sed -E "s/^$key = .*/$key = \"$value\"/" "$BASE" > "$OUT/$name.toml"
     "$BIN" train "$OUT/$name.toml" --steps "$STEPS" --out "$OUT/$name" > "$OUT/$name.train.log" 2>&1
 }
 
@@ -65,11 +68,11 @@ run film-learnedbox --flow-model "$OUT/film" "${OWN[@]}" --flow-set box=learned
 "$BIN" run suites/zero-shot-20.toml --predictor geometric --out "$OUT/run-geometric" > "$OUT/run-geometric.log" 2>&1 || true
 fi
 
-python3 - "$OUT" "$STEPS" > reports/flow-ablation.md <<'PY'
+python3 - "$OUT" "$STEPS" "$BASE" > reports/flow-ablation.md <<'PY'
 import json, sys, os
 sys.path.insert(0, "scripts")
 import flow_report
-out, steps = sys.argv[1], sys.argv[2]
+out, steps, base = sys.argv[1], sys.argv[2], sys.argv[3]
 rows = [
     ("geometric (training-free baseline)", "geometric"),
     ("flow · FiLM · geodesic · 5 steps · fitted frame, snapped, fitted box (reference)", "film"),
@@ -91,11 +94,11 @@ rows = [
 trained_with = ", ".join(f"{k} {v}" for k, v in flow_report.relabel_settings(os.path.join(out, "film", "flow.json"))
                          if k != "tip_ratio")
 print("# Flow model ablations on zero-shot-20\n")
-print(f"Each variant trained by `posebench train` from `configs/flow.toml` with one setting changed, "
+print(f"Each variant trained by `posebench train` from `{base}` with one setting changed, "
       f"{steps} steps (same data, seed and schedule), then `posebench run suites/zero-shot-20.toml "
       f"--predictor flow --flow-model DIR --flow-set relabel=any --flow-set min_confidence=0` (the network's own choices; "
       f"one row keeps the flow-v2 fallback). The validation error is `posebench train`'s, measured "
-      f"with the inference settings of `configs/flow.toml` when the variant was trained ({trained_with}; "
+      f"with the inference settings of `{base}` when the variant was trained ({trained_with}; "
       f"a regressor's confidence is always 1, so its error is the network's own). Produced by "
       f"`scripts/flow-ablation.sh` (STEPS={steps}).\n")
 print(flow_report.header("configuration", ["Time (ms)", "val. rot. err (°)"]))

@@ -12,23 +12,23 @@
 #   3. suites/zero-shot-20.toml, run once per setting only to report it (nothing is chosen there).
 #
 #   scripts/flow-validation.sh                       # trains the holdout models if they are missing
-#   HOLDOUT=runs/flow-holdout HOLDOUT_B=runs/flow-holdout-b HOLDOUT_C=runs/flow-holdout-c \
-#       HOLDOUT_D=runs/flow-holdout-d BIN=target/release/posebench scripts/flow-validation.sh
+#   HOLDOUT=runs/flow-v4-holdout HOLDOUT_B=runs/flow-v4-holdout-b HOLDOUT_C=runs/flow-v4-holdout-c \
+#       HOLDOUT_D=runs/flow-v4-holdout-d BIN=target/release/posebench scripts/flow-validation.sh
 #   SKIP_EXISTING=1 scripts/flow-validation.sh       # only the runs that have no metrics.json yet
 #   REPORT_ONLY=1 BIN=target/release/posebench scripts/flow-validation.sh   # tables only
 #   MODEL=runs/flow-train OUT=runs/flow-validation-new scripts/flow-validation.sh   # a retrained model
-#   MODEL=runs/flow-textdrop HOLDOUT=runs/flow-textdrop-holdout HOLDOUT_B=runs/flow-textdrop-holdout-b \
-#       HOLDOUT_C=runs/flow-textdrop-holdout-c HOLDOUT_D=runs/flow-textdrop-holdout-d \
-#       HOLDOUT_CONFIG=configs/flow-textdrop-holdout GRID=relabel \
-#       OUT=runs/flow-validation-textdrop REPORT=reports/flow-validation-textdrop.md scripts/flow-validation.sh
-#       # another recipe with its own fold models (configs/flow-textdrop*.toml), relabelling grid only
+#   MODEL=runs/flow-train HOLDOUT=runs/flow-holdout HOLDOUT_B=runs/flow-holdout-b \
+#       HOLDOUT_C=runs/flow-holdout-c HOLDOUT_D=runs/flow-holdout-d HOLDOUT_CONFIG=configs/flow-v3-holdout \
+#       OUT=runs/flow-validation-v3 REPORT=reports/flow-validation-v3.md scripts/flow-validation.sh
+#       # another recipe with its own fold models: flow-v3's (configs/flow-v3*.toml); GRID=relabel
+#       # runs the relabelling grid only (what the rule chooses among)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-OUT=${OUT:-runs/flow-validation}
-HOLDOUT=${HOLDOUT:-runs/flow-holdout}
-HOLDOUT_B=${HOLDOUT_B:-runs/flow-holdout-b}
-HOLDOUT_C=${HOLDOUT_C:-runs/flow-holdout-c}
-HOLDOUT_D=${HOLDOUT_D:-runs/flow-holdout-d}
+OUT=${OUT:-runs/flow-validation-v4}
+HOLDOUT=${HOLDOUT:-runs/flow-v4-holdout}
+HOLDOUT_B=${HOLDOUT_B:-runs/flow-v4-holdout-b}
+HOLDOUT_C=${HOLDOUT_C:-runs/flow-v4-holdout-c}
+HOLDOUT_D=${HOLDOUT_D:-runs/flow-v4-holdout-d}
 # The fold models' configs, trained where a HOLDOUT* folder has no model: PREFIX.toml, PREFIX-b.toml, ...
 HOLDOUT_CONFIG=${HOLDOUT_CONFIG:-configs/flow-holdout}
 # MODEL: the model of train-validation and zero-shot-20 (a trained folder; default the committed one).
