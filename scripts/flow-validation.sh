@@ -152,10 +152,10 @@ def mean(suites, name, key):
     return None if None in s else 100 * sum(x[key] for x in s) / len(s)
 
 
-# The rule, fixed before folds C and D had been trained or run: the highest mean VUS@5°5cm over the
-# eight holdout suites (four folds of unseen categories, two draws each, each suite weighing the same);
-# within 0.1 of it, the highest train-validation VUS@5°5cm, then the highest mean AUC@50 over the eight;
-# exact ties, the first listed. Only settings that keep the fitted box compete. (Until folds C and D,
+# The rule, fixed before any flow result on folds C and D (their models were still training): the
+# highest mean VUS@5°5cm over the eight holdout suites (four folds of unseen categories, two draws
+# each, each suite weighing the same); within 0.1 of it, the highest train-validation VUS@5°5cm, then
+# the highest mean AUC@50 over the eight; exact ties, the first listed. Only settings that keep the fitted box compete. (Until folds C and D,
 # the rule used folds A and B's first draws and their second draws only to break ties; with four folds
 # there is data enough to use every draw, and the second draws had shown that one draw is not enough:
 # the up-axis decision's lead over the fallback flipped sign between them.)
