@@ -43,13 +43,17 @@ pub enum SplitChoice {
 }
 
 impl SplitChoice {
+    /// The choice of exactly the categories of `split`.
+    pub fn of(split: Split) -> Self {
+        match split {
+            Split::ZeroShot => SplitChoice::ZeroShot,
+            Split::Train => SplitChoice::Train,
+        }
+    }
+
     /// Whether a category of `split` belongs to this choice.
     pub fn admits(self, split: Split) -> bool {
-        match self {
-            SplitChoice::ZeroShot => split == Split::ZeroShot,
-            SplitChoice::Train => split == Split::Train,
-            SplitChoice::All => true,
-        }
+        self == SplitChoice::All || self == SplitChoice::of(split)
     }
 
     /// The name a suite file spells it with.
@@ -59,13 +63,6 @@ impl SplitChoice {
             SplitChoice::Train => "train",
             SplitChoice::All => "all",
         }
-    }
-}
-
-fn split_name(split: Split) -> &'static str {
-    match split {
-        Split::ZeroShot => "zero_shot",
-        Split::Train => "train",
     }
 }
 
@@ -247,7 +244,7 @@ pub fn resolve_suite(path: &Path) -> Result<SuitePlan, SuiteError> {
                 return Err(invalid(format!(
                     "{c:?} is a {} category, and the suite's split is {}: list it with split = \"all\" \
                      or without `split`",
-                    split_name(*split),
+                    SplitChoice::of(*split).name(),
                     choice.name()
                 )));
             }

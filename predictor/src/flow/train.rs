@@ -129,19 +129,17 @@ pub fn train(
         }
         let idx: Vec<usize> = (0..tc.batch).map(|_| rng.below(samples.len())).collect();
         let chosen: Vec<&TrainSample> = idx.iter().map(|&i| &samples[i]).collect();
-        let without_text: Vec<Option<ObjectInput>> = chosen
-            .iter()
-            .map(|s| {
-                (tc.text_dropout > 0.0 && text_rng.chance(tc.text_dropout)).then(|| {
-                    let mut input = s.input.clone();
-                    super::drop_text(&mut input.semantic);
-                    input
-                })
-            })
-            .collect();
-        let inputs: Vec<&ObjectInput> =
-            chosen.iter().zip(&without_text).map(|(s, d)| d.as_ref().unwrap_or(&s.input)).collect();
-        let z = net.encode(&batch(&inputs), &dev)?;
+        let inputs: Vec<&ObjectInput> = chosen.iter().map(|s| &s.input).collect();
+        let mut encoder_batch = batch(&inputs);
+        if tc.text_dropout > 0.0 {
+            // One draw per object, in batch order; the batch's rows are the objects' semantic features.
+            for row in encoder_batch.semantic.chunks_mut(cfg.semantic_dim()) {
+                if text_rng.chance(tc.text_dropout) {
+                    super::drop_text(row);
+                }
+            }
+        }
+        let z = net.encode(&encoder_batch, &dev)?;
         let (dt, ls) = net.box_heads(&z)?;
         let dt_target: Vec<f32> = chosen
             .iter()
