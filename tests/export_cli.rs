@@ -14,8 +14,19 @@ use std::process::Command;
 
 fn smoke_oracle(name: &str) -> PathBuf {
     let out = fresh_dir(name);
-    let (code, stdout, stderr) =
-        posebench(&["run", "suites/smoke.toml", "--predictor", "oracle", "--out", out.to_str().unwrap()]);
+    // Ideal sensors: the degraded segmenter would miss objects, and these tests check the exports.
+    let (code, stdout, stderr) = posebench(&[
+        "run",
+        "suites/smoke.toml",
+        "--predictor",
+        "oracle",
+        "--depth-model",
+        "perfect",
+        "--segmenter",
+        "perfect",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{stdout}{stderr}");
     out
 }

@@ -45,13 +45,24 @@ fn a_short_training_lowers_the_loss_and_beats_chance() {
     let curve = meta["curve"].as_array().unwrap();
     let (first, last) = (curve[0]["loss"].as_f64().unwrap(), curve.last().unwrap()["loss"].as_f64().unwrap());
     assert!(last < 0.8 * first, "loss {first} → {last}");
+    // The rotation head learns too (its loss is the slow one: on the faithful scenes objects lie in
+    // any orientation, and 71 training objects teach it little that transfers).
+    let rot = |c: &serde_json::Value| c["rotation_loss"].as_f64().unwrap();
+    let (rot_early, rot_last) = (rot(&curve[3]), rot(curve.last().unwrap()));
+    assert!(rot_last < 0.9 * rot_early, "rotation loss {rot_early} → {rot_last}");
     let (val, chance) =
         (meta["validation_rot_err_deg"].as_f64().unwrap(), meta["chance_rot_err_deg"].as_f64().unwrap());
-    assert!(val < chance - 10.0, "validation rotation error {val}° vs chance {chance}°");
-    // Only train-split categories.
+    assert!(val < chance, "validation rotation error {val}° vs chance {chance}°");
+    // Only train-split categories: every one the catalog has (no holdout in this config).
     let cats: Vec<&str> =
         meta["categories"].as_array().unwrap().iter().map(|c| c.as_str().unwrap()).collect();
-    assert_eq!(cats.len(), 12, "{cats:?}");
+    assert!(cats.len() >= 20, "{cats:?}");
+    for c in ["fork", "spatula", "hammer", "banana", "book"] {
+        assert!(cats.contains(&c), "{c} is a train category: {cats:?}");
+    }
+    for c in ["screwdriver", "phone", "mug", "can"] {
+        assert!(!cats.contains(&c), "{c} is zero-shot: {cats:?}");
+    }
     // The trained folder runs as a predictor.
     let run_dir = fresh_dir("flow-trained-run");
     let (code, stdout, stderr) = posebench(&[

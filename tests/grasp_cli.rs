@@ -11,7 +11,21 @@ use serde_json::Value;
 
 fn grasp_run(suite: &str, noise: Option<&str>, name: &str) -> (std::path::PathBuf, Value) {
     let out = fresh_dir(name);
-    let mut args = vec!["run", suite, "--predictor", "oracle", "--grasp", "--out", out.to_str().unwrap()];
+    // Ideal sensors: these tests measure the grasp stage from oracle poses, not the stereo sensor's
+    // holes (which the planner's observed point cloud would carry into the collision check).
+    let mut args = vec![
+        "run",
+        suite,
+        "--predictor",
+        "oracle",
+        "--grasp",
+        "--depth-model",
+        "perfect",
+        "--segmenter",
+        "perfect",
+        "--out",
+        out.to_str().unwrap(),
+    ];
     if let Some(n) = noise {
         args.extend(["--oracle-noise", n]);
     }

@@ -26,7 +26,8 @@ fn smoke(predictor: &str, extra: &[&str], name: &str) -> (PathBuf, Value) {
 
 #[test]
 fn the_oracle_scores_perfectly_and_every_output_is_there() {
-    let (out, m) = smoke("oracle", &[], "oracle");
+    // With ideal sensors nothing is missed (the suite's degraded segmenter misses small objects).
+    let (out, m) = smoke("oracle", &["--depth-model", "perfect", "--segmenter", "perfect"], "oracle");
     let s = &m["summary"];
     for key in ["AUC_IoU25", "AUC_IoU50", "AUC_IoU75", "VUS_5d2cm", "VUS_5d5cm"] {
         assert!((s[key].as_f64().unwrap() - 1.0).abs() < 1e-9, "{key} = {}", s[key]);
@@ -81,12 +82,18 @@ fn more_oracle_noise_scores_lower() {
 #[test]
 fn two_runs_give_identical_metrics_apart_from_timing() {
     let strip = strip_timing;
-    let (_, a) = smoke("geometric", &[], "rep-a");
+    let (dir, a) = smoke("geometric", &[], "rep-a");
+    // The suite's perception is the default, and the outputs name it.
+    let manifest = common::read_json(&dir.join("manifest.json"));
+    assert_eq!(manifest["perception"], serde_json::json!({"depth_model": "stereo", "segmenter": "degraded"}));
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(report.contains("Perception: stereo depth, degraded segmenter."), "{report}");
     let (_, b) = smoke("geometric", &[], "rep-b");
     assert_eq!(strip(a.clone()), strip(b));
-    // The baseline is a real estimator: far from the oracle, far from nothing.
+    // The baseline is a real estimator: far from the oracle, far from nothing (under the suite's
+    // stereo depth and degraded masks, whose noise is seeded: the repeat above covers it).
     let auc25 = a["summary"]["AUC_IoU25"].as_f64().unwrap();
-    assert!(auc25 > 0.2 && auc25 < 0.95, "geometric AUC@25 = {auc25}");
+    assert!(auc25 > 0.1 && auc25 < 0.95, "geometric AUC@25 = {auc25}");
 }
 
 #[test]

@@ -132,7 +132,12 @@ fn assets_reports_every_entry_and_fails_on_a_bad_one() {
     assert_eq!(code, 0, "{stderr}");
     let report: Value = serde_json::from_str(&stdout).unwrap();
     let arr = report.as_array().unwrap();
-    assert_eq!(arr.len(), 24);
+    let entries: Vec<Value> =
+        serde_json::from_str::<Vec<Value>>(&std::fs::read_to_string(&manifest).unwrap()).unwrap();
+    assert_eq!(arr.len(), entries.len(), "one report per manifest entry");
+    let ids: Vec<&str> = arr.iter().map(|r| r["id"].as_str().unwrap()).collect();
+    let want: Vec<&str> = entries.iter().map(|e| e["id"].as_str().unwrap()).collect();
+    assert_eq!(ids, want, "in manifest order");
     for r in arr {
         assert!(
             r["id"].is_string()
@@ -143,8 +148,6 @@ fn assets_reports_every_entry_and_fails_on_a_bad_one() {
     // A manifest whose second entry points at a missing file: exit 2, naming that entry.
     let d = tempdir("assets");
     let bad = d.join("manifest.json");
-    let entries: Vec<Value> =
-        serde_json::from_str::<Vec<Value>>(&std::fs::read_to_string(&manifest).unwrap()).unwrap();
     let mut two = vec![entries[0].clone(), entries[1].clone()];
     two[0]["path"] = Value::String(format!(
         "{}/{}",

@@ -120,6 +120,9 @@ pub struct Fixture {
     pub color_rgba: [f32; 4],
     /// For articulated parts: the joint.
     pub joint: Option<FixtureJoint>,
+    /// A part of another fixture's rigid body (a drawer's walls move with the drawer): its name.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub attached_to: Option<String>,
 }
 
 /// A joint between an articulated fixture and its static parent.

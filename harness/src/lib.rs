@@ -17,6 +17,7 @@ pub use posebench_predictor::files as images;
 pub mod input;
 pub mod outputs;
 pub mod pipeline;
+pub mod poses;
 pub mod recording;
 pub mod render_scene;
 pub mod score;

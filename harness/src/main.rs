@@ -30,6 +30,8 @@ enum Command {
     Score(cmd::score::Args),
     /// Generate and settle a suite's scenes.
     Scenes(cmd::scenes::Args),
+    /// How the objects of a scenes or run folder rest: pose distribution, objects per view.
+    Poses(cmd::poses::Args),
     /// Load every object of an asset manifest and report triangles and size.
     Assets(cmd::assets::Args),
     /// Train the flow-matching predictor on generated data (train-split categories only).
@@ -53,6 +55,7 @@ fn main() -> ExitCode {
         Command::Merge(args) => cmd::merge::run(args),
         Command::Score(args) => cmd::score::run(args),
         Command::Scenes(args) => cmd::scenes::run(args),
+        Command::Poses(args) => cmd::poses::run(args),
         Command::Assets(args) => cmd::assets::run(args),
         Command::Train(args) => cmd::train::run(args),
     };

@@ -31,6 +31,8 @@ pub struct RunInfo {
     pub shard: Option<(u64, u64)>,
     /// A history file (JSON Lines) to append this run's summary to; the HTML plots its trend.
     pub history: Option<PathBuf>,
+    /// The depth sensor and segmenter the predictor saw.
+    pub perception: crate::suite::PerceptionConfig,
 }
 
 impl RunInfo {
@@ -111,6 +113,7 @@ pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::
         "seed": info.seed,
         "predictor": info.predictor,
         "oracle": info.oracle,
+        "perception": info.perception,
         "shard": info.shard.map(|(i, n)| format!("{i}/{n}")),
         "scenes": result.scene_ids,
         "resumed_scenes": result.resumed_scenes,
@@ -126,7 +129,11 @@ pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::
     write("config.resolved.toml", info.resolved_toml.clone().into_bytes())?;
 
     let label = info.label();
-    let mut report = format!("# posebench run — suite `{}`, predictor `{label}`\n\n", info.suite);
+    let mut report = format!(
+        "# posebench run — suite `{}`, predictor `{label}`\n\nPerception: {}.\n\n",
+        info.suite,
+        info.perception.describe()
+    );
     report.push_str(&render(&[header(""), row("all (macro mean over categories)", &metrics["summary"])]));
     report.push_str("\n## Per domain\n\n");
     let mut rows = vec![header("domain")];

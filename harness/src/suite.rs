@@ -16,6 +16,11 @@
 //! count = 1
 //! objects = 12
 //!
+//! [perception]                        # optional; the default is the paper's setting:
+//! depth_model = "stereo"              # perfect | kinect | stereo (the sensor the predictor sees)
+//! segmenter = "degraded"              # perfect | degraded (the masks it is given)
+//!                                     # (`posebench run --depth-model/--segmenter` override them)
+//!
 //! [grasp]                             # optional: grasp trials in every run of this suite
 //! enabled = true                      # (`posebench run --grasp` enables them for one run)
 //! clutter = true                      # also clutter rounds (`--grasp-clutter`)
@@ -25,6 +30,8 @@
 //! is allowed.
 
 use posebench_core::{Domain, Split};
+use posebench_render::segmenter::{DegradedParams, SegmenterModel};
+use posebench_render::sensor::DepthModel;
 use posebench_scenes::assets::load_manifest;
 use posebench_scenes::{Catalog, SceneSpec};
 use serde::{Deserialize, Serialize};
@@ -101,9 +108,106 @@ pub struct SuiteConfig {
     pub asset_manifests: Vec<PathBuf>,
     /// Scene groups.
     pub scenes: Vec<ScenesConfig>,
+    /// The sensors the predictor sees (default: stereo depth, degraded segmenter).
+    #[serde(default)]
+    pub perception: PerceptionConfig,
     /// Grasp trials.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grasp: Option<GraspConfig>,
+}
+
+/// Which depth-sensor model the predictor sees.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum DepthChoice {
+    /// Rendered z-depth.
+    Perfect,
+    /// Kinect-style noise and dropout.
+    Kinect,
+    /// Active stereo with block matching (the paper's setting: a stereo depth network).
+    Stereo,
+}
+
+impl DepthChoice {
+    /// The sensor model, with its default parameters.
+    pub fn model(self) -> DepthModel {
+        match self {
+            DepthChoice::Perfect => DepthModel::Perfect,
+            DepthChoice::Kinect => DepthModel::Kinect(Default::default()),
+            DepthChoice::Stereo => DepthModel::Stereo(Default::default()),
+        }
+    }
+
+    /// The name a suite file spells it with.
+    pub fn name(self) -> &'static str {
+        match self {
+            DepthChoice::Perfect => "perfect",
+            DepthChoice::Kinect => "kinect",
+            DepthChoice::Stereo => "stereo",
+        }
+    }
+}
+
+/// Which segmenter model gives the predictor its masks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum SegmenterChoice {
+    /// Rendered visible masks.
+    Perfect,
+    /// Eroded, small objects missed, touching objects merged (an open-vocabulary segmenter).
+    Degraded,
+}
+
+impl SegmenterChoice {
+    /// The segmenter model, with its default parameters.
+    pub fn model(self) -> SegmenterModel {
+        match self {
+            SegmenterChoice::Perfect => SegmenterModel::Perfect,
+            SegmenterChoice::Degraded => SegmenterModel::Degraded(DegradedParams::default()),
+        }
+    }
+
+    /// The name a suite file spells it with.
+    pub fn name(self) -> &'static str {
+        match self {
+            SegmenterChoice::Perfect => "perfect",
+            SegmenterChoice::Degraded => "degraded",
+        }
+    }
+}
+
+/// The suite's `[perception]` table: the sensors between the scene and the predictor.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PerceptionConfig {
+    /// Depth-sensor model.
+    #[serde(default = "default_depth")]
+    pub depth_model: DepthChoice,
+    /// Segmenter model.
+    #[serde(default = "default_segmenter")]
+    pub segmenter: SegmenterChoice,
+}
+
+fn default_depth() -> DepthChoice {
+    DepthChoice::Stereo
+}
+
+fn default_segmenter() -> SegmenterChoice {
+    SegmenterChoice::Degraded
+}
+
+impl Default for PerceptionConfig {
+    /// The paper's setting: stereo depth and a degraded (open-vocabulary) segmenter.
+    fn default() -> Self {
+        PerceptionConfig { depth_model: default_depth(), segmenter: default_segmenter() }
+    }
+}
+
+impl PerceptionConfig {
+    /// One line for reports: `stereo depth, degraded segmenter`.
+    pub fn describe(&self) -> String {
+        format!("{} depth, {} segmenter", self.depth_model.name(), self.segmenter.name())
+    }
 }
 
 /// The suite's `[grasp]` table.
@@ -218,8 +322,8 @@ pub fn resolve_suite(path: &Path) -> Result<SuitePlan, SuiteError> {
     for m in &config.asset_manifests {
         let (models, w) = load_manifest(&dir.join(m))
             .map_err(|source| SuiteError::Assets { path: path.to_owned(), source })?;
-        catalog.add_assets(models);
         warnings.extend(w);
+        warnings.extend(catalog.add_assets(models));
     }
     let names = catalog.category_names();
     let pool: Vec<String> = if config.categories.is_empty() {

@@ -14,6 +14,8 @@
 //! segmenter = "degraded"   # perfect | degraded
 //! validation_scenes = 3    # the last scenes, held out for the validation error
 //! holdout_categories = []  # train-split categories left out (category-level validation)
+//! asset_manifests = []     # manifests (relative to the config file) whose train-split real meshes
+//!                          # join the data; their zero-shot entries never do
 //! [model]                  # posebench_predictor::flow::FlowConfig (frame, refine, box, ... optional)
 //! [train]                  # posebench_predictor::flow::train::TrainConfig
 //! ```
@@ -50,6 +52,10 @@ pub struct DataConfig {
     /// inference settings for unseen categories on a suite of these, never on the zero-shot suite).
     #[serde(default)]
     pub holdout_categories: Vec<String>,
+    /// Asset manifests, relative to the config file: their train-split meshes join the train
+    /// categories (an asset category of a procedural name joins it).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub asset_manifests: Vec<std::path::PathBuf>,
 }
 
 /// A training config file.
@@ -96,8 +102,22 @@ pub fn models(data: &DataConfig) -> Result<(DepthModel, SegmenterModel), String>
 
 /// Generates scenes from the train split, renders every view and turns each segmented object into a
 /// sample (network input + ground truth in the frame F).
-pub fn generate(file: &TrainFile, renderer: &mut Renderer) -> anyhow::Result<Dataset> {
-    let catalog = Catalog::builtin();
+pub fn generate(
+    file: &TrainFile,
+    config_dir: &std::path::Path,
+    renderer: &mut Renderer,
+) -> anyhow::Result<Dataset> {
+    let mut catalog = Catalog::builtin();
+    for m in &file.data.asset_manifests {
+        let path = config_dir.join(m);
+        let (models, warnings) = posebench_scenes::assets::load_manifest(&path)
+            .map_err(|e| anyhow::anyhow!("[data] asset_manifests: {e}"))?;
+        // Only the train split may be trained on.
+        let train: Vec<_> = models.into_iter().filter(|m| m.split == Split::Train).collect();
+        for w in warnings.into_iter().chain(catalog.add_assets(train)) {
+            tracing::warn!("{w}");
+        }
+    }
     let mut categories: Vec<String> =
         catalog.category_names().into_iter().filter(|(_, _, s)| *s == Split::Train).map(|c| c.0).collect();
     for h in &file.data.holdout_categories {

@@ -388,6 +388,11 @@ pub struct AssetEntry {
     pub approx_size_m: Option<[f64; 3]>,
     /// Symmetry label in the object frame (y up).
     pub symmetry: SymLabel,
+    /// Train or zero-shot: the entry's `split`, else the split another entry of its category names,
+    /// else zero-shot (a category has one split; entries that name two are an error).
+    pub split: Split,
+    /// A base-colour image for a mesh file that names none itself (`texture`, resolved).
+    pub texture: Option<PathBuf>,
 }
 
 /// The result of loading one entry, as `posebench assets` reports it.
@@ -475,6 +480,8 @@ pub fn read_manifest(path: &Path) -> Result<Vec<AssetEntry>, AssetError> {
         doc.as_array().ok_or_else(|| manifest_error(path, "-", "-", "expected a JSON array of entries"))?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut out = Vec::new();
+    let mut explicit: Vec<(String, Split)> = Vec::new();
+    let mut named = Vec::new();
     for (i, e) in arr.iter().enumerate() {
         let id = e.get("id").and_then(Value::as_str).map(str::to_owned).unwrap_or_else(|| format!("[{i}]"));
         let field = |k: &str| e.get(k).ok_or_else(|| manifest_error(path, &id, k, "missing"));
@@ -527,6 +534,44 @@ pub fn read_manifest(path: &Path) -> Result<Vec<AssetEntry>, AssetError> {
         };
         let category = string("category")?;
         let file = dir.join(string("path")?);
+        let split = match e.get("split") {
+            None => None,
+            Some(Value::String(v)) if v == "train" => Some(Split::Train),
+            Some(Value::String(v)) if v == "zero_shot" => Some(Split::ZeroShot),
+            Some(other) => {
+                return Err(manifest_error(
+                    path,
+                    &id,
+                    "split",
+                    format!("{other}; allowed: \"train\", \"zero_shot\""),
+                ));
+            }
+        };
+        let texture = match e.get("texture") {
+            None => None,
+            Some(Value::String(t)) => Some(dir.join(t)),
+            Some(other) => {
+                return Err(manifest_error(
+                    path,
+                    &id,
+                    "texture",
+                    format!("expected a path string, found {other}"),
+                ));
+            }
+        };
+        if let Some(split) = split
+            && let Some((other, _)) = explicit.iter().find(|(c, s)| *c == category && *s != split)
+        {
+            return Err(manifest_error(
+                path,
+                &id,
+                "split",
+                format!("{split:?} for category {other:?}, which an earlier entry puts in the other split"),
+            ));
+        }
+        if let Some(split) = split {
+            explicit.push((category.clone(), split));
+        }
         out.push(AssetEntry {
             id: id.clone(),
             category,
@@ -536,7 +581,16 @@ pub fn read_manifest(path: &Path) -> Result<Vec<AssetEntry>, AssetError> {
             scale_to_m,
             approx_size_m,
             symmetry,
+            split: split.unwrap_or(Split::ZeroShot),
+            texture,
         });
+        named.push(split.is_some());
+    }
+    // An entry without `split` takes its category's (the pack's P… entries predate the field).
+    for (entry, named) in out.iter_mut().zip(named) {
+        if !named && let Some((_, s)) = explicit.iter().find(|(c, _)| *c == entry.category) {
+            entry.split = *s;
+        }
     }
     Ok(out)
 }
@@ -557,10 +611,16 @@ pub const MAX_OBJECT_SIDE_M: f32 = 0.35;
 /// Categories whose shape is concave enough to need a convex decomposition as a collider.
 const CONCAVE: &[&str] = &["bowl", "mug", "tote_bin", "tray", "shape_sorter", "plate"];
 
+/// The domain an asset category is most at home in (a category that a procedural one shares takes
+/// the procedural domain in the catalog).
 fn asset_domain(category: &str) -> Domain {
     match category {
-        "soda_can" | "milk_carton" | "bread_loaf" | "bell_pepper" => Domain::Supermarket,
-        "tote_bin" | "tray" | "traffic_cone" | "domino" => Domain::Logistics,
+        "soda_can" | "milk_carton" | "bread_loaf" | "bread_slice" | "bell_pepper" | "cereal_box"
+        | "food_can" | "fruit" | "mushroom" | "condiment_bottle" | "product_box" | "snack_bag"
+        | "spray_can" | "cleaning_bottle" | "toilet_roll" | "shopping_bag" | "medicine_bottle"
+        | "takeaway_box" | "pizza" => Domain::Supermarket,
+        "tote_bin" | "tray" | "traffic_cone" | "domino" | "cardboard_box" | "storage_bin" | "bucket"
+        | "waste_bin" | "crate" | "tube" => Domain::Logistics,
         _ => Domain::Household,
     }
 }
@@ -590,11 +650,24 @@ pub fn load_manifest(path: &Path) -> Result<(Vec<ObjectModel>, Vec<String>), Ass
         }
         let mut material = loaded.material;
         material.density_kg_m3 = 500.0;
+        if material.base_color_texture.is_none()
+            && let Some(t) = &entry.texture
+        {
+            if t.is_file() {
+                material.base_color_texture = Some(t.clone());
+            } else {
+                warnings.push(format!(
+                    "{}: texture {} does not exist: using the base colour",
+                    entry.id,
+                    t.display()
+                ));
+            }
+        }
         models.push(ObjectModel {
             model_id: entry.id.clone(),
             category: entry.category.clone(),
             domain: asset_domain(&entry.category),
-            split: Split::ZeroShot,
+            split: entry.split,
             symmetry: entry.symmetry,
             decompose: CONCAVE.contains(&entry.category.as_str()),
             mesh,

@@ -105,6 +105,7 @@ pub fn generate_scene(
             world_from_fixture: f.world_from_fixture,
             size_m: f.size_m,
             joint: f.joint.clone(),
+            attached_to: f.attached_to,
         })
         .collect();
     let outcome = settle(&fixtures, &bodies, params, &planned.workspace);
@@ -153,6 +154,7 @@ pub fn generate_scene(
                 limits: j.limits,
                 position: q.unwrap_or(0.0),
             }),
+            attached_to: f.attached_to.map(|p| planned.fixtures[p].name.clone()),
         })
         .collect();
     tracing::debug!(scene_id = %spec.scene_id, objects = objects.len(), removed = removed.len(), steps = outcome.steps, "settled");

@@ -128,6 +128,7 @@ impl GraspWorld {
                         limits: [j.limits[0] - j.position, j.limits[1] - j.position],
                     })
                 }),
+                attached_to: f.attached_to.as_deref().and_then(|name| index.get(name).copied()),
             })
             .collect();
         let mut shapes: BTreeMap<String, SharedShape> = BTreeMap::new();
@@ -341,7 +342,7 @@ fn simulate(
     world.integration_parameters.contact_softness =
         SpringCoefficients::new(p.contact_hz, p.contact_damping_ratio);
     world.integration_parameters.num_solver_iterations = p.solver_iterations;
-    insert_fixtures(&mut world, fixtures);
+    insert_fixtures(&mut world, fixtures, false);
     let handles = insert_bodies(&mut world, bodies, &settle);
     let target_body = handles[target];
     world.bodies[target_body].wake_up(true);

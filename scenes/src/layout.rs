@@ -5,13 +5,34 @@
 //! `world_from_object = R_z(yaw) · R_x(90°)`, so its front (+z) faces world −y, where cameras stand.
 //!
 //! - **supermarket**: a shelving unit (2–5 shelves) with products in facings (same product side by
-//!   side, one or two deep, some missing, some tipped over), an end cap table, and a basket on the
-//!   floor with loose items.
-//! - **household**: a kitchen counter on a cabinet with an articulated drawer (prismatic joint, partly
-//!   open) and door (revolute joint, ajar), and a dining table; clutter of dishes, food and everyday
-//!   objects on both.
-//! - **logistics**: a pallet with stacked shipping boxes, a tote with mixed items, a bin-picking pile
-//!   dropped from height, and a conveyor segment with spaced items.
+//!   side, one or two deep, some missing, some fallen), an end cap table, a basket on the floor, and
+//!   in scenes of 20 objects or more a produce crate on a stand and a bargain bin.
+//! - **household**: a kitchen counter on a cabinet with an articulated drawer (an open tray on a
+//!   prismatic joint, pulled out) and door (revolute joint), and a dining table; clutter of dishes,
+//!   food, cutlery, tools and everyday objects on the table and counter, things in the drawer and,
+//!   in scenes of 20 objects or more, in the cabinet bay behind the opened door.
+//! - **logistics**: a tote and a bin filled by random drops (bin picking), a conveyor segment with
+//!   parcels and items on any face, and a pallet with stacked shipping boxes and parcels thrown on top.
+//!
+//! Pose distributions, declared (`posebench scenes … --poses` measures what they give after
+//! settling; `reports/scenes.md` has the figures). "Dropped" is a uniformly random orientation
+//! (Shoemake) let fall from just above the support or the item below, so it comes to rest in one
+//! of its stable poses. "Lies canonically" is a model whose y side is its shortest (plates, boards,
+//! books, cutlery, tools, pens, phones): its canonical pose is already lying.
+//!
+//! | where | how objects are set down |
+//! |---|---|
+//! | supermarket shelves | standing in facings (yaw ±4.6°); 12 % of slots empty; 10 % of non-round products tipped over backwards; 10 % fallen sideways in the slot, axis along the shelf depth |
+//! | supermarket end cap | 70 % standing, 30 % fallen on a side (lying things lie) |
+//! | supermarket basket, produce crate, bargain bin | dropped (crate: produce of the pool, 80 %) |
+//! | household table, counter, cabinet bay | lying things: 80 % lying with any heading, 20 % dropped; others: 45 % standing, 30 % on a side (a quarter turn about object x or z), 10 % upside down, 15 % dropped; any heading |
+//! | household drawer | dropped (cutlery, tools and small things of the pool, 80 %) |
+//! | logistics tote, bin | dropped |
+//! | logistics conveyor | any face down with any heading: standing 1/6, upside down 1/6, on a side 1/2, dropped 1/6 |
+//! | logistics pallet | shipping boxes on their largest face in a grid, 1–3 layers; 2–3 parcels dropped on top |
+//!
+//! Cameras (`posebench_render::views`) look at these places; a camera whose place holds fewer
+//! than three objects after settling is not used.
 
 use crate::catalog::{Catalog, ObjectModel};
 use crate::physics::{JointInput, Workspace};
@@ -33,6 +54,8 @@ pub struct PlannedFixture {
     pub color_rgba: [f32; 4],
     /// Joint (articulated parts).
     pub joint: Option<JointInput>,
+    /// Part of the rigid body of this earlier fixture (a drawer's walls).
+    pub attached_to: Option<usize>,
 }
 
 /// An object to drop.
@@ -81,6 +104,31 @@ struct Builder<'a> {
     max_objects: usize,
 }
 
+/// How an object is set on a support (see the module's table).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Rest {
+    /// In its canonical pose: y up (standing; flat and elongated things lie in theirs).
+    Upright,
+    /// Fallen on its side: a quarter turn about a horizontal object axis (x or z, either sign).
+    OnSide,
+    /// Upside down: y down.
+    UpsideDown,
+    /// Dropped with a uniformly random orientation from just above the support.
+    Dropped,
+}
+
+/// World-frame half extents of an object of object-frame `size` turned by `r`.
+fn world_half_extent(r: &Rotation3<f64>, size: [f32; 3]) -> [f64; 3] {
+    let m = r.matrix();
+    [0, 1, 2].map(|i| (0..3).map(|k| m[(i, k)].abs() * f64::from(size[k]) / 2.0).sum())
+}
+
+/// Whether a model's canonical pose already lies (its y side is its shortest: plates, boards,
+/// books, cutlery, tools, pens): such things are set down y up, and fall no further.
+fn lies_canonically(model: &ObjectModel) -> bool {
+    model.size_m[1] <= model.size_m[0].min(model.size_m[2])
+}
+
 impl Builder<'_> {
     fn fixture(&mut self, name: String, center: [f64; 3], size: [f64; 3], color: [f32; 3]) -> usize {
         self.fixtures.push(PlannedFixture {
@@ -89,6 +137,7 @@ impl Builder<'_> {
             size_m: Vector3::from(size),
             color_rgba: [color[0], color[1], color[2], 1.0],
             joint: None,
+            attached_to: None,
         });
         self.fixtures.len() - 1
     }
@@ -133,6 +182,16 @@ impl Builder<'_> {
         self.rng.pick(&from).clone()
     }
 
+    /// A category from `names` that the pool holds (mostly), else one of the preferred domains.
+    fn pick_named(&mut self, names: &[&str], prefer: &[Domain]) -> String {
+        let named: Vec<String> = self.pool.iter().filter(|c| names.contains(&c.as_str())).cloned().collect();
+        if named.is_empty() || self.rng.chance(0.2) {
+            self.pick_category(prefer)
+        } else {
+            self.rng.pick(&named).clone()
+        }
+    }
+
     fn place(&mut self, model: ObjectModel, rotation: Rotation3<f64>, center: [f64; 3]) {
         if !self.full() {
             self.placements
@@ -140,34 +199,76 @@ impl Builder<'_> {
         }
     }
 
-    /// Drops `n` objects with random orientations into the region `[lo, hi]` (x, y) from `z0` up,
-    /// stacking them in height so that they do not start interpenetrating.
-    fn pile(&mut self, n: usize, lo: [f64; 2], hi: [f64; 2], z0: f64, prefer: &[Domain]) {
-        let mut z = z0;
-        for _ in 0..n {
-            if self.full() {
-                return;
+    /// The orientation for `rest` with heading `yaw`.
+    fn rest_rotation(&mut self, rest: Rest, yaw: f64) -> Rotation3<f64> {
+        match rest {
+            Rest::Upright => upright(yaw),
+            Rest::UpsideDown => upright(yaw) * Rotation3::from_axis_angle(&Vector3::z_axis(), PI),
+            Rest::OnSide => {
+                let axis = if self.rng.chance(0.5) { Vector3::x_axis() } else { Vector3::z_axis() };
+                let sign = if self.rng.chance(0.5) { 1.0 } else { -1.0 };
+                upright(yaw) * Rotation3::from_axis_angle(&axis, sign * FRAC_PI_2)
             }
-            let cat = self.pick_category(prefer);
-            let Some(model) = self.model(&cat) else { continue };
-            let radius = 0.5
-                * f64::from(
-                    (model.size_m[0].powi(2) + model.size_m[1].powi(2) + model.size_m[2].powi(2)).sqrt(),
-                );
-            let q = random_rotation(&mut self.rng);
-            let x = self
-                .rng
-                .range(lo[0] + radius.min((hi[0] - lo[0]) / 2.0), hi[0] - radius.min((hi[0] - lo[0]) / 2.0));
-            let y = self
-                .rng
-                .range(lo[1] + radius.min((hi[1] - lo[1]) / 2.0), hi[1] - radius.min((hi[1] - lo[1]) / 2.0));
-            self.place(model, q, [x, y, z + radius]);
-            z += 2.0 * radius + 0.01;
+            Rest::Dropped => random_rotation(&mut self.rng),
         }
     }
 
-    /// Places objects upright on a surface in a grid with jitter (clutter on a table or counter).
-    fn scatter_on(&mut self, n: usize, lo: [f64; 2], hi: [f64; 2], top_z: f64, prefer: &[Domain]) {
+    /// Drops `n` objects with random orientations into the open container whose inner floor is
+    /// `[lo, hi]` (x, y) at height `z0`: one stack per cell of a grid over the floor, each item just
+    /// above the one before, so nothing starts interpenetrating and nothing falls far. Only items
+    /// whose longest side fits the floor's shorter side (with room) are drawn.
+    fn pile(
+        &mut self,
+        n: usize,
+        lo: [f64; 2],
+        hi: [f64; 2],
+        z0: f64,
+        pick: &mut dyn FnMut(&mut Self) -> String,
+    ) {
+        let (l, w) = (hi[0] - lo[0], hi[1] - lo[1]);
+        let cell = (l.min(w) / 2.0).clamp(0.1, 0.2);
+        let (nx, ny) = (((l / cell).floor() as usize).max(1), ((w / cell).floor() as usize).max(1));
+        let (cx, cy) = (l / nx as f64, w / ny as f64);
+        let mut tops = vec![z0; nx * ny];
+        for k in 0..n {
+            if self.full() {
+                return;
+            }
+            let fitting = (0..8).find_map(|_| {
+                let cat = pick(self);
+                let model = self.model(&cat)?;
+                let longest = f64::from(model.size_m.iter().copied().fold(0.0f32, f32::max));
+                (longest <= 0.8 * l.min(w)).then_some(model)
+            });
+            let Some(model) = fitting else { continue };
+            let q = random_rotation(&mut self.rng);
+            let ext = world_half_extent(&q, model.size_m);
+            let c = k % tops.len();
+            let (i, j) = (c % nx, c / nx);
+            // The centre stays far enough from the walls for the item's footprint.
+            let clamp = |v: f64, a: f64, b: f64, e: f64| {
+                if b - a > 2.0 * e { v.clamp(a + e, b - e) } else { (a + b) / 2.0 }
+            };
+            let x = clamp(lo[0] + cx * (i as f64 + self.rng.range(0.3, 0.7)), lo[0], hi[0], ext[0] + 0.005);
+            let y = clamp(lo[1] + cy * (j as f64 + self.rng.range(0.3, 0.7)), lo[1], hi[1], ext[1] + 0.005);
+            let z = tops[c] + ext[2] + 0.005;
+            tops[c] = z + ext[2] + 0.005;
+            self.place(model, q, [x, y, z]);
+        }
+    }
+
+    /// Sets `n` objects on a surface `[lo, hi]` (x, y) at `top_z`, one per cell of a grid with
+    /// jitter, each at rest as `rest` chooses for it (given the model); flat and elongated things
+    /// lie in their canonical pose with any heading unless `rest` says they are dropped.
+    fn scatter_on(
+        &mut self,
+        n: usize,
+        lo: [f64; 2],
+        hi: [f64; 2],
+        top_z: f64,
+        prefer: &[Domain],
+        rest: &mut dyn FnMut(&mut Rng, &ObjectModel) -> Rest,
+    ) {
         let cols = ((n as f64).sqrt().ceil() as usize).max(1);
         let rows = n.div_ceil(cols);
         let (cw, ch) = ((hi[0] - lo[0]) / cols as f64, (hi[1] - lo[1]) / rows as f64);
@@ -179,26 +280,56 @@ impl Builder<'_> {
             let fitting = (0..6).find_map(|_| {
                 let cat = self.pick_category(prefer);
                 let model = self.model(&cat)?;
-                let ext = upright_extent(model.size_m);
-                (0.5 * (ext[0].powi(2) + ext[1].powi(2)).sqrt() <= 0.5 * cw.min(ch)).then_some((model, ext))
+                let how = rest(&mut self.rng, &model);
+                let yaw = self.rng.range(-PI, PI);
+                let q = self.rest_rotation(how, yaw);
+                let ext = world_half_extent(&q, model.size_m);
+                let radius = (ext[0].powi(2) + ext[1].powi(2)).sqrt();
+                (radius <= 0.5 * cw.min(ch)).then_some((model, q, ext, radius, how))
             });
-            let Some((model, ext)) = fitting else { continue };
+            let Some((model, q, ext, radius, how)) = fitting else { continue };
             let (i, j) = (k % cols, k / cols);
-            let yaw = self.rng.range(-PI, PI);
-            let radius = 0.5 * (ext[0].powi(2) + ext[1].powi(2)).sqrt();
             let slack = [(cw / 2.0 - radius).max(0.0), (ch / 2.0 - radius).max(0.0)];
             let x = lo[0] + cw * (i as f64 + 0.5) + self.rng.range(-slack[0], slack[0] + 1e-9);
             let y = lo[1] + ch * (j as f64 + 0.5) + self.rng.range(-slack[1], slack[1] + 1e-9);
-            // Flat things lie flat (already y-up); some others lie on their side.
-            let lying = self.rng.chance(0.15) && ext[2] > 1.5 * ext[0].min(ext[1]);
-            if lying {
-                let r = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
-                self.place(model, r, [x, y, top_z + ext[1] / 2.0 + 0.01]);
-            } else {
-                self.place(model, upright(yaw), [x, y, top_z + ext[2] / 2.0 + 0.005]);
-            }
+            let drop = if how == Rest::Dropped { 0.02 } else { 0.005 };
+            self.place(model, q, [x, y, top_z + ext[2] + drop]);
         }
     }
+}
+
+/// Household tables and counters: flat and elongated things lie (one in five dropped any way);
+/// the rest stand 45 %, lie on their side 30 %, stand upside down 10 % (cups, bowls and jars put
+/// away), are dropped 15 %.
+fn household_rest(rng: &mut Rng, model: &ObjectModel) -> Rest {
+    if lies_canonically(model) {
+        return if rng.chance(0.2) { Rest::Dropped } else { Rest::Upright };
+    }
+    let u = rng.unit();
+    if u < 0.45 {
+        Rest::Upright
+    } else if u < 0.75 {
+        Rest::OnSide
+    } else if u < 0.85 {
+        Rest::UpsideDown
+    } else {
+        Rest::Dropped
+    }
+}
+
+/// Parcels and loose items on a conveyor: any face down, any heading.
+fn conveyor_rest(rng: &mut Rng, _model: &ObjectModel) -> Rest {
+    match rng.below(6) {
+        0 => Rest::Upright,
+        1 => Rest::UpsideDown,
+        2..=4 => Rest::OnSide,
+        _ => Rest::Dropped,
+    }
+}
+
+/// Products on an end-cap table: mostly standing, some fallen.
+fn display_rest(rng: &mut Rng, model: &ObjectModel) -> Rest {
+    if lies_canonically(model) || rng.chance(0.7) { Rest::Upright } else { Rest::OnSide }
 }
 
 /// A rotation uniform on SO(3) (Shoemake's method).
@@ -253,6 +384,10 @@ pub fn plan(domain: Domain, rng: Rng, catalog: &Catalog, pool: &[String], max_ob
     LayoutPlan { fixtures: b.fixtures, placements: b.placements, workspace: SCENE_WORKSPACE, lights }
 }
 
+/// Produce the supermarket's crate is filled with (those of the suite's pool).
+const PRODUCE: &[&str] =
+    &["apple", "orange", "lemon", "potato", "banana", "fruit", "bell_pepper", "mushroom"];
+
 fn supermarket(b: &mut Builder<'_>) {
     use Domain::Supermarket;
     let n_shelves = 2 + b.rng.below(4); // 2..=5
@@ -280,56 +415,29 @@ fn supermarket(b: &mut Builder<'_>) {
         b.fixture(format!("shelf/board{i}"), [0.0, 0.0, z - board / 2.0], [width, depth, board], shelf_color);
         tops.push(z);
     }
-    // Facings: one product per shelf segment, repeated side by side, one or two rows deep.
-    let per_shelf = (b.max_objects * 3 / 4 / n_shelves).max(2);
-    for (i, &top) in tops.iter().enumerate() {
-        let clearance = if i + 1 < tops.len() { tops[i + 1] - top - board - 0.01 } else { 0.5 };
-        let mut x = -width / 2.0 + 0.02;
-        let mut placed = 0;
-        while x < width / 2.0 - 0.05 && placed < per_shelf && !b.full() {
-            let cat = b.pick_category(&[Supermarket]);
-            let Some(model) = b.model(&cat) else { break };
-            let ext = upright_extent(model.size_m);
-            if ext[2] > clearance || ext[1] > depth {
-                x += 0.03;
-                continue;
-            }
-            let facings = 1 + b.rng.below(4);
-            let rows = if 2.0 * ext[1] + 0.02 < depth { 1 + b.rng.below(2) } else { 1 };
-            let gap = b.rng.range(0.004, 0.015);
-            for _ in 0..facings {
-                if x + ext[0] > width / 2.0 - 0.01 {
-                    break;
-                }
-                for r in 0..rows {
-                    let y = -depth / 2.0 + ext[1] / 2.0 + 0.01 + r as f64 * (ext[1] + 0.01);
-                    if b.rng.chance(0.12) {
-                        continue; // missing from the facing
-                    }
-                    let round = matches!(
-                        model.symmetry.group(),
-                        SymmetryGroup::Cone(_) | SymmetryGroup::Cylinder(_) | SymmetryGroup::Any
-                    );
-                    if !round && b.rng.chance(0.1) && ext[2] + 0.01 < depth && ext[1] < clearance {
-                        // Tipped over backwards: lying with its top towards the back of the shelf.
-                        // Only for products that do not roll (rapier has no rolling resistance).
-                        let rot = Rotation3::from_axis_angle(&Vector3::x_axis(), -FRAC_PI_2) * upright(0.0);
-                        let y = -depth / 2.0 + ext[2] / 2.0 + 0.01;
-                        b.place(model.clone(), rot, [x + ext[0] / 2.0, y, top + ext[1] / 2.0 + 0.01]);
-                    } else {
-                        let yaw = b.rng.range(-0.08, 0.08);
-                        b.place(
-                            model.clone(),
-                            upright(yaw),
-                            [x + ext[0] / 2.0, y, top + ext[2] / 2.0 + 0.004],
-                        );
-                    }
-                    placed += 1;
-                }
-                x += ext[0] + gap;
-            }
-            x += 0.02;
-        }
+    // Loose items first, so that every container a camera looks into is filled: a basket on the
+    // floor, and in larger scenes a produce crate on a stand and a bargain bin.
+    let (bx, by) = (b.rng.range(-0.5, 0.2), -0.65);
+    b.open_box("basket", [bx, by], 0.0, [0.45, 0.32, 0.22], 0.01, [0.8, 0.1, 0.1]);
+    let n_basket = 4 + b.rng.below(2);
+    b.pile(n_basket, [bx - 0.21, by - 0.15], [bx + 0.21, by + 0.15], 0.012, &mut |b| {
+        b.pick_category(&[Supermarket])
+    });
+    if b.max_objects >= 20 {
+        let (cx, cy) = (-width / 2.0 - 0.45, -0.1);
+        b.fixture("stand/top".into(), [cx, cy, 0.58], [0.6, 0.45, 0.04], [0.45, 0.32, 0.2]);
+        b.fixture("stand/base".into(), [cx, cy, 0.28], [0.5, 0.35, 0.56], [0.45, 0.32, 0.2]);
+        b.open_box("crate", [cx, cy], 0.6, [0.52, 0.38, 0.16], 0.015, [0.7, 0.55, 0.35]);
+        let n_crate = 5 + b.rng.below(2);
+        b.pile(n_crate, [cx - 0.245, cy - 0.175], [cx + 0.245, cy + 0.175], 0.615, &mut |b| {
+            b.pick_named(PRODUCE, &[Supermarket])
+        });
+        let (gx, gy) = (width / 2.0 + 0.45, -1.0);
+        b.open_box("bargain", [gx, gy], 0.0, [0.7, 0.5, 0.42], 0.015, [0.9, 0.75, 0.1]);
+        let n_bargain = 6 + b.rng.below(3);
+        b.pile(n_bargain, [gx - 0.335, gy - 0.235], [gx + 0.335, gy + 0.235], 0.015, &mut |b| {
+            b.pick_category(&[Supermarket])
+        });
     }
     // End cap: a low table beside the unit with a few products.
     let cap_x = width / 2.0 + 0.35;
@@ -343,18 +451,85 @@ fn supermarket(b: &mut Builder<'_>) {
         );
     }
     let n_cap = 3 + b.rng.below(3);
-    b.scatter_on(n_cap, [cap_x - 0.22, -0.32], [cap_x + 0.22, 0.12], 0.515, &[Supermarket]);
-    // A basket on the floor in front of the unit with loose items.
-    let (bx, by) = (b.rng.range(-0.4, 0.4), -0.65);
-    b.open_box("basket", [bx, by], 0.0, [0.45, 0.32, 0.22], 0.01, [0.8, 0.1, 0.1]);
-    let n_basket = 3 + b.rng.below(3);
-    b.pile(n_basket, [bx - 0.2, by - 0.14], [bx + 0.2, by + 0.14], 0.05, &[Supermarket]);
+    b.scatter_on(
+        n_cap,
+        [cap_x - 0.22, -0.32],
+        [cap_x + 0.22, 0.12],
+        0.515,
+        &[Supermarket],
+        &mut display_rest,
+    );
+    // Facings: one product per shelf segment, repeated side by side, one or two rows deep; some
+    // missing, some fallen on their side, some tipped over backwards.
+    let per_shelf = ((b.max_objects - b.placements.len().min(b.max_objects)) / n_shelves).max(2);
+    for (i, &top) in tops.iter().enumerate() {
+        let clearance = if i + 1 < tops.len() { tops[i + 1] - top - board - 0.01 } else { 0.5 };
+        // A shelf's products start anywhere along it (what they need is about 8 cm each), with
+        // sold-out gaps between facings.
+        let need = (per_shelf as f64 * 0.08).min(width - 0.07);
+        let mut x = -width / 2.0 + 0.02 + b.rng.range(0.0, width - 0.07 - need);
+        let mut placed = 0;
+        while x < width / 2.0 - 0.05 && placed < per_shelf && !b.full() {
+            let cat = b.pick_category(&[Supermarket]);
+            let Some(model) = b.model(&cat) else { break };
+            let ext = upright_extent(model.size_m);
+            if ext[2] > clearance || ext[1] > depth {
+                x += 0.03;
+                continue;
+            }
+            let facings = 1 + b.rng.below(4);
+            let rows = if 2.0 * ext[1] + 0.02 < depth { 1 + b.rng.below(2) } else { 1 };
+            let gap = b.rng.range(0.004, 0.015);
+            let round = matches!(
+                model.symmetry.group(),
+                SymmetryGroup::Cone(_) | SymmetryGroup::Cylinder(_) | SymmetryGroup::Any
+            );
+            for _ in 0..facings {
+                if x + ext[0] > width / 2.0 - 0.01 {
+                    break;
+                }
+                for r in 0..rows {
+                    let y = -depth / 2.0 + ext[1] / 2.0 + 0.01 + r as f64 * (ext[1] + 0.01);
+                    if b.rng.chance(0.12) {
+                        continue; // missing from the facing
+                    }
+                    let u = b.rng.unit();
+                    if !round && u < 0.1 && ext[2] + 0.01 < depth && ext[1] < clearance {
+                        // Tipped over backwards: lying with its top towards the back of the shelf.
+                        // Only for products that do not roll (rapier has no rolling resistance).
+                        let rot = Rotation3::from_axis_angle(&Vector3::x_axis(), -FRAC_PI_2) * upright(0.0);
+                        let y = -depth / 2.0 + ext[2] / 2.0 + 0.01;
+                        b.place(model.clone(), rot, [x + ext[0] / 2.0, y, top + ext[1] / 2.0 + 0.01]);
+                    } else if u < 0.2 && ext[2] < depth - 0.02 && ext[0] < clearance {
+                        // Fallen sideways in its slot: its axis along the shelf's depth (a round
+                        // product rolls only against its neighbours).
+                        let rot = upright(0.0) * Rotation3::from_axis_angle(&Vector3::z_axis(), FRAC_PI_2);
+                        let e = world_half_extent(&rot, model.size_m);
+                        let y = -depth / 2.0 + e[1] + 0.01;
+                        b.place(model.clone(), rot, [x + ext[0] / 2.0, y, top + e[2] + 0.005]);
+                    } else {
+                        let yaw = b.rng.range(-0.08, 0.08);
+                        b.place(
+                            model.clone(),
+                            upright(yaw),
+                            [x + ext[0] / 2.0, y, top + ext[2] / 2.0 + 0.004],
+                        );
+                    }
+                    placed += 1;
+                }
+                x += ext[0] + gap;
+            }
+            x += if b.rng.chance(0.3) { b.rng.range(0.08, 0.2) } else { 0.02 };
+        }
+    }
 }
 
 fn household(b: &mut Builder<'_>) {
     use Domain::{Household, Supermarket};
     let wood = [b.rng.rangef(0.4, 0.7), b.rng.rangef(0.3, 0.5), b.rng.rangef(0.2, 0.35)];
     let cab_color = [b.rng.rangef(0.7, 0.95), b.rng.rangef(0.7, 0.95), b.rng.rangef(0.7, 0.95)];
+    let n_drawer = if b.max_objects >= 10 { 3 + b.rng.below(2) } else { 0 };
+    let n_cabinet = if b.max_objects >= 20 { 3 + b.rng.below(2) } else { 0 };
     // Counter on a cabinet along the back (y > 0). Cabinet: top, sides, back, bottom, and a middle
     // divider; a drawer in the upper half of the left bay and a door on the right bay.
     let (cw, cd, ch) = (1.2, 0.6, 0.9);
@@ -378,20 +553,34 @@ fn household(b: &mut Builder<'_>) {
         [cw / 2.0 - 0.04, cd - 0.04, 0.02],
         cab_color,
     );
-    // Drawer: a solid box sliding along −y, opened 5–20 cm.
-    let open = b.rng.range(0.05, 0.2);
-    let drawer_size = [cw / 2.0 - 0.05, cd - 0.06, ch * 0.3];
-    let drawer_center = [-cw / 4.0, cy - open + 0.01, ch * 0.55 + 0.01 + drawer_size[2] / 2.0];
-    let drawer = b.fixture("cabinet/drawer".into(), drawer_center, drawer_size, wood);
+    // Drawer: an open tray (its floor on the prismatic joint, front, back and sides attached to
+    // it) sliding along −y, opened 5–20 cm, or 20–30 cm when things lie in it.
+    let open = if n_drawer > 0 { b.rng.range(0.2, 0.3) } else { b.rng.range(0.05, 0.2) };
+    let (dl, dd, dh, wall) = (cw / 2.0 - 0.05, cd - 0.06, 0.16, 0.012);
+    let (dx, dy, dz0) = (-cw / 4.0, cy - open + 0.01, ch * 0.55 + 0.01);
+    let floor_center = [dx, dy, dz0 + wall / 2.0];
+    let drawer = b.fixture("cabinet/drawer".into(), floor_center, [dl, dd, wall], wood);
     b.fixtures[drawer].joint = Some(JointInput {
         prismatic: true,
         parent: body,
         axis_world: -Vector3::y(),
-        anchor_world_m: Vector3::from(drawer_center),
+        anchor_world_m: Vector3::from(floor_center),
         limits: [-open, 0.35 - open],
     });
-    // Door: a panel hinged on the right outer edge, ajar by 10–60°.
-    let ajar = b.rng.range(10f64, 60.0).to_radians();
+    let inner_h = 0.13;
+    let parts = [
+        ("front", [dx, dy - dd / 2.0 + wall / 2.0, dz0 + dh / 2.0], [dl, wall, dh]),
+        ("back", [dx, dy + dd / 2.0 - wall / 2.0, dz0 + inner_h / 2.0], [dl, wall, inner_h]),
+        ("side0", [dx - dl / 2.0 + wall / 2.0, dy, dz0 + inner_h / 2.0], [wall, dd - 2.0 * wall, inner_h]),
+        ("side1", [dx + dl / 2.0 - wall / 2.0, dy, dz0 + inner_h / 2.0], [wall, dd - 2.0 * wall, inner_h]),
+    ];
+    for (name, c, size) in parts {
+        let k = b.fixture(format!("cabinet/drawer/{name}"), c, size, wood);
+        b.fixtures[k].attached_to = Some(drawer);
+    }
+    // Door: a panel hinged on the right outer edge, ajar by 10–60°, or opened 55–80° when things
+    // stand in the bay behind it (the table stands clear of its swing).
+    let ajar = if n_cabinet > 0 { b.rng.range(55f64, 80.0) } else { b.rng.range(10f64, 60.0) }.to_radians();
     let (door_w, door_h) = (cw / 2.0 - 0.03, ch - 0.12);
     let hinge = Vector3::new(cw / 2.0, cy - cd / 2.0 - 0.012, 0.08 + door_h / 2.0);
     let closed_center = Vector3::new(cw / 2.0 - door_w / 2.0, hinge.y, hinge.z);
@@ -409,10 +598,47 @@ fn household(b: &mut Builder<'_>) {
             anchor_world_m: hinge,
             limits: [-ajar, 1.7 - ajar],
         }),
+        attached_to: None,
     });
+    // Things put away: in the open part of the drawer (cutlery, tools, small items, any way they
+    // fell), and on the floor of the bay behind the door.
+    if n_drawer > 0 {
+        let front_y = dy - dd / 2.0 + wall;
+        let lo = [dx - dl / 2.0 + wall, front_y];
+        let hi = [dx + dl / 2.0 - wall, front_y + open - 0.03];
+        let small = |b: &mut Builder<'_>| {
+            let tools = [
+                "fork",
+                "knife",
+                "spoon",
+                "spatula",
+                "whisk",
+                "ladle",
+                "screwdriver",
+                "pliers",
+                "scissors",
+                "marker",
+                "pen",
+                "wrench",
+                "hammer",
+                "phone",
+                "remote",
+                "sponge",
+                "key",
+            ];
+            b.pick_named(&tools, &[Household])
+        };
+        let mut pick = small;
+        b.pile(n_drawer, lo, hi, dz0 + wall, &mut pick);
+    }
+    if n_cabinet > 0 {
+        let lo = [0.03, cy - cd / 2.0 + 0.04];
+        let hi = [cw / 2.0 - 0.04, cy + cd / 2.0 - 0.04];
+        b.scatter_on(n_cabinet, lo, hi, 0.07, &[Household, Supermarket], &mut household_rest);
+    }
     // Dining table in front.
     let (tx, ty, tl, tw, th) =
-        (b.rng.range(-0.3, 0.3), -0.3, b.rng.range(0.9, 1.3), b.rng.range(0.6, 0.8), 0.75);
+        (b.rng.range(-0.3, 0.3), -0.5, b.rng.range(0.9, 1.3), b.rng.range(0.6, 0.8), 0.75);
     b.fixture("table/top".into(), [tx, ty, th - 0.02], [tl, tw, 0.04], wood);
     for (k, (sx, sy)) in [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)].into_iter().enumerate() {
         b.fixture(
@@ -422,14 +648,16 @@ fn household(b: &mut Builder<'_>) {
             wood,
         );
     }
-    let n_table = b.max_objects * 3 / 5;
-    let n_counter = b.max_objects - n_table;
+    let rest_budget = b.max_objects.saturating_sub(b.placements.len());
+    let n_table = rest_budget * 3 / 5;
+    let n_counter = rest_budget - n_table;
     b.scatter_on(
         n_table,
         [tx - tl / 2.0 + 0.05, ty - tw / 2.0 + 0.05],
         [tx + tl / 2.0 - 0.05, ty + tw / 2.0 - 0.05],
         th,
         &[Household, Supermarket],
+        &mut household_rest,
     );
     b.scatter_on(
         n_counter,
@@ -437,55 +665,27 @@ fn household(b: &mut Builder<'_>) {
         [cw / 2.0 - 0.04, cy + cd / 2.0 - 0.06],
         ch + 0.04,
         &[Household, Supermarket],
+        &mut household_rest,
     );
 }
 
 fn logistics(b: &mut Builder<'_>) {
     use Domain::{Logistics, Supermarket};
     let wood = [0.72, 0.58, 0.4];
-    // Pallet (EUR size) with stacked shipping boxes in a grid, 1–3 layers.
-    let (px, py) = (-0.8, 0.2);
-    b.fixture("pallet/deck".into(), [px, py, 0.13], [1.2, 0.8, 0.03], wood);
-    for (k, y) in [-0.35, 0.0, 0.35].into_iter().enumerate() {
-        b.fixture(format!("pallet/block{k}"), [px, py + y, 0.0575], [1.2, 0.1, 0.115], wood);
-    }
-    let box_cat = if b.pool.iter().any(|c| c == "shipping_box") {
-        "shipping_box".to_owned()
-    } else {
-        b.pick_category(&[Logistics])
-    };
-    let layers = 1 + b.rng.below(3);
-    let mut z = 0.145;
-    'layers: for _ in 0..layers {
-        let Some(model) = b.model(&box_cat) else { break };
-        // Boxes of one layer share a size; lying on their largest face.
-        let ext = [f64::from(model.size_m[0]), f64::from(model.size_m[2]), f64::from(model.size_m[1])];
-        let nx = ((1.15 / (ext[0] + 0.01)).floor() as usize).clamp(1, 4);
-        let ny = ((0.75 / (ext[1] + 0.01)).floor() as usize).clamp(1, 3);
-        for i in 0..nx {
-            for j in 0..ny {
-                if b.full() {
-                    break 'layers;
-                }
-                let x = px - (nx as f64 - 1.0) / 2.0 * (ext[0] + 0.01) + i as f64 * (ext[0] + 0.01);
-                let y = py - (ny as f64 - 1.0) / 2.0 * (ext[1] + 0.01) + j as f64 * (ext[1] + 0.01);
-                let yaw = b.rng.range(-0.03, 0.03);
-                b.place(model.clone(), upright(yaw), [x, y, z + ext[2] / 2.0 + 0.003]);
-            }
-        }
-        z += ext[2] + 0.006;
-    }
-    // A tote with mixed items.
+    // A tote with mixed items and a bin-picking pile in a larger bin, both filled by random drops.
     let (tx, ty) = (0.5, 0.5);
     b.open_box("tote", [tx, ty], 0.0, [0.6, 0.4, 0.25], 0.012, [0.1, 0.3, 0.7]);
-    let n_tote = 4 + b.rng.below(3);
-    b.pile(n_tote, [tx - 0.26, ty - 0.16], [tx + 0.26, ty + 0.16], 0.03, &[Logistics, Supermarket]);
-    // A bin-picking pile in a larger bin.
+    let n_tote = (4 + b.rng.below(3)).min(b.max_objects / 3).max(3);
+    b.pile(n_tote, [tx - 0.288, ty - 0.188], [tx + 0.288, ty + 0.188], 0.012, &mut |b| {
+        b.pick_category(&[Logistics, Supermarket])
+    });
     let (bx, by) = (0.5, -0.4);
     b.open_box("bin", [bx, by], 0.0, [0.7, 0.5, 0.2], 0.012, [0.3, 0.3, 0.32]);
-    let n_pile = 6 + b.rng.below(5);
-    b.pile(n_pile, [bx - 0.3, by - 0.2], [bx + 0.3, by + 0.2], 0.03, &[Logistics, Supermarket]);
-    // A conveyor segment: belt on legs with side rails, items spaced along it.
+    let n_pile = (6 + b.rng.below(5)).min(b.max_objects * 2 / 5).max(3);
+    b.pile(n_pile, [bx - 0.338, by - 0.238], [bx + 0.338, by + 0.238], 0.012, &mut |b| {
+        b.pick_category(&[Logistics, Supermarket])
+    });
+    // A conveyor segment: belt on legs with side rails, parcels and items on it, any face down.
     let (cx, cy, cz) = (-0.8, -0.7, 0.75);
     b.fixture("conveyor/belt".into(), [cx, cy, cz - 0.02], [1.6, 0.45, 0.04], [0.15, 0.15, 0.15]);
     for (k, s) in [-1.0, 1.0].into_iter().enumerate() {
@@ -503,5 +703,42 @@ fn logistics(b: &mut Builder<'_>) {
         );
     }
     let n_conv = 3 + b.rng.below(3);
-    b.scatter_on(n_conv, [cx - 0.75, cy - 0.18], [cx + 0.75, cy + 0.18], cz, &[Logistics]);
+    b.scatter_on(n_conv, [cx - 0.75, cy - 0.2], [cx + 0.75, cy + 0.2], cz, &[Logistics], &mut conveyor_rest);
+    // Pallet (EUR size) with stacked shipping boxes in a grid, 1–3 layers, lying on their largest
+    // face; a few parcels thrown on top at any orientation.
+    let (px, py) = (-0.8, 0.2);
+    b.fixture("pallet/deck".into(), [px, py, 0.13], [1.2, 0.8, 0.03], wood);
+    for (k, y) in [-0.35, 0.0, 0.35].into_iter().enumerate() {
+        b.fixture(format!("pallet/block{k}"), [px, py + y, 0.0575], [1.2, 0.1, 0.115], wood);
+    }
+    let box_cat = if b.pool.iter().any(|c| c == "shipping_box") {
+        "shipping_box".to_owned()
+    } else {
+        b.pick_category(&[Logistics])
+    };
+    let layers = 1 + b.rng.below(3);
+    let n_top = 2 + b.rng.below(2);
+    let mut z = 0.145;
+    let mut stack = [0.0, 0.0];
+    'layers: for _ in 0..layers {
+        let Some(model) = b.model(&box_cat) else { break };
+        let ext = [f64::from(model.size_m[0]), f64::from(model.size_m[2]), f64::from(model.size_m[1])];
+        let nx = ((1.15 / (ext[0] + 0.01)).floor() as usize).clamp(1, 4);
+        let ny = ((0.75 / (ext[1] + 0.01)).floor() as usize).clamp(1, 3);
+        stack = [nx as f64 * (ext[0] + 0.01) / 2.0, ny as f64 * (ext[1] + 0.01) / 2.0];
+        for i in 0..nx {
+            for j in 0..ny {
+                if b.placements.len() + n_top >= b.max_objects {
+                    break 'layers;
+                }
+                let x = px - (nx as f64 - 1.0) / 2.0 * (ext[0] + 0.01) + i as f64 * (ext[0] + 0.01);
+                let y = py - (ny as f64 - 1.0) / 2.0 * (ext[1] + 0.01) + j as f64 * (ext[1] + 0.01);
+                let yaw = b.rng.range(-0.03, 0.03);
+                b.place(model.clone(), upright(yaw), [x, y, z + ext[2] / 2.0 + 0.003]);
+            }
+        }
+        z += ext[2] + 0.006;
+    }
+    let (lo, hi) = ([px - stack[0], py - stack[1]], [px + stack[0], py + stack[1]]);
+    b.scatter_on(n_top, lo, hi, z, &[Logistics], &mut |_, _| Rest::Dropped);
 }

@@ -110,6 +110,8 @@ pub struct FixtureInput {
     pub size_m: Vector3<f64>,
     /// The joint, for a drawer or a door.
     pub joint: Option<JointInput>,
+    /// Part of the rigid body of this earlier fixture (index): moves with it, has no joint of its own.
+    pub attached_to: Option<usize>,
 }
 
 /// What became of one body.
@@ -193,24 +195,41 @@ pub(crate) fn new_world(dt_s: f32) -> PhysicsWorld {
     world
 }
 
-/// Inserts the fixtures (static boxes; articulated ones dynamic, on their joints), in order.
-pub(crate) fn insert_fixtures(world: &mut PhysicsWorld, fixtures: &[FixtureInput]) -> Vec<RigidBodyHandle> {
-    let mut fixture_handles = Vec::with_capacity(fixtures.len());
+/// Inserts the fixtures (static boxes; articulated ones dynamic, on their joints, unless
+/// `hold_joints`: then they are held where they are, as a hinge's or runner's friction holds a real
+/// door or drawer while things settle around it), in order.
+pub(crate) fn insert_fixtures(
+    world: &mut PhysicsWorld,
+    fixtures: &[FixtureInput],
+    hold_joints: bool,
+) -> Vec<RigidBodyHandle> {
+    let mut fixture_handles: Vec<RigidBodyHandle> = Vec::with_capacity(fixtures.len());
     for f in fixtures {
-        let builder = if f.joint.is_some() {
+        let h = f.size_m / 2.0;
+        if let Some(p) = f.attached_to.filter(|&p| p < fixture_handles.len()) {
+            // A further collider of the parent's body, placed relative to the parent's pose.
+            let rel = fixtures[p].world_from_fixture.inverse().compose(&f.world_from_fixture);
+            let collider = ColliderBuilder::cuboid(h.x as f32, h.y as f32, h.z as f32)
+                .friction(0.7)
+                .density(400.0)
+                .position(to_rapier(&rel));
+            world.colliders.insert_with_parent(collider.build(), fixture_handles[p], &mut world.bodies);
+            fixture_handles.push(fixture_handles[p]);
+            continue;
+        }
+        let builder = if f.joint.is_some() && !hold_joints {
             RigidBodyBuilder::dynamic().linear_damping(2.0).angular_damping(2.0)
         } else {
             RigidBodyBuilder::fixed()
         };
         let handle = world.bodies.insert(builder.pose(to_rapier(&f.world_from_fixture)).build());
-        let h = f.size_m / 2.0;
         let collider =
             ColliderBuilder::cuboid(h.x as f32, h.y as f32, h.z as f32).friction(0.7).density(400.0);
         world.colliders.insert_with_parent(collider.build(), handle, &mut world.bodies);
         fixture_handles.push(handle);
     }
     for (i, f) in fixtures.iter().enumerate() {
-        let Some(j) = &f.joint else { continue };
+        let Some(j) = f.joint.as_ref().filter(|_| !hold_joints) else { continue };
         let parent = &fixtures[j.parent];
         let parent_inv = parent.world_from_fixture.inverse();
         let child_inv = f.world_from_fixture.inverse();
@@ -270,7 +289,9 @@ pub fn settle(
     workspace: &Workspace,
 ) -> SettleOutcome {
     let mut world = new_world(params.dt_s);
-    let fixture_handles = insert_fixtures(&mut world, fixtures);
+    // Settling holds doors and drawers where the layout set them (measured: free doors swung
+    // shut by 20–50° while a household scene settled).
+    let fixture_handles = insert_fixtures(&mut world, fixtures, true);
     let mut handles: Vec<Option<RigidBodyHandle>> =
         insert_bodies(&mut world, bodies, params).into_iter().map(Some).collect();
 
@@ -378,7 +399,17 @@ pub fn settle(
     let fixture_poses: Vec<Pose> = fixture_handles
         .iter()
         .zip(fixtures)
-        .map(|(h, f)| world.bodies.get(*h).map_or(f.world_from_fixture, |b| from_rapier(b.position())))
+        .map(|(h, f)| {
+            let Some(body) = world.bodies.get(*h) else { return f.world_from_fixture };
+            let now = from_rapier(body.position());
+            match f.attached_to {
+                // The body's pose is the parent's: carry the part's offset along.
+                Some(p) => {
+                    now.compose(&fixtures[p].world_from_fixture.inverse().compose(&f.world_from_fixture))
+                }
+                None => now,
+            }
+        })
         .collect();
     let joint_positions = fixtures
         .iter()

@@ -23,7 +23,11 @@ fn assets_dir() -> PathBuf {
 fn all_shared_entries_load_within_one_percent() {
     let manifest = assets_dir().join("manifest.json");
     let entries = read_manifest(&manifest).unwrap();
-    assert_eq!(entries.len(), 24);
+    // Every entry of the manifest, however many the pack holds.
+    let raw: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(&manifest).unwrap()).unwrap();
+    assert_eq!(entries.len(), raw.len());
+    assert!(entries.len() >= 24);
     let mut failures = Vec::new();
     for e in &entries {
         let loaded = load_entry(e).unwrap_or_else(|err| panic!("{}: {err}", e.id));
@@ -184,4 +188,71 @@ fn embedded_textures_are_extracted_from_glb_and_data_uris() {
     assert!(glb.starts_with(b"\x89PNG"));
     assert_eq!(glb, file, "the GLB's image is the same PNG as the separate file");
     assert_eq!(embedded, file, "so is the data: URI's");
+}
+
+#[test]
+fn the_pack_split_is_honoured_per_category() {
+    let manifest = assets_dir().join("manifest.json");
+    let raw: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(&manifest).unwrap()).unwrap();
+    let entries = read_manifest(&manifest).unwrap();
+    for (e, r) in entries.iter().zip(&raw) {
+        match r.get("split").and_then(|v| v.as_str()) {
+            Some("train") => assert_eq!(e.split, posebench_core::Split::Train, "{}", e.id),
+            Some("zero_shot") => assert_eq!(e.split, posebench_core::Split::ZeroShot, "{}", e.id),
+            // No split: the category's, so that every category has one.
+            _ => {}
+        }
+    }
+    for e in &entries {
+        assert!(
+            entries.iter().filter(|o| o.category == e.category).all(|o| o.split == e.split),
+            "category {} has two splits",
+            e.category
+        );
+    }
+    let train = entries.iter().filter(|e| e.split == posebench_core::Split::Train).count();
+    assert!(train >= 90, "train entries: {train}");
+    // P06 (cutting board) names no split; its category is train in the extension.
+    assert_eq!(entries.iter().find(|e| e.id == "P06").unwrap().split, posebench_core::Split::Train);
+    // The BiGym OBJs name their texture only in the manifest.
+    let (models, _) = load_manifest(&manifest).unwrap();
+    let y14 = models.iter().find(|m| m.model_id == "Y14").expect("Y14 is scene-ready");
+    assert!(y14.material.base_color_texture.as_ref().is_some_and(|t| t.ends_with("fork.png")));
+}
+
+#[test]
+fn a_bad_split_names_the_entry_field_and_value() {
+    let d = temp("split");
+    let entry = |id: &str, cat: &str, split: Option<&str>| {
+        let mut e = serde_json::json!({
+            "id": id, "category": cat, "path": "box.obj", "format": "obj", "up_axis": "y", "scale_to_m": 1.0
+        });
+        if let Some(s) = split {
+            e["split"] = serde_json::Value::String(s.into());
+        }
+        e
+    };
+    let path = d.join("manifest.json");
+    let write = |entries: Vec<serde_json::Value>| {
+        std::fs::write(&path, serde_json::to_vec(&entries).unwrap()).unwrap()
+    };
+    write(vec![entry("A1", "mug", Some("holdout"))]);
+    let err = read_manifest(&path).unwrap_err().to_string();
+    assert!(
+        err.contains("manifest.json")
+            && err.contains("A1")
+            && err.contains("split")
+            && err.contains("holdout"),
+        "{err}"
+    );
+    write(vec![entry("A1", "mug", Some("train")), entry("A2", "mug", Some("zero_shot"))]);
+    let err = read_manifest(&path).unwrap_err().to_string();
+    assert!(err.contains("A2") && err.contains("split") && err.contains("mug"), "{err}");
+    write(vec![entry("A1", "mug", None), entry("A2", "mug", Some("train")), entry("A3", "cup", None)]);
+    let e = read_manifest(&path).unwrap();
+    assert_eq!(
+        e.iter().map(|e| e.split).collect::<Vec<_>>(),
+        [posebench_core::Split::Train, posebench_core::Split::Train, posebench_core::Split::ZeroShot]
+    );
 }

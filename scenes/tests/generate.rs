@@ -88,6 +88,27 @@ fn each_domain_settles_into_a_plausible_scene() {
             assert_eq!(dj.kind, "prismatic");
             assert!(dj.position >= dj.limits[0] - 0.01 && dj.position <= dj.limits[1] + 0.01);
             assert_eq!(door.joint.as_ref().unwrap().kind, "revolute");
+            // The drawer is an open tray: its walls are parts of its body, and things lie in it.
+            let walls: Vec<_> = scene
+                .fixtures
+                .iter()
+                .filter(|f| f.attached_to.as_deref() == Some("cabinet/drawer"))
+                .collect();
+            assert_eq!(walls.len(), 4, "front, back and two sides");
+            let floor = drawer.world_from_fixture.translation_m;
+            let (half_x, half_y) = (drawer.size_m.x / 2.0, drawer.size_m.y / 2.0);
+            let inside = scene
+                .objects
+                .iter()
+                .filter(|o| {
+                    let t = o.world_from_object.translation_m;
+                    (t.x - floor.x).abs() < half_x
+                        && (t.y - floor.y).abs() < half_y
+                        && t.z > floor.z
+                        && t.z < floor.z + 0.2
+                })
+                .count();
+            assert!(inside >= 3, "{inside} objects in the drawer");
         }
     }
 }
@@ -107,9 +128,9 @@ fn same_seed_gives_bitwise_identical_poses() {
 /// settling parameters or rapier's trajectory shows up here; update the constants only on purpose,
 /// saying why in the commit.
 const PINNED_DIGESTS: [(Domain, u64); 3] = [
-    (Domain::Supermarket, 5934069267455659965),
-    (Domain::Household, 12037083762171287148),
-    (Domain::Logistics, 11098744758672586046),
+    (Domain::Supermarket, 3637283852258069234),
+    (Domain::Household, 18207270227263817719),
+    (Domain::Logistics, 17741019905816787300),
 ];
 
 #[test]

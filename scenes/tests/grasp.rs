@@ -43,6 +43,7 @@ fn lone_object(catalog: &Catalog, category: &str) -> Scene {
             size_m: Vector3::new(1.0, 1.0, 0.04),
             color_rgba: [1.0; 4],
             joint: None,
+            attached_to: None,
         }],
         lights: Vec::new(),
         removed: Vec::new(),
@@ -75,7 +76,8 @@ fn top_down(scene: &Scene, offset: Vector3<f64>, depth_m: f64) -> Grasp {
 fn catalog() -> Catalog {
     let mut catalog = Catalog::builtin();
     let manifest = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/assets/manifest.json");
-    catalog.add_assets(posebench_scenes::assets::load_manifest(&manifest).unwrap().0);
+    let warnings = catalog.add_assets(posebench_scenes::assets::load_manifest(&manifest).unwrap().0);
+    assert!(warnings.is_empty(), "the pack's splits agree with the procedural catalog: {warnings:?}");
     catalog
 }
 

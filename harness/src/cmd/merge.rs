@@ -34,7 +34,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     for dir in &args.dirs {
         let manifest = read(&dir.join("manifest.json"))?;
         if let Some(f) = &first {
-            for key in ["suite_path", "seed", "predictor"] {
+            for key in ["suite_path", "seed", "predictor", "perception"] {
                 if f[key] != manifest[key] {
                     anyhow::bail!(
                         "{}: field `{key}` is {} but the first folder has {}: not shards of one run",
@@ -73,6 +73,17 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let resolved = std::fs::read_to_string(args.dirs[0].join("config.resolved.toml")).unwrap_or_default();
     let missing =
         if resolved.contains("missing = \"Drop\"") { MissingPolicy::Drop } else { MissingPolicy::Fail };
+    // Shards of one run saw the same sensors; a folder written before the field existed has the
+    // suite's.
+    let perception = match first.get("perception") {
+        Some(p) => serde_json::from_value(p.clone()).with_context(|| {
+            format!("{}: field `perception`: {p}", args.dirs[0].join("manifest.json").display())
+        })?,
+        None => {
+            posebench::suite::read_suite(&PathBuf::from(first["suite_path"].as_str().unwrap_or_default()))?
+                .perception
+        }
+    };
     let info = RunInfo {
         suite: first["suite"].as_str().unwrap_or_default().to_owned(),
         suite_path: PathBuf::from(first["suite_path"].as_str().unwrap_or_default()),
@@ -89,6 +100,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             .sum(),
         shard: None,
         history: None,
+        perception,
     };
     let (_, table) = write_outputs(&args.out, &info, &result)?;
     print!("{table}");

@@ -4,6 +4,7 @@ pub mod assets;
 pub mod compare;
 pub mod export;
 pub mod merge;
+pub mod poses;
 pub mod predictors;
 pub mod run;
 pub mod scenes;

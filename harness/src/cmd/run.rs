@@ -6,7 +6,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use posebench::outputs::{RunInfo, clean, write_outputs};
 use posebench::pipeline::{PredictorChoice, RunObserver, RunOptions, parse_noise, parse_shard, run};
 use posebench::recording::Recorder;
-use posebench::suite::resolve_suite;
+use posebench::suite::{DepthChoice, PerceptionConfig, SegmenterChoice, resolve_suite};
 use posebench_metrics::MissingPolicy;
 use posebench_predictor::exec::{ExecOptions, ExecPredictor};
 use posebench_predictor::{Entry, registry};
@@ -14,31 +14,11 @@ use std::time::Duration;
 
 /// The registry entry standing for `exec:` and `tcp:` predictors.
 static EXTERNAL: Entry = Entry { description: "external process", oracle: false, build: None };
-use posebench_render::segmenter::{DegradedParams, SegmenterModel};
-use posebench_render::sensor::DepthModel;
 use posebench_render::{BackendChoice, Renderer};
 use serde_json::json;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
-
-#[derive(Clone, Copy, ValueEnum)]
-pub enum DepthArg {
-    /// Rendered z-depth.
-    Perfect,
-    /// Kinect-style noise and dropout.
-    Kinect,
-    /// Active stereo with block matching.
-    Stereo,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-pub enum SegmenterArg {
-    /// Rendered visible masks.
-    Perfect,
-    /// Eroded, small objects missed, touching objects merged.
-    Degraded,
-}
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum MissingArg {
@@ -61,12 +41,12 @@ pub struct Args {
     /// Oracle noise `ROT_DEG,TRANS_M,SIZE_REL` (oracle only).
     #[arg(long, value_name = "ROT_DEG,TRANS_M,SIZE_REL")]
     oracle_noise: Option<String>,
-    /// Depth-sensor model the predictor sees.
-    #[arg(long, value_enum, default_value = "perfect")]
-    depth_model: DepthArg,
-    /// Segmenter model.
-    #[arg(long, value_enum, default_value = "perfect")]
-    segmenter: SegmenterArg,
+    /// Depth-sensor model the predictor sees (default: the suite's `[perception]`, else stereo).
+    #[arg(long, value_enum)]
+    depth_model: Option<DepthChoice>,
+    /// Segmenter model (default: the suite's `[perception]`, else degraded).
+    #[arg(long, value_enum)]
+    segmenter: Option<SegmenterChoice>,
     /// What a missing prediction counts as.
     #[arg(long, value_enum, default_value = "fail")]
     missing: MissingArg,
@@ -242,6 +222,10 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
         Some(s) => Some(parse_shard(s).map_err(anyhow::Error::msg)?),
     };
     let plan = resolve_suite(&args.suite)?;
+    let perception = PerceptionConfig {
+        depth_model: args.depth_model.unwrap_or(plan.config.perception.depth_model),
+        segmenter: args.segmenter.unwrap_or(plan.config.perception.segmenter),
+    };
     let mut renderer = Renderer::new(BackendChoice::from_env()?)?;
     let missing = match args.missing {
         MissingArg::Fail => MissingPolicy::Fail,
@@ -249,15 +233,8 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
     };
     let mut options = RunOptions {
         predictor,
-        depth_model: match args.depth_model {
-            DepthArg::Perfect => DepthModel::Perfect,
-            DepthArg::Kinect => DepthModel::Kinect(Default::default()),
-            DepthArg::Stereo => DepthModel::Stereo(Default::default()),
-        },
-        segmenter: match args.segmenter {
-            SegmenterArg::Perfect => SegmenterModel::Perfect,
-            SegmenterArg::Degraded => SegmenterModel::Degraded(DegradedParams::default()),
-        },
+        depth_model: perception.depth_model.model(),
+        segmenter: perception.segmenter.model(),
         missing,
         shard,
         resume: args.resume,
@@ -284,8 +261,9 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
         args.predictor.clone()
     };
     eprintln!(
-        "posebench run: {} scenes, predictor {label}, adapter {}",
+        "posebench run: {} scenes, predictor {label}, {}, adapter {}",
         plan.scenes.len(),
+        perception.describe(),
         renderer.adapter_name()
     );
     let bars = Bars::new(plan.scenes.len() as u64);
@@ -318,6 +296,7 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
         total_ms: started.elapsed().as_secs_f64() * 1e3,
         shard: options.shard,
         history: args.history.clone(),
+        perception,
     };
     let (_, table) = write_outputs(&args.out, &info, &result)?;
     print!("{table}");

@@ -6,7 +6,7 @@ use anyhow::Context;
 use posebench::fsutil::write_atomic;
 use posebench::images::{depth_to_mm, write_npy_f32, write_rgb_png, write_u16_png};
 use posebench::render_scene::{SceneAssets, render_scene};
-use posebench::suite::resolve_suite;
+use posebench::suite::{DepthChoice, resolve_suite};
 use posebench_core::Scene;
 use posebench_render::sensor::DepthModel;
 use posebench_render::{BackendChoice, RenderParams, Renderer};
@@ -31,17 +31,7 @@ pub struct Args {
     render: bool,
     /// Depth-sensor model for the extra `<view>_depth_<model>.*` files (with --render).
     #[arg(long, value_enum, default_value = "perfect")]
-    depth_model: DepthArg,
-}
-
-#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum DepthArg {
-    /// Rendered z-depth only.
-    Perfect,
-    /// Kinect-style noise and dropout.
-    Kinect,
-    /// Active stereo with a dot pattern and block matching.
-    Stereo,
+    depth_model: DepthChoice,
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
@@ -54,11 +44,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if let Some(r) = &renderer {
         println!("render adapter: {}", r.adapter_name());
     }
-    let depth_model = match args.depth_model {
-        DepthArg::Perfect => DepthModel::Perfect,
-        DepthArg::Kinect => DepthModel::Kinect(Default::default()),
-        DepthArg::Stereo => DepthModel::Stereo(Default::default()),
-    };
+    let depth_model = args.depth_model.model();
     let started = Instant::now();
     let mut rows = Vec::new();
     let mut failures = 0;
@@ -135,7 +121,7 @@ fn write_renders(
     scene: &Scene,
     catalog: &Catalog,
     depth_model: &DepthModel,
-    arg: DepthArg,
+    arg: DepthChoice,
     dir: &std::path::Path,
 ) -> anyhow::Result<()> {
     let assets = SceneAssets::resolve(scene, catalog).map_err(anyhow::Error::msg)?;
@@ -155,11 +141,7 @@ fn write_renders(
         write_u16_png(&path("mask.png"), w, h, &ids).map_err(io(path("mask.png")))?;
         write_rgb_png(&path("nocs.png"), w, h, &v.view.nocs_hxwx3).map_err(io(path("nocs.png")))?;
         if let Some(d) = &v.sensor_depth_m {
-            let model = match arg {
-                DepthArg::Kinect => "kinect",
-                DepthArg::Stereo => "stereo",
-                DepthArg::Perfect => "perfect",
-            };
+            let model = arg.name();
             let (png, npy) = (format!("depth_{model}.png"), format!("depth_{model}.npy"));
             write_u16_png(&path(&png), w, h, &depth_to_mm(d)).map_err(io(path(&png)))?;
             write_npy_f32(&path(&npy), h as usize, w as usize, d).map_err(io(path(&npy)))?;

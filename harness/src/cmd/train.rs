@@ -34,7 +34,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     posebench::train::models(&file.data).map_err(|e| anyhow::anyhow!("{}: {e}", args.config.display()))?;
     let mut renderer = Renderer::new(BackendChoice::from_env()?)?;
     let t = Instant::now();
-    let data = generate(&file, &mut renderer)?;
+    let config_dir = args.config.parent().unwrap_or(std::path::Path::new("."));
+    let data = generate(&file, config_dir, &mut renderer)?;
     let data_s = t.elapsed().as_secs_f64();
     eprintln!(
         "posebench train: {} scenes, {} training and {} validation objects from {} train-split categories ({data_s:.1} s)",

@@ -1,5 +1,6 @@
-//! The object catalog: 42 procedural categories over the three domains (30 zero-shot, 12 train),
-//! plus any real assets loaded from manifests (see [`crate::assets`]).
+//! The object catalog: 61 procedural categories over the three domains (40 zero-shot, 21 train),
+//! plus any real assets loaded from manifests (see [`crate::assets`]). The thin and elongated
+//! family (cutlery, tools, pens, phone, cutting board) lives in `tools`, loose produce in `produce`.
 //!
 //! Every category documents its canonical frame (y up; which way is front), its Omni6DPose symmetry,
 //! its material and its split. A model is identified by `category#variant`; the variant number seeds
@@ -88,6 +89,9 @@ macro_rules! rgb {
     ($($r:expr, $g:expr, $b:expr);* $(;)?) => { &[$([$r, $g, $b]),*] };
 }
 
+mod produce;
+mod tools;
+
 const BOX_FRAME: &str = "y up; +z front (largest face, the label); +x to the right";
 const ROUND_FRAME: &str = "y up along the axis of revolution; +z front (label side, not geometric)";
 const HANDLE_FRAME: &str = "y up; handle towards +x; +z front";
@@ -96,7 +100,7 @@ const HANDLE_FRAME: &str = "y up; handle towards +x; +z front";
 pub fn builtin_categories() -> Vec<Category> {
     use Domain::{Household, Logistics, Supermarket};
     let y = Axis::Y;
-    vec![
+    let mut out = vec![
         // ---------------- supermarket ----------------
         Category {
             name: "cereal_box",
@@ -1023,7 +1027,10 @@ pub fn builtin_categories() -> Vec<Category> {
                 lathe(&prof, 28, true)
             },
         },
-    ]
+    ];
+    out.extend(produce::categories());
+    out.extend(tools::categories());
+    out
 }
 
 /// An open-top box with thin walls (tote).
@@ -1067,9 +1074,25 @@ impl Catalog {
         }
     }
 
-    /// Adds real asset models (from [`crate::assets::load_manifest`]).
-    pub fn add_assets(&mut self, models: Vec<ObjectModel>) {
-        self.assets.extend(models);
+    /// Adds real asset models (from [`crate::assets::load_manifest`]). An asset of a procedural
+    /// category's name joins that category, and takes its split and domain: a category has one split.
+    /// Returns a warning for each asset whose manifest split disagreed.
+    pub fn add_assets(&mut self, models: Vec<ObjectModel>) -> Vec<String> {
+        let mut warnings = Vec::new();
+        for mut m in models {
+            if let Some(c) = self.categories.iter().find(|c| c.name == m.category) {
+                if c.split != m.split {
+                    warnings.push(format!(
+                        "{}: category {} is {:?} in the procedural catalog; its split wins over the manifest's {:?}",
+                        m.model_id, m.category, c.split, m.split
+                    ));
+                }
+                m.split = c.split;
+                m.domain = c.domain;
+            }
+            self.assets.push(m);
+        }
+        warnings
     }
 
     /// The collider of a model; asset colliders are computed once and cached.
@@ -1175,11 +1198,11 @@ mod tests {
     #[test]
     fn catalog_has_enough_categories_per_split_and_domain() {
         let cats = builtin_categories();
-        assert!(cats.len() >= 36);
+        assert!(cats.len() >= 60);
         let names: BTreeSet<_> = cats.iter().map(|c| c.name).collect();
         assert_eq!(names.len(), cats.len(), "names are unique");
         assert!(cats.iter().filter(|c| c.split == Split::ZeroShot).count() >= 30);
-        assert!(cats.iter().filter(|c| c.split == Split::Train).count() >= 10);
+        assert!(cats.iter().filter(|c| c.split == Split::Train).count() >= 20);
         for d in Domain::ALL {
             assert!(cats.iter().filter(|c| c.domain == d).count() >= 10, "{d}");
         }
