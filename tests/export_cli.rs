@@ -15,18 +15,9 @@ use std::process::Command;
 fn smoke_oracle(name: &str) -> PathBuf {
     let out = fresh_dir(name);
     // Ideal sensors: the degraded segmenter would miss objects, and these tests check the exports.
-    let (code, stdout, stderr) = posebench(&[
-        "run",
-        "suites/smoke.toml",
-        "--predictor",
-        "oracle",
-        "--depth-model",
-        "perfect",
-        "--segmenter",
-        "perfect",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let mut args = vec!["run", "suites/smoke.toml", "--predictor", "oracle", "--out", out.to_str().unwrap()];
+    args.extend(common::IDEAL_SENSORS);
+    let (code, stdout, stderr) = posebench(&args);
     assert_eq!(code, 0, "{stdout}{stderr}");
     out
 }

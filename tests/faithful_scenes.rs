@@ -19,18 +19,10 @@ fn zero_shot_20_objects_lie_jumbled_and_every_view_sees_three() {
     let out = fresh_dir("zs20-poses");
     // The evaluated set does not depend on the sensors (objects visible ≥ 10 % and ≥ 100 px in the
     // render); ideal ones keep the run short.
-    let (code, stdout, stderr) = posebench(&[
-        "run",
-        "suites/zero-shot-20.toml",
-        "--predictor",
-        "oracle",
-        "--depth-model",
-        "perfect",
-        "--segmenter",
-        "perfect",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let mut args =
+        vec!["run", "suites/zero-shot-20.toml", "--predictor", "oracle", "--out", out.to_str().unwrap()];
+    args.extend(common::IDEAL_SENSORS);
+    let (code, stdout, stderr) = posebench(&args);
     assert_eq!(code, 0, "{stdout}{stderr}");
     let (code, stdout, stderr) = posebench(&["poses", out.to_str().unwrap(), "--json"]);
     assert_eq!(code, 0, "{stderr}");

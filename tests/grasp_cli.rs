@@ -13,19 +13,8 @@ fn grasp_run(suite: &str, noise: Option<&str>, name: &str) -> (std::path::PathBu
     let out = fresh_dir(name);
     // Ideal sensors: these tests measure the grasp stage from oracle poses, not the stereo sensor's
     // holes (which the planner's observed point cloud would carry into the collision check).
-    let mut args = vec![
-        "run",
-        suite,
-        "--predictor",
-        "oracle",
-        "--grasp",
-        "--depth-model",
-        "perfect",
-        "--segmenter",
-        "perfect",
-        "--out",
-        out.to_str().unwrap(),
-    ];
+    let mut args = vec!["run", suite, "--predictor", "oracle", "--grasp", "--out", out.to_str().unwrap()];
+    args.extend(common::IDEAL_SENSORS);
     if let Some(n) = noise {
         args.extend(["--oracle-noise", n]);
     }

@@ -27,7 +27,7 @@ fn smoke(predictor: &str, extra: &[&str], name: &str) -> (PathBuf, Value) {
 #[test]
 fn the_oracle_scores_perfectly_and_every_output_is_there() {
     // With ideal sensors nothing is missed (the suite's degraded segmenter misses small objects).
-    let (out, m) = smoke("oracle", &["--depth-model", "perfect", "--segmenter", "perfect"], "oracle");
+    let (out, m) = smoke("oracle", &common::IDEAL_SENSORS, "oracle");
     let s = &m["summary"];
     for key in ["AUC_IoU25", "AUC_IoU50", "AUC_IoU75", "VUS_5d2cm", "VUS_5d5cm"] {
         assert!((s[key].as_f64().unwrap() - 1.0).abs() < 1e-9, "{key} = {}", s[key]);

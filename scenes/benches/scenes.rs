@@ -39,7 +39,7 @@ fn bench_generate(c: &mut Criterion) {
 fn bench_catalog(c: &mut Criterion) {
     let catalog = Catalog::builtin();
     let names: Vec<String> = catalog.categories().iter().map(|c| c.name.to_owned()).collect();
-    c.bench_function("catalog/build_42_models", |b| {
+    c.bench_function("catalog/build_every_model", |b| {
         b.iter(|| names.iter().map(|n| catalog.model(n, 7).unwrap().mesh.triangles.len()).sum::<usize>())
     });
 }

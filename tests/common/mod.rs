@@ -30,6 +30,10 @@ pub fn posebench(args: &[&str]) -> (i32, String, String) {
     )
 }
 
+/// `posebench run` flags for ideal sensors (rendered depth and visible masks), for tests of the
+/// stages after perception: the suites' stereo depth and degraded segmenter miss objects.
+pub const IDEAL_SENSORS: [&str; 4] = ["--depth-model", "perfect", "--segmenter", "perfect"];
+
 /// Reads a JSON file, panicking with its path when it is missing or malformed.
 pub fn read_json(path: &std::path::Path) -> serde_json::Value {
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
