@@ -73,7 +73,7 @@ fn zero_shot_20_has_the_benchmark_shape() {
 #[test]
 fn bad_suite_files_name_the_key_and_allowed_values() {
     let d = tempdir("bad");
-    let cases: [(&str, &str, &[&str]); 7] = [
+    let cases: [(&str, &str, &[&str]); 9] = [
         (
             "unknown_key",
             "name='x'\nseed=1\nsplit='zero_shot'\ncolour='red'\n[[scenes]]\ndomain='household'\ncount=1\nobjects=3\n",
@@ -108,6 +108,16 @@ fn bad_suite_files_name_the_key_and_allowed_values() {
             "split_mismatch",
             "name='x'\nseed=1\nsplit='zero_shot'\ncategories=['mug', 'banana']\n[[scenes]]\ndomain='household'\ncount=1\nobjects=3\n",
             &["categories[1]", "banana", "train category", "zero_shot"],
+        ),
+        (
+            "bad_depth_model",
+            "name='x'\nseed=1\nsplit='all'\n[perception]\ndepth_model='lidar'\n[[scenes]]\ndomain='household'\ncount=1\nobjects=3\n",
+            &["lidar", "stereo", "perfect"],
+        ),
+        (
+            "bad_perception_key",
+            "name='x'\nseed=1\nsplit='all'\n[perception]\nnoise=3\n[[scenes]]\ndomain='household'\ncount=1\nobjects=3\n",
+            &["noise", "depth_model", "segmenter"],
         ),
     ];
     for (name, text, needles) in cases {

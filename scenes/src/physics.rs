@@ -399,13 +399,15 @@ pub fn settle(
     let fixture_poses: Vec<Pose> = fixture_handles
         .iter()
         .zip(fixtures)
-        .map(|(h, f)| {
+        .enumerate()
+        .map(|(i, (h, f))| {
             let Some(body) = world.bodies.get(*h) else { return f.world_from_fixture };
             let now = from_rapier(body.position());
-            match f.attached_to {
+            // As inserted: a part of an earlier fixture's body only.
+            match f.attached_to.filter(|&p| p < i).map(|p| &fixtures[p]) {
                 // The body's pose is the parent's: carry the part's offset along.
-                Some(p) => {
-                    now.compose(&fixtures[p].world_from_fixture.inverse().compose(&f.world_from_fixture))
+                Some(parent) => {
+                    now.compose(&parent.world_from_fixture.inverse().compose(&f.world_from_fixture))
                 }
                 None => now,
             }
