@@ -57,7 +57,14 @@ fn the_omni6dpose_toolkit_reads_an_export_consistently() {
     );
     let seen: Value = serde_json::from_slice(&py.stdout).unwrap();
     let frames = seen["frames"].as_array().unwrap();
-    assert_eq!(frames.len(), 8, "3 smoke scenes, 8 views in all");
+    // One frame per camera view the run rendered (each view left a mask thumbnail).
+    let views = std::fs::read_dir(run.join("scenes"))
+        .unwrap()
+        .flat_map(|d| std::fs::read_dir(d.unwrap().path()).unwrap())
+        .filter(|f| f.as_ref().unwrap().file_name().to_string_lossy().ends_with("_mask_thumb.png"))
+        .count();
+    assert!(views >= 3, "3 smoke scenes, at least a view each");
+    assert_eq!(frames.len(), views, "one frame per view");
     let mut checked = 0;
     for f in frames {
         let prefix = f["prefix"].as_str().unwrap();

@@ -35,17 +35,75 @@ fn fixture_center(scene: &Scene, name: &str) -> Option<Vector3<f64>> {
     scene.fixtures.iter().find(|f| f.name == name).map(|f| f.world_from_fixture.translation_m)
 }
 
-/// The least number of objects that must rest in the place a camera looks at for it to be used.
+/// The least number of objects a used camera evaluates: it must see one more of its place (centres
+/// in the image, not behind a nearer object) to be used.
 pub const MIN_OBJECTS_PER_VIEW: usize = 3;
 
-/// How many of the scene's objects have their centre in the world box `[lo, hi]`.
-fn objects_in(scene: &Scene, lo: Vector3<f64>, hi: Vector3<f64>) -> usize {
+/// Pixels an object's centre must lie inside the image border to count as in view.
+const IN_VIEW_MARGIN_PX: f64 = 24.0;
+
+/// An object as a camera sees it.
+#[derive(Clone, Copy)]
+struct Projected {
+    /// Its centre in the image.
+    centre_px: (f64, f64),
+    /// Its centre's z-depth.
+    depth_m: f64,
+    /// Its box's image rectangle, shrunk by a sixth on each side: `[u0, v0, u1, v1]`.
+    rect_px: [f64; 4],
+}
+
+/// How many of the scene's objects have their centre in the world box `[lo, hi]`, in the image of
+/// `camera` (in front of it, at least [`IN_VIEW_MARGIN_PX`] inside the border) and not behind a
+/// nearer object (its centre inside the image rectangle of the nearer object's box, shrunk by a
+/// sixth on each side): a geometric stand-in for "visible", from the scene alone.
+fn objects_in_view(scene: &Scene, lo: Vector3<f64>, hi: Vector3<f64>, camera: &CameraView) -> usize {
+    let camera_from_world = camera.world_from_camera.inverse();
+    let k = &camera.intrinsics;
+    let project = |p: nalgebra::Point3<f64>| (k.fx_px * p.x / p.z + k.cx_px, k.fy_px * p.y / p.z + k.cy_px);
+    // Per object in front of the camera: its centre (u, v), depth, and image rectangle.
+    let projected: Vec<Option<Projected>> = scene
+        .objects
+        .iter()
+        .map(|o| {
+            let camera_from_object = camera_from_world.compose(&o.world_from_object);
+            let c = camera_from_object.transform_point(&nalgebra::Point3::origin());
+            let h = o.size_m / 2.0;
+            let mut rect = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+            for corner in 0..8 {
+                let sign = |bit: usize| if corner & bit == 0 { -1.0 } else { 1.0 };
+                let q = nalgebra::Point3::new(sign(1) * h.x, sign(2) * h.y, sign(4) * h.z);
+                let p = camera_from_object.transform_point(&q);
+                if p.z <= 0.05 {
+                    return None;
+                }
+                let (u, v) = project(p);
+                rect = [rect[0].min(u), rect[1].min(v), rect[2].max(u), rect[3].max(v)];
+            }
+            let (du, dv) = ((rect[2] - rect[0]) / 6.0, (rect[3] - rect[1]) / 6.0);
+            Some(Projected {
+                centre_px: project(c),
+                depth_m: c.z,
+                rect_px: [rect[0] + du, rect[1] + dv, rect[2] - du, rect[3] - dv],
+            })
+        })
+        .collect();
+    let m = IN_VIEW_MARGIN_PX;
     scene
         .objects
         .iter()
-        .filter(|o| {
+        .zip(&projected)
+        .filter(|(o, proj)| {
             let t = o.world_from_object.translation_m;
-            (0..3).all(|k| t[k] >= lo[k] && t[k] <= hi[k])
+            let Some(Projected { centre_px: (u, v), depth_m: z, .. }) = **proj else { return false };
+            let hidden = projected.iter().flatten().any(|n| {
+                let r = n.rect_px;
+                n.depth_m < z - 1e-6 && (r[0]..=r[2]).contains(&u) && (r[1]..=r[3]).contains(&v)
+            });
+            (0..3).all(|i| t[i] >= lo[i] && t[i] <= hi[i])
+                && (m..=f64::from(k.width_px) - m).contains(&u)
+                && (m..=f64::from(k.height_px) - m).contains(&v)
+                && !hidden
         })
         .count()
 }
@@ -64,8 +122,9 @@ fn region_of(scene: &Scene, name: &str, below: f64, above: f64) -> Option<(Vecto
 }
 
 /// The cameras of a scene, from its domain and fixtures. Each looks at one place (a shelf, a table,
-/// a container, the drawer); a camera whose place holds fewer than [`MIN_OBJECTS_PER_VIEW`] objects
-/// after settling is left out, so that no view shows an empty container.
+/// a container, the drawer); a camera that sees fewer than [`MIN_OBJECTS_PER_VIEW`] objects of its
+/// place after settling (centres inside the image) is left out, so that no view shows an empty
+/// container.
 pub fn views_for(scene: &Scene) -> Vec<CameraView> {
     let k = default_intrinsics();
     let mut out = Vec::new();
@@ -74,14 +133,12 @@ pub fn views_for(scene: &Scene) -> Vec<CameraView> {
                    target: Vector3<f64>,
                    region: Option<(Vector3<f64>, Vector3<f64>)>| {
         let Some((lo, hi)) = region else { return };
-        if objects_in(scene, lo, hi) < MIN_OBJECTS_PER_VIEW {
-            return;
+        let view =
+            CameraView { name: name.to_owned(), intrinsics: k, world_from_camera: look_at(eye, target) };
+        // One to spare: the geometric check cannot see partial occlusion or the 100-pixel floor.
+        if objects_in_view(scene, lo, hi, &view) > MIN_OBJECTS_PER_VIEW {
+            out.push(view);
         }
-        out.push(CameraView {
-            name: name.to_owned(),
-            intrinsics: k,
-            world_from_camera: look_at(eye, target),
-        });
     };
     // Containers: the floor's footprint, up to 0.5 m above it.
     let container = |name: &str| region_of(scene, &format!("{name}/floor"), 0.05, 0.5);
@@ -107,8 +164,27 @@ pub fn views_for(scene: &Scene) -> Vec<CameraView> {
                     }
                 })
             };
-            add("shelf_left", Vector3::new(-0.3, -1.1, mid + 0.15), Vector3::new(-0.3, 0.0, mid), half(true));
-            add("shelf_right", Vector3::new(0.3, -1.1, mid + 0.15), Vector3::new(0.3, 0.0, mid), half(false));
+            // Aimed at the median height of the products in that half (the unit's middle when it
+            // holds none): a robot looks where the products are.
+            let aim = |region: Option<(Vector3<f64>, Vector3<f64>)>| {
+                let mut zs: Vec<f64> = region
+                    .map(|(lo, hi)| {
+                        scene
+                            .objects
+                            .iter()
+                            .map(|o| o.world_from_object.translation_m)
+                            .filter(|t| (0..3).all(|i| t[i] >= lo[i] && t[i] <= hi[i]))
+                            .map(|t| t.z)
+                            .collect()
+                    })
+                    .unwrap_or_default();
+                zs.sort_by(f64::total_cmp);
+                zs.get(zs.len() / 2).copied().unwrap_or(mid)
+            };
+            for (name, x, left) in [("shelf_left", -0.3, true), ("shelf_right", 0.3, false)] {
+                let z = aim(half(left));
+                add(name, Vector3::new(x, -1.1, z + 0.15), Vector3::new(x, 0.0, z), half(left));
+            }
             for (view, name, offset) in [
                 ("basket_top", "basket", Vector3::new(0.0, -0.35, 0.85)),
                 ("crate_top", "crate", Vector3::new(0.0, -0.35, 0.8)),

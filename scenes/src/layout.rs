@@ -31,8 +31,8 @@
 //! | logistics conveyor | any face down with any heading: standing 1/6, upside down 1/6, on a side 1/2, dropped 1/6 |
 //! | logistics pallet | shipping boxes on their largest face in a grid, 1–3 layers; 2–3 parcels dropped on top |
 //!
-//! Cameras (`posebench_render::views`) look at these places; a camera whose place holds fewer
-//! than three objects after settling is not used.
+//! Cameras (`posebench_render::views`) look at these places; a camera that sees fewer than three
+//! objects of its place after settling is not used.
 
 use crate::catalog::{Catalog, ObjectModel};
 use crate::physics::{JointInput, Workspace};

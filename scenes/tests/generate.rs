@@ -129,8 +129,8 @@ fn same_seed_gives_bitwise_identical_poses() {
 /// saying why in the commit.
 const PINNED_DIGESTS: [(Domain, u64); 3] = [
     (Domain::Supermarket, 3637283852258069234),
-    (Domain::Household, 18207270227263817719),
-    (Domain::Logistics, 17741019905816787300),
+    (Domain::Household, 4928353352523920155),
+    (Domain::Logistics, 15592509132109447358),
 ];
 
 #[test]

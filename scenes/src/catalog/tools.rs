@@ -12,6 +12,10 @@
 //! cutting board `z-flip`, the whisk (two wire loops at 90°) `z-square-pyramid`, the sponge `box`,
 //! the rest `none`.
 //!
+//! The pen and the marker are octagonal prisms (as many are, or carry a clip): a round one lying on
+//! a table rolls for ever in rapier, which has no rolling resistance. Their symmetry stays the cone
+//! of a round tool (the flats sit 8 % inside the radius).
+//!
 //! Builders draw most shapes in a *design frame* (long axis x, width y, thin z: the plane the tube
 //! sweeps of [`crate::shapes::tube`] need) and turn it into the object frame with [`to_object`].
 
@@ -182,7 +186,7 @@ pub(super) fn categories() -> Vec<Category> {
                 ];
                 // Tip at +z: the profile starts at the cap end.
                 let prof: Vec<(f32, f32)> = prof.iter().rev().map(|&(q, y)| (q, len - y)).collect();
-                lathe_z(&prof, 16)
+                lathe_z(&prof, 8)
             },
         },
         Category {
@@ -282,13 +286,11 @@ pub(super) fn categories() -> Vec<Category> {
                     (0.0, 0.0),
                     (rad * 0.9, 0.0),
                     (rad, 0.004),
-                    (rad, len * 0.6),
-                    (rad + 0.0008, len * 0.6),
-                    (rad + 0.0008, len - 0.008),
+                    (rad, len - 0.008),
                     (rad * 0.6, len),
                     (0.0, len),
                 ];
-                lathe_z(&prof, 16)
+                lathe_z(&prof, 8)
             },
         },
         Category {
@@ -413,7 +415,7 @@ pub(super) fn categories() -> Vec<Category> {
             domain: Logistics,
             split: ZeroShot,
             symmetry: SymmetryGroup::None,
-            frame: "y up (lying on its side, slider up); +z towards the blade",
+            frame: "y up (lying on its side); +z towards the blade",
             density_kg_m3: 1500.0,
             friction: 0.5,
             restitution: 0.1,
@@ -424,7 +426,6 @@ pub(super) fn categories() -> Vec<Category> {
                 let body = [(-h, -hw), (h - 0.015, -hw), (h, -hw * 0.4), (h, hw), (-h, hw)];
                 let mut s = extrude(&body, t);
                 s.add(extrude(&[(h, -hw * 0.3), (h + 0.014, hw * 0.1), (h, hw * 0.7)], 0.0008));
-                s.add(cuboid([0.01, hw * 0.35, 0.0015], [0.0, 0.0, t / 2.0 + 0.0015]));
                 to_object(s)
             },
         },
