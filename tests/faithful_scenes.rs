@@ -58,8 +58,8 @@ fn zero_shot_20_objects_lie_jumbled_and_every_view_sees_three() {
 #[test]
 fn the_zero_shot_suites_declare_the_papers_perception() {
     for (suite, depth, seg) in [
-        ("suites/zero-shot-20.toml", "stereo", "degraded"),
-        ("suites/smoke.toml", "stereo", "degraded"),
+        ("suites/zero-shot-20.toml", "learned-stereo", "degraded"),
+        ("suites/smoke.toml", "learned-stereo", "degraded"),
         ("suites/zero-shot-20-ideal.toml", "perfect", "perfect"),
     ] {
         let text = std::fs::read_to_string(root().join(suite)).unwrap();

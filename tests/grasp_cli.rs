@@ -11,8 +11,8 @@ use serde_json::Value;
 
 fn grasp_run(suite: &str, noise: Option<&str>, name: &str) -> (std::path::PathBuf, Value) {
     let out = fresh_dir(name);
-    // Ideal sensors: these tests measure the grasp stage from oracle poses, not the stereo sensor's
-    // holes (which the planner's observed point cloud would carry into the collision check).
+    // Ideal sensors: these tests measure the grasp stage from oracle poses, not the depth sensor's
+    // holes and errors (which the planner's observed point cloud would carry into the collision check).
     let mut args = vec!["run", suite, "--predictor", "oracle", "--grasp", "--out", out.to_str().unwrap()];
     args.extend(common::IDEAL_SENSORS);
     if let Some(n) = noise {

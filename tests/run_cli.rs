@@ -85,13 +85,16 @@ fn two_runs_give_identical_metrics_apart_from_timing() {
     let (dir, a) = smoke("geometric", &[], "rep-a");
     // The suite's perception is the default, and the outputs name it.
     let manifest = common::read_json(&dir.join("manifest.json"));
-    assert_eq!(manifest["perception"], serde_json::json!({"depth_model": "stereo", "segmenter": "degraded"}));
+    assert_eq!(
+        manifest["perception"],
+        serde_json::json!({"depth_model": "learned-stereo", "segmenter": "degraded"})
+    );
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
-    assert!(report.contains("Perception: stereo depth, degraded segmenter."), "{report}");
+    assert!(report.contains("Perception: learned-stereo depth, degraded segmenter."), "{report}");
     let (_, b) = smoke("geometric", &[], "rep-b");
     assert_eq!(strip(a.clone()), strip(b));
     // The baseline is a real estimator: far from the oracle, far from nothing (under the suite's
-    // stereo depth and degraded masks, whose noise is seeded: the repeat above covers it).
+    // learned-stereo depth and degraded masks, whose noise is seeded: the repeat above covers it).
     let auc25 = a["summary"]["AUC_IoU25"].as_f64().unwrap();
     assert!(auc25 > 0.1 && auc25 < 0.95, "geometric AUC@25 = {auc25}");
 }

@@ -15,7 +15,7 @@ pub mod symmetry;
 
 pub use camera::CameraIntrinsics;
 pub use grasp::{Approach, Grasp, GraspOutcome, GripperSpec, wilson_ci95};
-pub use mesh::{Material, MeshError, TriMesh};
+pub use mesh::{Finish, Material, MeshError, TriMesh};
 pub use observation::{ObjectQuery, Observation, PoseEstimate};
 pub use pose::{OrientedBox, Pose, RotationCheckError, check_rotation};
 pub use scene::{

@@ -175,6 +175,46 @@ pub struct Material {
     pub friction: f32,
     /// Restitution in [0, 1].
     pub restitution: f32,
+    /// Surface finish: what a depth sensor sees of it (matte unless said otherwise).
+    #[serde(default, skip_serializing_if = "Finish::is_matte")]
+    pub finish: Finish,
+}
+
+/// How a surface returns light, coarsely: what decides whether an active or learned depth sensor
+/// gets a reading from it (Intel's D400 tuning guide: dark, shiny and transparent surfaces are the
+/// ones that leave holes).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Finish {
+    /// Diffuse: paper, cardboard, wood, fabric, matte plastic, produce.
+    #[default]
+    Matte,
+    /// Glazed or glossy: ceramic, glossy plastic, painted surfaces (a specular lobe on a diffuse base).
+    Glossy,
+    /// Bare metal: little diffuse return, mirror-like highlights.
+    Metal,
+    /// Glass or clear plastic: most light passes through.
+    Transparent,
+}
+
+impl Finish {
+    /// Whether this is [`Finish::Matte`] (the default, left out of serialised scenes).
+    pub fn is_matte(&self) -> bool {
+        *self == Finish::Matte
+    }
+
+    /// Every finish, in order.
+    pub const ALL: [Finish; 4] = [Finish::Matte, Finish::Glossy, Finish::Metal, Finish::Transparent];
+
+    /// The lowercase name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Finish::Matte => "matte",
+            Finish::Glossy => "glossy",
+            Finish::Metal => "metal",
+            Finish::Transparent => "transparent",
+        }
+    }
 }
 
 impl Default for Material {
@@ -186,6 +226,7 @@ impl Default for Material {
             density_kg_m3: 600.0,
             friction: 0.6,
             restitution: 0.1,
+            finish: Finish::Matte,
         }
     }
 }

@@ -1,14 +1,17 @@
 //! Rendering a settled 40-object scene at 640×480 on whatever adapter is present (lavapipe or
-//! llvmpipe-GL on a CPU): RGB + depth + instance mask, and the same with amodal masks.
+//! llvmpipe-GL on a CPU): RGB + depth + instance mask, and the same with amodal masks; then each
+//! depth-sensor model and the degraded segmenter on one of its views (stereo includes rendering
+//! the right camera).
 //!
 //! Run: `cargo bench -p posebench --bench render`. The adapter name is printed; figures are in
-//! `reports/render-bench.md`.
+//! `reports/render-bench.md` and `reports/sensors.md`.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use posebench::render_scene::{SceneAssets, render_scene};
+use posebench::render_scene::{SceneAssets, render_scene, sensor_depth};
 use posebench_core::Domain;
+use posebench_render::segmenter::{SegmenterModel, segment};
 use posebench_render::sensor::DepthModel;
 use posebench_render::{BackendChoice, RenderParams, Renderer};
 use posebench_scenes::{Catalog, SceneSpec, SettleParams, generate_scene};
@@ -64,6 +67,38 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             render_scene(&mut renderer, &scene, &assets, &RenderParams::default(), &DepthModel::Perfect)
                 .unwrap()
+        })
+    });
+    g.finish();
+    let mut g = c.benchmark_group("sensor_640x480_per_view");
+    g.sample_size(10);
+    let v = &views[0];
+    for (name, model) in [
+        ("kinect", DepthModel::Kinect(Default::default())),
+        ("stereo", DepthModel::Stereo(Default::default())),
+        ("learned_stereo", DepthModel::LearnedStereo(Default::default())),
+    ] {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                sensor_depth(
+                    &mut renderer,
+                    &scene,
+                    &assets,
+                    (&v.camera, 0),
+                    &v.view,
+                    &RenderParams::default(),
+                    &model,
+                )
+                .unwrap()
+            })
+        });
+    }
+    let category = scene.objects.iter().map(|o| (o.instance_id, o.category.clone())).collect();
+    let degraded = SegmenterModel::Degraded(Default::default());
+    g.bench_function("degraded_segmenter", |b| {
+        b.iter(|| {
+            let (w, h) = (v.view.width as usize, v.view.height as usize);
+            segment(&v.view.instance_hxw, w, h, &v.view.visib_fract, &category, &degraded, 1)
         })
     });
     g.finish();

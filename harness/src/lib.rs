@@ -4,7 +4,7 @@
 //! [`pipeline`] (`posebench run`), [`outputs`] (the run folder's files), [`input`] (reading JSON input into validated types, with errors that name the file, the
 //! record and the field), [`score`] (the `posebench score` job: Omni6DPose cases and NOCS images),
 //! [`suite`] (suite files, read and resolved), [`table`] (the headline table in the paper's column
-//! order), [`fsutil`] (atomic writes).
+//! order), [`sensor_stats`] (fill, error and mask IoU of the sensor models), [`fsutil`] (atomic writes).
 
 pub mod bop_results;
 pub mod compare;
@@ -21,6 +21,7 @@ pub mod poses;
 pub mod recording;
 pub mod render_scene;
 pub mod score;
+pub mod sensor_stats;
 pub mod suite;
 pub mod table;
 pub mod train;

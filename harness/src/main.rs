@@ -30,6 +30,8 @@ enum Command {
     Score(cmd::score::Args),
     /// Generate and settle a suite's scenes.
     Scenes(cmd::scenes::Args),
+    /// Measure the depth-sensor and segmenter models on a suite's views: fill, error, mask IoU.
+    Sensors(cmd::sensors::Args),
     /// How the objects of a scenes or run folder rest: pose distribution, objects per view.
     Poses(cmd::poses::Args),
     /// Load every object of an asset manifest and report triangles and size.
@@ -56,6 +58,7 @@ fn main() -> ExitCode {
         Command::Score(args) => cmd::score::run(args),
         Command::Scenes(args) => cmd::scenes::run(args),
         Command::Poses(args) => cmd::poses::run(args),
+        Command::Sensors(args) => cmd::sensors::run(args),
         Command::Assets(args) => cmd::assets::run(args),
         Command::Train(args) => cmd::train::run(args),
     };

@@ -647,7 +647,8 @@ pub(crate) fn observe(
     seed: u64,
 ) -> Observation {
     let (w, h) = (v.view.width as usize, v.view.height as usize);
-    let masks = segment(&v.view.instance_hxw, w, h, &v.view.visib_fract, segmenter, seed);
+    let category = scene.objects.iter().map(|o| (o.instance_id, o.category.clone())).collect();
+    let masks = segment(&v.view.instance_hxw, w, h, &v.view.visib_fract, &category, segmenter, seed);
     let queries: Vec<ObjectQuery> = masks
         .iter()
         .filter(|(_, m)| m.iter().filter(|&&x| x).count() >= 20)

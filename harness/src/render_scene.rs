@@ -1,8 +1,9 @@
 //! A settled scene through the renderer: every camera view of the scene (objects with their meshes,
 //! materials and textures; fixtures as boxes), optionally with a depth-sensor model.
 
+use posebench_core::Finish;
 use posebench_core::{Pose, Scene, TriMesh};
-use posebench_render::sensor::{DepthModel, block_match, ir_pair, kinect};
+use posebench_render::sensor::{DepthModel, SensorView, kinect, learned_stereo, stereo};
 use posebench_render::texture::{RgbaImage, decode_any, load_texture};
 use posebench_render::views::{CameraView, views_for};
 use posebench_render::{RenderError, RenderItem, RenderParams, RenderedView, Renderer};
@@ -112,7 +113,14 @@ impl SceneAssets {
     }
 }
 
-/// Renders every camera of a scene.
+/// The surface finish of every pixel of a view (fixtures and background: matte).
+pub fn finish_map(scene: &Scene, instance_hxw: &[u32]) -> Vec<Finish> {
+    let by_id: BTreeMap<u32, Finish> =
+        scene.objects.iter().map(|o| (o.instance_id, o.material.finish)).collect();
+    instance_hxw.iter().map(|id| by_id.get(id).copied().unwrap_or_default()).collect()
+}
+
+/// Renders every camera of a scene, with the depth model's output.
 pub fn render_scene(
     renderer: &mut Renderer,
     scene: &Scene,
@@ -120,44 +128,55 @@ pub fn render_scene(
     params: &RenderParams,
     depth_model: &DepthModel,
 ) -> Result<Vec<SceneView>, RenderError> {
-    let items = assets.items(scene);
     let mut out = Vec::new();
     for (k, camera) in views_for(scene).into_iter().enumerate() {
+        let items = assets.items(scene);
         let view =
             renderer.render(&items, &camera.intrinsics, &camera.world_from_camera, &scene.lights, params)?;
-        let seed = scene.seed ^ ((k as u64) << 32);
-        let sensor_depth_m = match depth_model {
-            DepthModel::Perfect => None,
-            DepthModel::Kinect(p) => {
-                Some(kinect(&view.depth_hxw_m, &view.rgb_hxwx3, &camera.intrinsics, p, seed))
-            }
-            DepthModel::Stereo(p) => {
-                let left_from_right = Pose::new(
-                    nalgebra::Rotation3::identity(),
-                    nalgebra::Vector3::new(p.baseline_m, 0.0, 0.0),
-                );
-                let world_from_right = camera.world_from_camera.compose(&left_from_right);
-                let no_amodal = RenderParams { amodal: false, ..params.clone() };
-                let right = renderer.render(
-                    &items,
-                    &camera.intrinsics,
-                    &world_from_right,
-                    &scene.lights,
-                    &no_amodal,
-                )?;
-                let (l, r) = ir_pair(
-                    &view.depth_hxw_m,
-                    &right.depth_hxw_m,
-                    &view.rgb_hxwx3,
-                    &right.rgb_hxwx3,
-                    &camera.intrinsics,
-                    p,
-                    seed,
-                );
-                Some(block_match(&l, &r, &camera.intrinsics, p))
-            }
-        };
+        let sensor_depth_m = sensor_depth(renderer, scene, assets, (&camera, k), &view, params, depth_model)?;
         out.push(SceneView { camera, view, sensor_depth_m });
     }
     Ok(out)
+}
+
+/// A rendered view as the sensor models read it.
+fn sensor_view<'a>(camera: &'a CameraView, view: &'a RenderedView, finish: &'a [Finish]) -> SensorView<'a> {
+    SensorView {
+        k: &camera.intrinsics,
+        depth_hxw_m: &view.depth_hxw_m,
+        rgb_hxwx3: &view.rgb_hxwx3,
+        finish_hxw: finish,
+    }
+}
+
+/// What a depth model makes of camera `index` of a scene, given its perfect render (`None` for
+/// perfect depth). Stereo renders the right camera of the pair too.
+pub fn sensor_depth(
+    renderer: &mut Renderer,
+    scene: &Scene,
+    assets: &SceneAssets,
+    (camera, index): (&CameraView, usize),
+    view: &RenderedView,
+    params: &RenderParams,
+    depth_model: &DepthModel,
+) -> Result<Option<Vec<f32>>, RenderError> {
+    let seed = scene.seed ^ ((index as u64) << 32);
+    let finish = finish_map(scene, &view.instance_hxw);
+    let left = sensor_view(camera, view, &finish);
+    Ok(match depth_model {
+        DepthModel::Perfect => None,
+        DepthModel::Kinect(p) => Some(kinect(&left, p, seed)),
+        DepthModel::LearnedStereo(p) => Some(learned_stereo(&left, &view.instance_hxw, p, seed)),
+        DepthModel::Stereo(p) => {
+            let left_from_right =
+                Pose::new(nalgebra::Rotation3::identity(), nalgebra::Vector3::new(p.baseline_m, 0.0, 0.0));
+            let world_from_right = camera.world_from_camera.compose(&left_from_right);
+            let params = RenderParams { amodal: false, ..params.clone() };
+            let items = assets.items(scene);
+            let right =
+                renderer.render(&items, &camera.intrinsics, &world_from_right, &scene.lights, &params)?;
+            let right_finish = finish_map(scene, &right.instance_hxw);
+            Some(stereo(&left, &sensor_view(camera, &right, &right_finish), p, seed))
+        }
+    })
 }

@@ -17,7 +17,7 @@
 //! objects = 12
 //!
 //! [perception]                        # optional; the default is the paper's setting:
-//! depth_model = "stereo"              # perfect | kinect | stereo (the sensor the predictor sees)
+//! depth_model = "learned-stereo"      # perfect | kinect | stereo | learned-stereo (what the predictor sees)
 //! segmenter = "degraded"              # perfect | degraded (the masks it is given)
 //!                                     # (`posebench run --depth-model/--segmenter` override them)
 //!
@@ -108,7 +108,7 @@ pub struct SuiteConfig {
     pub asset_manifests: Vec<PathBuf>,
     /// Scene groups.
     pub scenes: Vec<ScenesConfig>,
-    /// The sensors the predictor sees (default: stereo depth, degraded segmenter).
+    /// The sensors the predictor sees (default: learned-stereo depth, degraded segmenter).
     #[serde(default)]
     pub perception: PerceptionConfig,
     /// Grasp trials.
@@ -124,8 +124,11 @@ pub enum DepthChoice {
     Perfect,
     /// Kinect-style noise and dropout.
     Kinect,
-    /// Active stereo with block matching (the paper's setting: a stereo depth network).
+    /// Active stereo (a RealSense D435: IR dot pattern, census block matching).
     Stereo,
+    /// A learned stereo network's error structure (the paper's setting: FoundationStereo).
+    #[serde(rename = "learned-stereo")]
+    LearnedStereo,
 }
 
 impl DepthChoice {
@@ -135,6 +138,7 @@ impl DepthChoice {
             DepthChoice::Perfect => DepthModel::Perfect,
             DepthChoice::Kinect => DepthModel::Kinect(Default::default()),
             DepthChoice::Stereo => DepthModel::Stereo(Default::default()),
+            DepthChoice::LearnedStereo => DepthModel::LearnedStereo(Default::default()),
         }
     }
 
@@ -144,6 +148,7 @@ impl DepthChoice {
             DepthChoice::Perfect => "perfect",
             DepthChoice::Kinect => "kinect",
             DepthChoice::Stereo => "stereo",
+            DepthChoice::LearnedStereo => "learned-stereo",
         }
     }
 }
@@ -189,7 +194,7 @@ pub struct PerceptionConfig {
 }
 
 fn default_depth() -> DepthChoice {
-    DepthChoice::Stereo
+    DepthChoice::LearnedStereo
 }
 
 fn default_segmenter() -> SegmenterChoice {
@@ -197,14 +202,14 @@ fn default_segmenter() -> SegmenterChoice {
 }
 
 impl Default for PerceptionConfig {
-    /// The paper's setting: stereo depth and a degraded (open-vocabulary) segmenter.
+    /// The paper's setting: learned stereo depth and a degraded (open-vocabulary) segmenter.
     fn default() -> Self {
         PerceptionConfig { depth_model: default_depth(), segmenter: default_segmenter() }
     }
 }
 
 impl PerceptionConfig {
-    /// One line for reports: `stereo depth, degraded segmenter`.
+    /// One line for reports: `learned-stereo depth, degraded segmenter`.
     pub fn describe(&self) -> String {
         format!("{} depth, {} segmenter", self.depth_model.name(), self.segmenter.name())
     }

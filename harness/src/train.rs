@@ -10,7 +10,7 @@
 //! seed = 7                 # scene seed
 //! scenes_per_domain = 8
 //! objects = 20
-//! depth_model = "kinect"   # perfect | kinect | stereo
+//! depth_model = "kinect"   # perfect | kinect | stereo | learned-stereo
 //! segmenter = "degraded"   # perfect | degraded
 //! validation_scenes = 3    # the last scenes, held out for the validation error
 //! holdout_categories = []  # train-split categories left out (category-level validation)
@@ -42,7 +42,7 @@ pub struct DataConfig {
     pub scenes_per_domain: usize,
     /// Objects per scene (at most).
     pub objects: usize,
-    /// `perfect`, `kinect` or `stereo`.
+    /// `perfect`, `kinect`, `stereo` or `learned-stereo`.
     pub depth_model: String,
     /// `perfect` or `degraded`.
     pub segmenter: String,
@@ -90,7 +90,12 @@ pub fn models(data: &DataConfig) -> Result<(DepthModel, SegmenterModel), String>
         "perfect" => DepthModel::Perfect,
         "kinect" => DepthModel::Kinect(Default::default()),
         "stereo" => DepthModel::Stereo(Default::default()),
-        other => return Err(format!("[data] depth_model = {other:?}: expected perfect, kinect or stereo")),
+        "learned-stereo" => DepthModel::LearnedStereo(Default::default()),
+        other => {
+            return Err(format!(
+                "[data] depth_model = {other:?}: expected perfect, kinect, stereo or learned-stereo"
+            ));
+        }
     };
     let seg = match data.segmenter.as_str() {
         "perfect" => SegmenterModel::Perfect,

@@ -4,6 +4,7 @@
 //! (camera placement per domain), [`sensor`] (depth-sensor models), [`segmenter`] (mask models).
 
 pub mod gpu;
+mod noise;
 pub mod segmenter;
 pub mod sensor;
 pub mod texture;

@@ -236,6 +236,11 @@ pub fn load_gltf(path: &Path, scale_to_m: f64) -> Result<LoadedMesh, AssetError>
                 first_material = false;
                 let pbr = prim.material().pbr_metallic_roughness();
                 material.base_color_rgba = pbr.base_color_factor();
+                // (glTF's metallic factor defaults to 1 when a file leaves it out, so it cannot tell
+                // metal apart; the category's finish decides that.)
+                if material.base_color_rgba[3] < 0.5 {
+                    material.finish = posebench_core::Finish::Transparent;
+                }
                 if let Some(info) = pbr.base_color_texture() {
                     match info.texture().source().source() {
                         gltf::image::Source::Uri { uri, .. } => {

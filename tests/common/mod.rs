@@ -31,7 +31,7 @@ pub fn posebench(args: &[&str]) -> (i32, String, String) {
 }
 
 /// `posebench run` flags for ideal sensors (rendered depth and visible masks), for tests of the
-/// stages after perception: the suites' stereo depth and degraded segmenter miss objects.
+/// stages after perception: the suites' degraded segmenter misses objects and their depth errs.
 pub const IDEAL_SENSORS: [&str; 4] = ["--depth-model", "perfect", "--segmenter", "perfect"];
 
 /// Reads a JSON file, panicking with its path when it is missing or malformed.

@@ -9,4 +9,5 @@ pub mod predictors;
 pub mod run;
 pub mod scenes;
 pub mod score;
+pub mod sensors;
 pub mod train;

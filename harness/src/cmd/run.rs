@@ -41,7 +41,7 @@ pub struct Args {
     /// Oracle noise `ROT_DEG,TRANS_M,SIZE_REL` (oracle only).
     #[arg(long, value_name = "ROT_DEG,TRANS_M,SIZE_REL")]
     oracle_noise: Option<String>,
-    /// Depth-sensor model the predictor sees (default: the suite's `[perception]`, else stereo).
+    /// Depth-sensor model the predictor sees (default: the suite's `[perception]`, else learned-stereo).
     #[arg(long, value_enum)]
     depth_model: Option<DepthChoice>,
     /// Segmenter model (default: the suite's `[perception]`, else degraded).

@@ -8,7 +8,7 @@
 
 use crate::rng::Rng;
 use crate::shapes::{Shape, cuboid, extrude, lathe, lathe_shell, torus_arc, tube};
-use posebench_core::{Axis, Domain, Material, SymLabel, SymmetryGroup, TriMesh};
+use posebench_core::{Axis, Domain, Finish, Material, SymLabel, SymmetryGroup, TriMesh};
 use rapier3d::prelude::SharedShape;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -1090,6 +1090,9 @@ impl Catalog {
                 m.split = c.split;
                 m.domain = c.domain;
             }
+            if m.material.finish.is_matte() {
+                m.material.finish = finish_of(&m.category);
+            }
             self.assets.push(m);
         }
         warnings
@@ -1157,6 +1160,22 @@ impl Catalog {
     }
 }
 
+/// The surface finish of a category's objects (what a depth sensor sees of them): bare-metal
+/// cookware, cans, cutlery and tools; glazed ceramic and glossy plastic; glass. Everything else is
+/// matte (card, paper, wood, fabric, produce, matte plastic). A real asset keeps a finish its file
+/// states (a glTF base colour with alpha under ½: transparent) and otherwise takes its category's.
+pub fn finish_of(category: &str) -> Finish {
+    match category {
+        "can" | "tuna_can" | "cooking_pot" | "frying_pan" | "fork" | "knife" | "spoon" | "ladle"
+        | "whisk" | "wrench" | "pliers" | "gas_cylinder" | "drum" => Finish::Metal,
+        "bottle" | "jar" | "ketchup_bottle" | "spray_bottle" | "detergent_jug" | "jerrycan" | "mug"
+        | "cup" | "plate" | "bowl" | "teapot" | "vase" | "salt_shaker" | "phone" | "remote" | "toy_block"
+        | "candle" | "apple" => Finish::Glossy,
+        "wine_glass" => Finish::Transparent,
+        _ => Finish::Matte,
+    }
+}
+
 fn build_procedural(c: &Category, variant: u64) -> ObjectModel {
     let mut rng = Rng::for_stage(variant, 0, c.name);
     let shape = (c.build)(&mut rng).centered();
@@ -1184,6 +1203,7 @@ fn build_procedural(c: &Category, variant: u64) -> ObjectModel {
             density_kg_m3: c.density_kg_m3,
             friction: c.friction,
             restitution: c.restitution,
+            finish: finish_of(c.name),
         },
         source: ModelSource::Procedural { variant },
     }
