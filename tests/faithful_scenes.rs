@@ -60,6 +60,7 @@ fn the_zero_shot_suites_declare_the_papers_perception() {
     for (suite, depth, seg) in [
         ("suites/zero-shot-20.toml", "learned-stereo", "degraded"),
         ("suites/smoke.toml", "learned-stereo", "degraded"),
+        ("suites/zero-shot-100.toml", "learned-stereo", "degraded"),
         ("suites/zero-shot-20-ideal.toml", "perfect", "perfect"),
     ] {
         let text = std::fs::read_to_string(root().join(suite)).unwrap();

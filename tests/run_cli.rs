@@ -127,12 +127,18 @@ fn bad_arguments_exit_2_before_anything_runs() {
 }
 
 #[test]
-fn compare_flags_a_regression_past_its_tolerance() {
-    let base = root().join("reports/baseline/smoke-geometric.json");
-    let (code, stdout, stderr) = run(&["compare", base.to_str().unwrap(), base.to_str().unwrap()]);
+fn compare_flags_a_regression_past_its_tolerance_and_outside_the_noise() {
+    // The committed baseline is a run folder (metrics, objects, manifest).
+    let base_dir = root().join("reports/baseline/smoke-geometric");
+    let base = base_dir.join("metrics.json");
+    let (code, stdout, stderr) = run(&["compare", base_dir.to_str().unwrap(), base_dir.to_str().unwrap()]);
     assert_eq!(code, 0, "{stdout}{stderr}");
-    assert!(stdout.contains("0 regression(s)"));
-    // Worse by 2 points on AUC@50 and 1° on Deg: two regressions; better elsewhere is not one.
+    assert!(stdout.contains("paired by") && stdout.contains("0 regression(s)"), "{stdout}");
+    assert!(
+        stdout.contains("[+0.0000, +0.0000]"),
+        "a run against itself: zero-width intervals at 0\n{stdout}"
+    );
+    // Worse by 2 points on AUC@50 and 1° on Deg; better elsewhere is not a regression.
     let mut worse: Value = serde_json::from_slice(&std::fs::read(&base).unwrap()).unwrap();
     let s = &mut worse["summary"];
     s["AUC_IoU50"] = (s["AUC_IoU50"].as_f64().unwrap() - 0.02).into();
@@ -140,6 +146,15 @@ fn compare_flags_a_regression_past_its_tolerance() {
     s["AUC_IoU25"] = (s["AUC_IoU25"].as_f64().unwrap() + 0.05).into();
     let dir = tempdir("compare");
     std::fs::create_dir_all(&dir).unwrap();
+    // A lone metrics.json cannot be paired; with its intervals, the smoke suite's 26 objects make
+    // both moves noise: past the tolerance, not a regression.
+    let noisy = dir.join("noisy.json");
+    std::fs::write(&noisy, serde_json::to_vec(&worse).unwrap()).unwrap();
+    let (code, stdout, _) = run(&["compare", base.to_str().unwrap(), noisy.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}");
+    assert!(stdout.contains("unpaired: cannot pair the runs") && stdout.contains("within noise"), "{stdout}");
+    // Without intervals the tolerance alone decides: two regressions.
+    worse["summary"].as_object_mut().unwrap().remove("intervals_95");
     let new = dir.join("new.json");
     std::fs::write(&new, serde_json::to_vec(&worse).unwrap()).unwrap();
     let (code, stdout, _) = run(&["compare", base.to_str().unwrap(), new.to_str().unwrap()]);
@@ -163,6 +178,31 @@ fn compare_flags_a_regression_past_its_tolerance() {
     assert_eq!(code, 0);
     let (code, _, stderr) = run(&["compare", base.to_str().unwrap(), tol.to_str().unwrap()]);
     assert_eq!(code, 2, "not a metrics file: {stderr}");
+}
+
+#[test]
+fn compare_pairs_two_predictors_on_the_same_scenes_and_flags_the_worse() {
+    let (oracle, _) = smoke("oracle", &[], "cmp-oracle");
+    let (geometric, _) = smoke("geometric", &["--bootstrap", "200"], "cmp-geometric");
+    let (code, stdout, stderr) = run(&[
+        "compare",
+        oracle.to_str().unwrap(),
+        geometric.to_str().unwrap(),
+        "--json",
+        "--bootstrap",
+        "200",
+    ]);
+    assert_eq!(code, 1, "{stdout}{stderr}");
+    let v: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["pairing"]["paired"], true, "{}", v["pairing"]);
+    let auc = v["deltas"].as_array().unwrap().iter().find(|d| d["key"] == "summary.AUC_IoU50").unwrap();
+    assert_eq!(auc["regressed"], true, "{auc}");
+    let hi = auc["interval_95"][1].as_f64().unwrap();
+    assert!(hi < 0.0, "the oracle is far better: the whole interval is below 0: {auc}");
+    // The other way round nothing regresses.
+    let (code, stdout, _) =
+        run(&["compare", geometric.to_str().unwrap(), oracle.to_str().unwrap(), "--bootstrap", "200"]);
+    assert_eq!(code, 0, "{stdout}");
 }
 
 #[test]

@@ -1,14 +1,26 @@
-//! `posebench compare BASE.json NEW.json`: CI tracking. Compares the `summary` (and `per_domain`) of two
-//! `metrics.json` files metric by metric; a metric regresses when it moves the wrong way by more than
-//! its tolerance. Fractions (AUC, VUS, accuracies) must not fall; `deg_mean` and `sht_mean` must not
-//! rise; `time_ms_per_object` is reported but only checked when a tolerance names it (timings vary
-//! between machines).
+//! `posebench compare BASE NEW`: CI tracking. Compares the `summary` (and `per_domain`) of two runs
+//! metric by metric. A metric regresses when it moves the wrong way by more than its tolerance **and**
+//! the 95 % interval of the difference excludes zero on the wrong side: both, so that CI catches
+//! real regressions without flaking on noise. Fractions (AUC, VUS, accuracies) must not fall;
+//! `deg_mean` and `sht_mean` must not rise; `time_ms_per_object` is reported but only checked when a
+//! tolerance names it (timings vary between machines, and it has no interval: tolerance alone).
+//!
+//! The interval: when both runs are folders with `objects.json` and `manifest.json` of the same suite
+//! and seed, they are **paired**: the scenes (objects, when a domain has a single scene) are
+//! resampled together and the difference recomputed each time (a paired bootstrap, 1 000 resamples,
+//! seeded). Otherwise `compare` says why they cannot be paired and falls back to **unpaired**
+//! intervals, `Δ ± √(h_base² + h_new²)` from the half-widths of each file's `intervals_95`; without
+//! those the tolerance alone decides.
 
 use crate::input::{InputError, Record, read_json};
+use crate::pipeline::ObjectResult;
+use posebench_core::Domain;
+use posebench_metrics::aggregate::{AggregateOptions, InstanceRecord, MissingPolicy, PoseErrors};
+use posebench_metrics::bootstrap::{BootstrapOptions, paired_differences};
 use serde::Deserialize;
 use serde_json::Value;
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Per-metric tolerances (absolute, in the metric's own unit: fractions, degrees, cm, ms).
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -64,39 +76,173 @@ pub struct Delta {
     pub new: Option<f64>,
     /// Tolerance applied (`None`: informational).
     pub tolerance: Option<f64>,
-    /// Whether it regressed.
+    /// The 95 % interval of `new − base` (`None`: none available).
+    pub interval: Option<[f64; 2]>,
+    /// Moved the wrong way by more than the tolerance.
+    pub past_tolerance: bool,
+    /// Whether it regressed: past the tolerance and the interval excludes zero on the wrong side
+    /// (or there is no interval).
     pub regressed: bool,
 }
 
-const HEADLINE: [&str; 13] = [
-    "AUC_IoU25",
-    "AUC_IoU50",
-    "AUC_IoU75",
-    "VUS_5d2cm",
-    "VUS_5d5cm",
-    "VUS_10d2cm",
-    "VUS_10d5cm",
-    "iou_mean",
-    "deg_auc_0_5",
-    "sht_auc_0_10cm",
-    "deg_mean",
-    "sht_mean",
-    "time_ms_per_object",
-];
+/// The compared keys: the bootstrap's headline numbers, then the timing (tolerance only).
+fn compared_keys() -> impl Iterator<Item = &'static str> {
+    posebench_metrics::bootstrap::HEADLINE.into_iter().chain(["time_ms_per_object"])
+}
 
-/// Compares two metrics documents.
-pub fn compare(base: &Value, new: &Value, tol: &Tolerances) -> Vec<Delta> {
-    let mut out = Vec::new();
-    let mut sections: Vec<(String, &Value, &Value)> =
-        vec![("summary".into(), &base["summary"], &new["summary"])];
-    if let Some(domains) = base["per_domain"].as_object() {
-        for (d, b) in domains {
-            sections.push((format!("per_domain.{d}"), b, &new["per_domain"][d]));
+/// One side of a comparison: a run folder, or a `metrics.json` (whose folder may hold the rest).
+pub struct RunSide {
+    /// Where it was read from.
+    pub path: PathBuf,
+    /// `metrics.json`.
+    pub metrics: Value,
+    /// `manifest.json`, when the folder has one.
+    pub manifest: Option<Value>,
+    /// `objects.json`, when the folder has one.
+    pub objects: Option<Vec<ObjectResult>>,
+    /// The run's missing-prediction policy (from `config.resolved.toml`; `fail` when absent).
+    pub missing: MissingPolicy,
+}
+
+/// Reads a run folder or a `metrics.json` file and whatever of the run sits beside it.
+pub fn load_side(path: &Path) -> anyhow::Result<RunSide> {
+    let (dir, metrics_path) = if path.is_dir() {
+        (path.to_owned(), path.join("metrics.json"))
+    } else {
+        (path.parent().map(Path::to_owned).unwrap_or_default(), path.to_owned())
+    };
+    let metrics = read_metrics(&metrics_path)?;
+    let manifest =
+        dir.join("manifest.json").is_file().then(|| read_json(&dir.join("manifest.json"))).transpose()?;
+    let objects_path = dir.join("objects.json");
+    let objects = if objects_path.is_file() {
+        let bytes = std::fs::read(&objects_path)
+            .map_err(|source| InputError::Io { path: objects_path.clone(), source })?;
+        Some(
+            serde_json::from_slice(&bytes)
+                .map_err(|e| anyhow::anyhow!("{}: not a run's objects.json: {e}", objects_path.display()))?,
+        )
+    } else {
+        None
+    };
+    let resolved = std::fs::read_to_string(dir.join("config.resolved.toml")).unwrap_or_default();
+    let missing =
+        if resolved.contains("missing = \"Drop\"") { MissingPolicy::Drop } else { MissingPolicy::Fail };
+    Ok(RunSide { path: path.to_owned(), metrics, manifest, objects, missing })
+}
+
+/// How the two runs' differences got their intervals.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Pairing {
+    /// Same suite, seed and scenes: a paired bootstrap over this unit (`scene` or `object`).
+    Paired(&'static str),
+    /// Why they cannot be paired; intervals from each run's own.
+    Unpaired(String),
+}
+
+/// Whether two runs can be paired, and if not, why (by name).
+pub fn pairing(base: &RunSide, new: &RunSide) -> Pairing {
+    let (Some(mb), Some(mn)) = (&base.manifest, &new.manifest) else {
+        return Pairing::Unpaired("a side has no manifest.json beside its metrics.json".into());
+    };
+    let (Some(ob), Some(on)) = (&base.objects, &new.objects) else {
+        return Pairing::Unpaired("a side has no objects.json beside its metrics.json".into());
+    };
+    for key in ["suite", "seed"] {
+        if mb[key] != mn[key] {
+            return Pairing::Unpaired(format!("different {key}: {} vs {}", mb[key], mn[key]));
         }
     }
-    for (section, b, n) in sections {
-        for key in HEADLINE {
-            let (bv, nv) = (b[key].as_f64(), n[key].as_f64());
+    let scenes =
+        |o: &[ObjectResult]| o.iter().map(|r| r.scene_id.clone()).collect::<std::collections::BTreeSet<_>>();
+    let (sb, sn) = (scenes(ob), scenes(on));
+    if sb != sn {
+        let only: Vec<_> = sb.symmetric_difference(&sn).take(3).cloned().collect();
+        return Pairing::Unpaired(format!("different scenes (e.g. {})", only.join(", ")));
+    }
+    let mut per_domain: BTreeMap<Domain, std::collections::BTreeSet<&str>> = BTreeMap::new();
+    for o in ob {
+        per_domain.entry(o.domain).or_default().insert(&o.scene_id);
+    }
+    Pairing::Paired(if per_domain.values().all(|s| s.len() >= 2) { "scene" } else { "object" })
+}
+
+fn record(o: &ObjectResult) -> InstanceRecord<String> {
+    InstanceRecord {
+        class: o.category.clone(),
+        errors: match (o.rot_err_deg, o.trans_err_cm, o.iou) {
+            (Some(d), Some(c), Some(i)) => Some(PoseErrors { rot_err_deg: d, trans_err_cm: c, iou: i }),
+            _ => None,
+        },
+        detect_score: None,
+    }
+}
+
+/// Paired differences of one section (all objects, or one domain's) by the pairing unit.
+fn paired_section(
+    base: &[&ObjectResult],
+    new: &[&ObjectResult],
+    unit: &str,
+    missing: MissingPolicy,
+    bootstrap: usize,
+) -> BTreeMap<&'static str, posebench_metrics::bootstrap::PairedDifference> {
+    let key = |o: &ObjectResult| {
+        if unit == "scene" {
+            o.scene_id.clone()
+        } else {
+            format!("{}/{}/{}", o.scene_id, o.view, o.instance_id)
+        }
+    };
+    let mut index: BTreeMap<String, (usize, Domain)> = BTreeMap::new();
+    for o in base.iter().chain(new) {
+        let next = index.len();
+        index.entry(key(o)).or_insert((next, o.domain));
+    }
+    let mut stratum_of = vec![0usize; index.len()];
+    let domains: Vec<Domain> = {
+        let mut d: Vec<Domain> = index.values().map(|(_, d)| *d).collect();
+        d.sort();
+        d.dedup();
+        d
+    };
+    for (c, d) in index.values() {
+        stratum_of[*c] = domains.iter().position(|x| x == d).unwrap_or(0);
+    }
+    let side = |objs: &[&ObjectResult]| -> (Vec<InstanceRecord<String>>, Vec<usize>) {
+        (objs.iter().map(|o| record(o)).collect(), objs.iter().map(|o| index[&key(o)].0).collect())
+    };
+    let (rb, cb) = side(base);
+    let (rn, cn) = side(new);
+    let opts = AggregateOptions { missing, gt_counts: None };
+    let b = BootstrapOptions { resamples: bootstrap, ..BootstrapOptions::default() };
+    paired_differences((&rb, &cb), (&rn, &cn), &stratum_of, &opts, &b)
+}
+
+/// Compares two runs (see the module docs); `bootstrap` resamples for paired intervals.
+pub fn compare(base: &RunSide, new: &RunSide, tol: &Tolerances, bootstrap: usize) -> (Pairing, Vec<Delta>) {
+    let pair = pairing(base, new);
+    let (b, n) = (&base.metrics, &new.metrics);
+    let mut out = Vec::new();
+    let mut sections: Vec<(String, Option<Domain>, &Value, &Value)> =
+        vec![("summary".into(), None, &b["summary"], &n["summary"])];
+    if let Some(domains) = b["per_domain"].as_object() {
+        for (d, bv) in domains {
+            let domain = Domain::ALL.into_iter().find(|x| x.to_string() == *d);
+            sections.push((format!("per_domain.{d}"), domain, bv, &n["per_domain"][d]));
+        }
+    }
+    for (section, domain, bs, ns) in sections {
+        let paired = match (&pair, &base.objects, &new.objects) {
+            (Pairing::Paired(unit), Some(ob), Some(on)) if bootstrap > 0 => {
+                let in_section = |r: &&ObjectResult| domain.is_none_or(|d| r.domain == d);
+                let (pb, pn): (Vec<&ObjectResult>, Vec<&ObjectResult>) =
+                    (ob.iter().filter(in_section).collect(), on.iter().filter(in_section).collect());
+                Some(paired_section(&pb, &pn, unit, base.missing, bootstrap))
+            }
+            _ => None,
+        };
+        for key in compared_keys() {
+            let (bv, nv) = (bs[key].as_f64(), ns[key].as_f64());
             if bv.is_none() && nv.is_none() {
                 continue;
             }
@@ -106,7 +252,23 @@ pub fn compare(base: &Value, new: &Value, tol: &Tolerances) -> Vec<Delta> {
                 "time_ms_per_object" => (tol.time_ms_per_object, true),
                 k => (Some(tol.metric.get(k).copied().unwrap_or(tol.fraction)), false),
             };
-            let regressed = match (bv, nv, tolerance) {
+            let interval = match &paired {
+                Some(p) => p.get(key).and_then(|d| d.interval),
+                None => {
+                    let half = |s: &Value| {
+                        let iv = &s["intervals_95"][key];
+                        iv[0].as_f64().zip(iv[1].as_f64()).map(|(lo, hi)| (hi - lo) / 2.0)
+                    };
+                    match (bv, nv, half(bs), half(ns)) {
+                        (Some(x), Some(y), Some(hb), Some(hn)) => {
+                            let h = (hb * hb + hn * hn).sqrt();
+                            Some([y - x - h, y - x + h])
+                        }
+                        _ => None,
+                    }
+                }
+            };
+            let past_tolerance = match (bv, nv, tolerance) {
                 (Some(_), None, Some(_)) => true,
                 (Some(b), Some(n), Some(t)) => {
                     if lower_is_better {
@@ -117,10 +279,21 @@ pub fn compare(base: &Value, new: &Value, tol: &Tolerances) -> Vec<Delta> {
                 }
                 _ => false,
             };
-            out.push(Delta { key: format!("{section}.{key}"), base: bv, new: nv, tolerance, regressed });
+            let excludes_zero =
+                interval.is_none_or(|[lo, hi]| if lower_is_better { lo > 0.0 } else { hi < 0.0 });
+            let regressed = past_tolerance && (nv.is_none() || excludes_zero);
+            out.push(Delta {
+                key: format!("{section}.{key}"),
+                base: bv,
+                new: nv,
+                tolerance,
+                interval,
+                past_tolerance,
+                regressed,
+            });
         }
     }
-    out
+    (pair, out)
 }
 
 /// Reads a metrics file, checking it has a `summary`.

@@ -95,24 +95,33 @@ fn accuracy(
         .collect()
 }
 
-/// Horizontal bars per category for two metrics (×100).
-fn bars_svg(per_category: &serde_json::Map<String, Value>) -> String {
-    let rows = per_category.len();
-    let (w, row_h, l) = (560.0, 18.0, 150.0);
-    let h = 40.0 + rows as f64 * row_h;
-    let mut s = format!(r#"<svg width="{w}" height="{h}" role="img"><title>per-category scores</title>"#);
-    s.push_str(r##"<text x="10" y="14" font-size="13">Per category: AUC@50 (blue) and VUS@5°5cm (orange), ×100</text>"##);
-    for (i, (cat, m)) in per_category.iter().enumerate() {
-        let y = 28.0 + i as f64 * row_h;
+/// Horizontal bars per category (or domain) for two metrics (×100), each with its 95 % interval
+/// as a whisker when `intervals_95` has one; rows are labelled with their object count, and counts
+/// under [`SMALL_N`] are flagged (red, †): their numbers move with one object.
+fn bars_svg(what: &str, rows_of: &serde_json::Map<String, Value>) -> String {
+    let rows = rows_of.len();
+    let (w, row_h, l) = (620.0, 18.0, 190.0);
+    let h = 44.0 + rows as f64 * row_h;
+    let mut s = format!(r#"<svg width="{w}" height="{h}" role="img"><title>per-{what} scores</title>"#);
+    let _ = write!(
+        s,
+        r##"<text x="10" y="14" font-size="13">Per {what}: AUC@50 (blue) and VUS@5°5cm (orange), ×100, whiskers: 95 % interval; (n) objects, † n &lt; {SMALL_N}</text>"##
+    );
+    let span = w - l - 80.0;
+    for (i, (name, m)) in rows_of.iter().enumerate() {
+        let y = 30.0 + i as f64 * row_h;
+        let n = m["n_objects"].as_u64().unwrap_or(0);
+        let small = n < SMALL_N;
         let a = m["AUC_IoU50"].as_f64().unwrap_or(0.0);
         let v = m["VUS_5d5cm"].as_f64().unwrap_or(0.0);
-        let span = w - l - 60.0;
         let _ = write!(
             s,
-            r##"<text x="{}" y="{}" font-size="11" text-anchor="end">{}</text><rect x="{l}" y="{y}" width="{:.1}" height="7" fill="#3b6fd4"/><rect x="{l}" y="{}" width="{:.1}" height="7" fill="#e8893a"/><text x="{}" y="{}" font-size="10">{:.1} / {:.1}</text>"##,
+            r##"<text x="{}" y="{}" font-size="11" text-anchor="end" fill="{}">{} ({n}){}</text><rect x="{l}" y="{y}" width="{:.1}" height="7" fill="#3b6fd4"/><rect x="{l}" y="{}" width="{:.1}" height="7" fill="#e8893a"/><text x="{}" y="{}" font-size="10">{:.1} / {:.1}</text>"##,
             l - 6.0,
             y + 11.0,
-            esc(cat),
+            if small { "#c0392b" } else { "#222" },
+            esc(name),
+            if small { " †" } else { "" },
             a * span,
             y + 8.0,
             v * span,
@@ -121,10 +130,27 @@ fn bars_svg(per_category: &serde_json::Map<String, Value>) -> String {
             a * 100.0,
             v * 100.0
         );
+        for (key, dy) in [("AUC_IoU50", 3.5), ("VUS_5d5cm", 11.5)] {
+            let iv = &m["intervals_95"][key];
+            if let (Some(lo), Some(hi)) = (iv[0].as_f64(), iv[1].as_f64()) {
+                let (x0, x1, yy) = (l + lo * span, l + hi * span, y + dy);
+                let _ = write!(
+                    s,
+                    r##"<line x1="{x0:.1}" y1="{yy:.1}" x2="{x1:.1}" y2="{yy:.1}" stroke="#222" stroke-width="1"/><line x1="{x0:.1}" y1="{:.1}" x2="{x0:.1}" y2="{:.1}" stroke="#222"/><line x1="{x1:.1}" y1="{:.1}" x2="{x1:.1}" y2="{:.1}" stroke="#222"/>"##,
+                    yy - 2.5,
+                    yy + 2.5,
+                    yy - 2.5,
+                    yy + 2.5
+                );
+            }
+        }
     }
     s.push_str("</svg>");
     s
 }
+
+/// Categories with fewer evaluated objects than this are flagged in the reports.
+pub const SMALL_N: u64 = 10;
 
 /// Grasp success (tier 1) per pose-error bin, with the 95 % Wilson interval as a whisker.
 fn grasp_bins_svg(title: &str, unit: &str, bins: &[Value]) -> String {
@@ -332,9 +358,23 @@ pub fn report_html(
     ));
     s.push_str(&curve_svg("Translation accuracy (Sht < x)", "cm", 10.0, &[("all objects", "#27ae60", cm)]));
     s.push_str("<p>Curves pool every evaluated object (missing predictions never pass); the table's numbers are per-category macro means.</p></div>");
+    if let Some(pd) = metrics["per_domain"].as_object() {
+        s.push_str("<h2>Per domain</h2>");
+        s.push_str(&bars_svg("domain", pd));
+    }
     if let Some(pc) = metrics["per_category"].as_object() {
         s.push_str("<h2>Per category</h2>");
-        s.push_str(&bars_svg(pc));
+        s.push_str(&bars_svg("category", pc));
+    }
+    if let Some(b) = metrics.get("bootstrap").filter(|b| b.is_object()) {
+        let _ = write!(
+            s,
+            "<p>Intervals: 95 % percentile bootstrap over {}s (stratified by {}), {} resamples, seed {}.</p>",
+            esc(b["unit"].as_str().unwrap_or("scene")),
+            esc(b["strata"].as_str().unwrap_or("domain")),
+            b["resamples"],
+            b["seed"]
+        );
     }
     s.push_str("<h2>Grasp success against pose error</h2>");
     let g = &metrics["grasp"];

@@ -33,6 +33,8 @@ pub struct RunInfo {
     pub history: Option<PathBuf>,
     /// The depth sensor and segmenter the predictor saw.
     pub perception: crate::suite::PerceptionConfig,
+    /// Bootstrap resamples for the intervals in `metrics.json` (0: none).
+    pub bootstrap: usize,
 }
 
 impl RunInfo {
@@ -46,11 +48,14 @@ impl RunInfo {
     }
 }
 
+/// A number, with its interval from `intervals_95` when there is one: `36.30 [33.10, 39.40]`.
 fn cell(v: &Value, key: &str, times_100: bool) -> String {
-    match v[key].as_f64() {
-        Some(x) if times_100 => format!("{:.2}", x * 100.0),
-        Some(x) => format!("{x:.2}"),
-        None => "—".into(),
+    let scale = if times_100 { 100.0 } else { 1.0 };
+    let Some(x) = v[key].as_f64() else { return "—".into() };
+    let iv = &v["intervals_95"][key];
+    match (iv[0].as_f64(), iv[1].as_f64()) {
+        (Some(lo), Some(hi)) => format!("{:.2} [{:.2}, {:.2}]", x * scale, lo * scale, hi * scale),
+        _ => format!("{:.2}", x * scale),
     }
 }
 
@@ -92,7 +97,7 @@ pub fn header(first: &str) -> Vec<String> {
 
 /// Writes every output file; returns the metrics and the headline table.
 pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::Result<(Value, String)> {
-    let metrics = metrics_json(result, info.missing);
+    let metrics = metrics_json(result, info.missing, info.bootstrap);
     let write = |name: &str, bytes: Vec<u8>| -> anyhow::Result<()> {
         let p = out.join(name);
         write_atomic(&p, &bytes).with_context(|| format!("{}: cannot write", p.display()))
@@ -143,10 +148,28 @@ pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::
     report.push_str(&render(&rows));
     report.push_str("\n## Per category\n\n");
     let mut rows = vec![header("category")];
+    let mut small = 0;
     for (c, s) in metrics["per_category"].as_object().into_iter().flatten() {
-        rows.push(row(c, s));
+        let flagged = s["n_objects"].as_u64().unwrap_or(0) < crate::html::SMALL_N;
+        small += usize::from(flagged);
+        rows.push(row(&if flagged { format!("{c} †") } else { c.clone() }, s));
     }
     report.push_str(&render(&rows));
+    if small > 0 {
+        report.push_str(&format!(
+            "\n† fewer than {} evaluated objects ({small} categories): one object moves these numbers by several points.\n",
+            crate::html::SMALL_N
+        ));
+    }
+    if let Some(b) = metrics.get("bootstrap").filter(|b| b.is_object()) {
+        report.push_str(&format!(
+            "\nIntervals: 95 % percentile bootstrap over {}s, stratified by {}, {} resamples (seed {}); `--bootstrap 0` leaves them out.\n",
+            b["unit"].as_str().unwrap_or("scene"),
+            b["strata"].as_str().unwrap_or("domain"),
+            b["resamples"],
+            b["seed"]
+        ));
+    }
     if let Some(g) = metrics.get("grasp").filter(|g| g.is_object()) {
         report.push_str(&grasp_markdown(g));
     }

@@ -5,6 +5,7 @@ use crate::render_scene::{SceneAssets, render_scene};
 use crate::suite::SuitePlan;
 use posebench_core::{Domain, ObjectQuery, Observation, Scene};
 use posebench_metrics::aggregate::PoseErrors;
+use posebench_metrics::bootstrap::{BootstrapOptions, Intervals, bootstrap_intervals};
 use posebench_metrics::{
     AggregateOptions, InstanceRecord, MissingPolicy, RotErrorKind, Summary, aggregate, instance_errors,
 };
@@ -805,8 +806,11 @@ fn records<'a>(rows: impl Iterator<Item = &'a ObjectResult>) -> Vec<InstanceReco
 }
 
 /// `metrics.json`: `summary` (the score keys plus `time_ms_per_object`, `n_objects`, `n_missing`),
-/// `per_domain` and `per_category` (each a map to the same keys).
-pub fn metrics_json(result: &RunResult, missing: MissingPolicy) -> serde_json::Value {
+/// `per_domain` and `per_category` (each a map to the same keys). With `bootstrap > 0` resamples,
+/// each of them also has `intervals_95` (the headline keys → `[lo, hi]`, `null` where undefined),
+/// from a scene-level bootstrap stratified by domain (object level when a domain has one scene),
+/// and a top-level `bootstrap` says how.
+pub fn metrics_json(result: &RunResult, missing: MissingPolicy, bootstrap: usize) -> serde_json::Value {
     let opts = AggregateOptions { missing, gt_counts: None };
     let with_counts = |summary: &Summary, n: usize, n_missing: usize, time: f64| {
         let mut v = serde_json::to_value(summary).unwrap_or_default();
@@ -820,6 +824,58 @@ pub fn metrics_json(result: &RunResult, missing: MissingPolicy) -> serde_json::V
     let all = records(result.objects.iter());
     let overall = aggregate(&all, &opts);
     let n_missing = |rs: &[InstanceRecord<String>]| rs.iter().filter(|r| r.errors.is_none()).count();
+    // Scenes are the resampled unit (objects of one scene share its layout and cameras); domains are
+    // strata, as a suite fixes its scenes per domain. A domain with a single scene cannot show
+    // scene-to-scene variation, so then objects are the unit (`bootstrap.unit` says which).
+    let b_opts = BootstrapOptions { resamples: bootstrap, ..BootstrapOptions::default() };
+    let domain_index = |d: Domain| Domain::ALL.iter().position(|x| *x == d).unwrap_or(0);
+    let scenes_per_domain: BTreeMap<usize, std::collections::BTreeSet<&str>> =
+        result.objects.iter().fold(BTreeMap::new(), |mut m, o| {
+            m.entry(domain_index(o.domain)).or_default().insert(o.scene_id.as_str());
+            m
+        });
+    let by_scene = scenes_per_domain.values().all(|s| s.len() >= 2);
+    let intervals = (bootstrap > 0 && !all.is_empty()).then(|| {
+        let mut scene_index: BTreeMap<&str, usize> = BTreeMap::new();
+        let mut stratum = Vec::new();
+        let cluster: Vec<usize> = result
+            .objects
+            .iter()
+            .enumerate()
+            .map(|(i, o)| {
+                if !by_scene {
+                    stratum.push(domain_index(o.domain));
+                    return i;
+                }
+                let next = scene_index.len();
+                *scene_index.entry(o.scene_id.as_str()).or_insert_with(|| {
+                    stratum.push(domain_index(o.domain));
+                    next
+                })
+            })
+            .collect();
+        // Dense stratum numbers, in domain order.
+        let present: Vec<usize> = {
+            let mut v = stratum.clone();
+            v.sort_unstable();
+            v.dedup();
+            v
+        };
+        let dense: Vec<usize> =
+            stratum.iter().map(|s| present.iter().position(|p| p == s).unwrap_or(0)).collect();
+        let iv = bootstrap_intervals(&all, &cluster, &dense, &opts, &b_opts);
+        let per_domain: BTreeMap<String, Intervals> = present
+            .iter()
+            .zip(iv.per_stratum.iter())
+            .map(|(&d, i)| (Domain::ALL[d].to_string(), i.clone()))
+            .collect();
+        (iv, per_domain)
+    });
+    let attach = |v: &mut serde_json::Value, iv: Option<&Intervals>| {
+        if let (Some(o), Some(iv)) = (v.as_object_mut(), iv) {
+            o.insert("intervals_95".into(), serde_json::to_value(iv).unwrap_or_default());
+        }
+    };
     let mut per_domain = serde_json::Map::new();
     for d in Domain::ALL {
         let rs = records(result.objects.iter().filter(|o| o.domain == d));
@@ -827,24 +883,40 @@ pub fn metrics_json(result: &RunResult, missing: MissingPolicy) -> serde_json::V
             continue;
         }
         let a = aggregate(&rs, &opts);
-        per_domain.insert(
-            d.to_string(),
-            with_counts(&Summary::from(&a.class_means), rs.len(), n_missing(&rs), result.time_ms_per_object),
-        );
+        let mut v =
+            with_counts(&Summary::from(&a.class_means), rs.len(), n_missing(&rs), result.time_ms_per_object);
+        attach(&mut v, intervals.as_ref().and_then(|(_, pd)| pd.get(&d.to_string())));
+        per_domain.insert(d.to_string(), v);
     }
     let mut per_category = serde_json::Map::new();
     for (cat, m) in &overall.per_class {
         let rs: Vec<_> = all.iter().filter(|r| &r.class == cat).cloned().collect();
-        per_category.insert(
-            cat.clone(),
-            with_counts(&Summary::from(m), rs.len(), n_missing(&rs), result.time_ms_per_object),
-        );
+        let mut v = with_counts(&Summary::from(m), rs.len(), n_missing(&rs), result.time_ms_per_object);
+        attach(&mut v, intervals.as_ref().and_then(|(iv, _)| iv.per_class.get(cat)));
+        per_category.insert(cat.clone(), v);
     }
+    let mut summary = with_counts(
+        &Summary::from(&overall.class_means),
+        all.len(),
+        n_missing(&all),
+        result.time_ms_per_object,
+    );
+    attach(&mut summary, intervals.as_ref().map(|(iv, _)| &iv.overall));
     let mut out = serde_json::json!({
-        "summary": with_counts(&Summary::from(&overall.class_means), all.len(), n_missing(&all), result.time_ms_per_object),
+        "summary": summary,
         "per_domain": per_domain,
         "per_category": per_category,
     });
+    if intervals.is_some() {
+        out["bootstrap"] = serde_json::json!({
+            "resamples": b_opts.resamples,
+            "seed": b_opts.seed,
+            "level": b_opts.level,
+            "unit": if by_scene { "scene" } else { "object" },
+            "strata": "domain",
+            "method": "percentile",
+        });
+    }
     if !result.grasps.is_empty() {
         out["grasp"] = grasp_json(&result.grasps);
         if !result.clutter.is_empty() {

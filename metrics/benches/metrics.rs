@@ -1,5 +1,7 @@
 //! Throughput of the metric kernels: exact IoU, per-instance criteria (calibration + IoU), the full
-//! aggregation of 100 000 instances in 50 classes, and ADD-S on a 100 000-point model.
+//! aggregation of 100 000 instances in 50 classes, the scene bootstrap of a zero-shot-100-sized run
+//! (2 500 instances, 100 scenes in 3 domains, 40 classes, 1 000 resamples), and ADD-S on a
+//! 100 000-point model.
 //!
 //! Run: `cargo bench -p posebench-metrics --bench metrics`. Figures are recorded in
 //! `reports/metrics-bench.md`.
@@ -11,6 +13,7 @@ use nalgebra::{Rotation3, Vector3};
 use posebench_core::{Axis, OrientedBox, Pose, SymmetryGroup};
 use posebench_metrics::add::ModelPoints;
 use posebench_metrics::aggregate::PoseErrors;
+use posebench_metrics::bootstrap::{BootstrapOptions, bootstrap_intervals};
 use posebench_metrics::{
     AggregateOptions, InstanceRecord, RotErrorKind, aggregate, box_iou, instance_errors,
 };
@@ -111,6 +114,39 @@ fn bench_aggregate(c: &mut Criterion) {
     g.finish();
 }
 
+fn bench_bootstrap(c: &mut Criterion) {
+    let mut rng = Rng(5);
+    let (n_scenes, per_scene) = (100, 25);
+    let records: Vec<InstanceRecord<u32>> = (0..n_scenes * per_scene)
+        .map(|i| InstanceRecord {
+            class: ((i * 7) % 40) as u32,
+            errors: Some(PoseErrors {
+                rot_err_deg: rng.range(0.0, 30.0),
+                trans_err_cm: rng.range(0.0, 12.0),
+                iou: rng.next_f64(),
+            }),
+            detect_score: None,
+        })
+        .collect();
+    let cluster: Vec<usize> = (0..records.len()).map(|i| i / per_scene).collect();
+    let stratum: Vec<usize> = (0..n_scenes).map(|s| s * 3 / n_scenes).collect();
+    let mut g = c.benchmark_group("bootstrap");
+    g.sample_size(10);
+    g.bench_function("zero_shot_100_sized_1000_resamples", |b| {
+        b.iter(|| {
+            bootstrap_intervals(
+                black_box(&records),
+                &cluster,
+                &stratum,
+                &AggregateOptions::default(),
+                &BootstrapOptions::default(),
+            )
+            .overall["AUC_IoU50"]
+        })
+    });
+    g.finish();
+}
+
 fn bench_adds(c: &mut Criterion) {
     let mut rng = Rng(4);
     // Points on an ellipsoid surface, like a scanned model.
@@ -132,5 +168,5 @@ fn bench_adds(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_iou, bench_criteria, bench_aggregate, bench_adds);
+criterion_group!(benches, bench_iou, bench_criteria, bench_aggregate, bench_bootstrap, bench_adds);
 criterion_main!(benches);

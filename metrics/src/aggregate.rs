@@ -203,6 +203,45 @@ impl Grids {
     }
 }
 
+/// Every headline number of a class is a sum over its instances divided by a count: the curves and
+/// VUS are means of per-instance pass counts (separable thresholds), the IoU mean a mean, Deg and Sht
+/// means over the present instances. [`Additive::of`] gives one instance's terms, so that numbers of
+/// resampled data (the bootstrap) can be summed per cluster instead of re-sorted; the order is
+/// `crate::bootstrap::HEADLINE`'s. A class's value is `Σ terms / n` for the first ten and
+/// `Σ terms / n_present` for `deg_mean` and `sht_mean`.
+pub(crate) struct Additive {
+    grids: Grids,
+}
+
+impl Additive {
+    pub(crate) fn new() -> Self {
+        Additive { grids: Grids::new() }
+    }
+
+    /// One instance's terms; `None` (missing) contributes zero passes, IoU 0 and no error.
+    pub(crate) fn of(&self, e: Option<&PoseErrors>) -> [f64; 12] {
+        let g = &self.grids;
+        let Some(e) = e else { return [0.0; 12] };
+        let above = |grid: &[f64], x: f64| grid.partition_point(|&t| t < x) as f64; // #{t: x > t}
+        let below = |grid: &[f64], x: f64| (grid.len() - grid.partition_point(|&t| t <= x)) as f64; // #{t: x < t}
+        let mut out = [0.0; 12];
+        for k in 0..3 {
+            out[k] = IOU_AUC_RANGES[k].weight() * above(&g.iou_auc[k], e.iou);
+        }
+        for k in 0..4 {
+            let (xs, ys) = &g.vus[k];
+            let (rx, ry) = &VUS_RANGES_DEG_CM[k];
+            out[3 + k] = rx.weight() * ry.weight() * below(xs, e.rot_err_deg) * below(ys, e.trans_err_cm);
+        }
+        out[7] = e.iou;
+        out[8] = DEG_AUC_RANGE.weight() * below(&g.deg_auc, e.rot_err_deg);
+        out[9] = CM_AUC_RANGE.weight() * below(&g.cm_auc, e.trans_err_cm);
+        out[10] = e.rot_err_deg;
+        out[11] = e.trans_err_cm;
+        out
+    }
+}
+
 /// Count of sorted values `> t`.
 fn count_greater(sorted: &[f64], t: f64) -> usize {
     sorted.len() - sorted.partition_point(|&v| v <= t)
@@ -219,33 +258,22 @@ fn curve_auc(thresholds: &[f64], range: &Range, n: usize, count: impl Fn(f64) ->
     thresholds.iter().map(|&t| count(t) as f64 / n as f64 * w).sum()
 }
 
-/// VUS over a deg × cm grid: `Σᵢ Σⱼ mean(deg < xᵢ and cm < yⱼ) · wᵢ·wⱼ`, from a 2D histogram of the
-/// first passing threshold index of each instance and its 2D prefix sums.
+/// VUS over a deg × cm grid: `Σᵢ Σⱼ mean(deg < xᵢ and cm < yⱼ) · wᵢ·wⱼ`. The pass indicator of an
+/// instance is separable (`[deg < xᵢ]·[cm < yⱼ]`) and the weights are uniform, so the double sum is
+/// `w / n · Σ_instances #{i: xᵢ > deg} · #{j: yⱼ > cm}`: exact integer counts, O(n log grid) instead of
+/// a pass over the whole grid per class.
 fn vus(degs: &[f64], cms: &[f64], grid: &(Vec<f64>, Vec<f64>), ranges: &(Range, Range)) -> f64 {
     let (xs, ys) = grid;
     let (nx, ny) = (xs.len(), ys.len());
     let n = degs.len();
-    // hist[i0][j0]: instances that first pass at deg index i0 and cm index j0 (nx / ny = never).
-    let mut hist = vec![0usize; (nx + 1) * (ny + 1)];
+    let mut passes: u64 = 0;
     for (&d, &c) in degs.iter().zip(cms) {
         let i0 = xs.partition_point(|&x| x <= d);
         let j0 = ys.partition_point(|&y| y <= c);
-        hist[i0 * (ny + 1) + j0] += 1;
+        passes += ((nx - i0) * (ny - j0)) as u64;
     }
-    // Prefix sums over i0 ≤ i, j0 ≤ j give the pass count at (i, j).
-    let mut prefix = vec![0usize; nx * ny];
     let w = ranges.0.weight() * ranges.1.weight();
-    let mut total = 0.0;
-    for i in 0..nx {
-        let mut row = 0usize;
-        for j in 0..ny {
-            row += hist[i * (ny + 1) + j];
-            let above = if i > 0 { prefix[(i - 1) * ny + j] } else { 0 };
-            prefix[i * ny + j] = above + row;
-            total += prefix[i * ny + j] as f64 / n as f64 * w;
-        }
-    }
-    total
+    passes as f64 / n as f64 * w
 }
 
 fn mean(xs: impl Iterator<Item = f64>) -> f64 {

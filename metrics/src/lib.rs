@@ -2,11 +2,13 @@
 //!
 //! Module map: [`rotation`] (geodesic angles), [`symmetry`] (group elements, calibration),
 //! [`iou`] (exact oriented-box IoU), [`criteria`] (per-instance errors), [`grid`] (numpy threshold
-//! grids), [`aggregate`] (per-class and macro-mean benchmark numbers), [`add`] (ADD, ADD-S, BOP errors),
+//! grids), [`aggregate`] (per-class and macro-mean benchmark numbers), [`bootstrap`] (scene-level intervals and
+//! paired differences), [`add`] (ADD, ADD-S, BOP errors),
 //! [`ycb`] (VOCap AUC), [`nocs`] (NOCS mAP), [`kdtree`] (the spatial index behind ADD-S).
 
 pub mod add;
 pub mod aggregate;
+pub mod bootstrap;
 pub mod criteria;
 pub mod grid;
 pub mod iou;

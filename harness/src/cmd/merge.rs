@@ -19,6 +19,10 @@ pub struct Args {
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
+    /// Bootstrap resamples for the 95 % intervals in metrics.json and report.md (scene level,
+    /// stratified by domain, seeded); 0 leaves them out.
+    #[arg(long, value_name = "N", default_value_t = 1000)]
+    bootstrap: usize,
 }
 
 fn read(path: &std::path::Path) -> anyhow::Result<Value> {
@@ -101,6 +105,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         shard: None,
         history: None,
         perception,
+        bootstrap: args.bootstrap,
     };
     let (_, table) = write_outputs(&args.out, &info, &result)?;
     print!("{table}");

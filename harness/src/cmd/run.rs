@@ -60,6 +60,10 @@ pub struct Args {
     /// report plots the trend of the runs recorded there for the same suite and predictor.
     #[arg(long, value_name = "FILE")]
     history: Option<PathBuf>,
+    /// Bootstrap resamples for the 95 % intervals in metrics.json and report.md (scene level,
+    /// stratified by domain, seeded); 0 leaves them out.
+    #[arg(long, value_name = "N", default_value_t = 1000)]
+    bootstrap: usize,
     /// Keep the scenes an interrupted run into the same `--out` already finished.
     #[arg(long)]
     resume: bool,
@@ -297,6 +301,7 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
         shard: options.shard,
         history: args.history.clone(),
         perception,
+        bootstrap: args.bootstrap,
     };
     let (_, table) = write_outputs(&args.out, &info, &result)?;
     print!("{table}");

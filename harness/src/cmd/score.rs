@@ -54,6 +54,10 @@ pub struct Args {
     /// Write the full results as JSON here (atomically).
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
+    /// Bootstrap resamples for the 95 % intervals in metrics.json and report.md (scene level,
+    /// stratified by domain, seeded); 0 leaves them out.
+    #[arg(long, value_name = "N", default_value_t = 1000)]
+    bootstrap: usize,
     /// What a missing prediction (`pred: null`) counts as.
     #[arg(long, value_enum, default_value = "fail")]
     missing: Missing,
@@ -126,7 +130,7 @@ fn run_bop(
         Missing::Fail => MissingPolicy::Fail,
         Missing::Drop => MissingPolicy::Drop,
     };
-    let metrics = posebench::pipeline::metrics_json(&result, missing);
+    let metrics = posebench::pipeline::metrics_json(&result, missing, args.bootstrap);
     let label = format!("BOP results {}", csv.display());
     print!(
         "{}",
