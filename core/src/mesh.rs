@@ -206,6 +206,11 @@ impl Finish {
     /// Every finish, in order.
     pub const ALL: [Finish; 4] = [Finish::Matte, Finish::Glossy, Finish::Metal, Finish::Transparent];
 
+    /// Its position in [`Finish::ALL`] (for per-finish parameter tables).
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
     /// The lowercase name.
     pub fn name(self) -> &'static str {
         match self {

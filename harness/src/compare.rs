@@ -15,7 +15,7 @@
 use crate::input::{InputError, Record, read_json};
 use crate::pipeline::ObjectResult;
 use posebench_core::Domain;
-use posebench_metrics::aggregate::{AggregateOptions, InstanceRecord, MissingPolicy, PoseErrors};
+use posebench_metrics::aggregate::{AggregateOptions, InstanceRecord, MissingPolicy};
 use posebench_metrics::bootstrap::{BootstrapOptions, paired_differences};
 use serde::Deserialize;
 use serde_json::Value;
@@ -126,8 +126,7 @@ pub fn load_side(path: &Path) -> anyhow::Result<RunSide> {
         None
     };
     let resolved = std::fs::read_to_string(dir.join("config.resolved.toml")).unwrap_or_default();
-    let missing =
-        if resolved.contains("missing = \"Drop\"") { MissingPolicy::Drop } else { MissingPolicy::Fail };
+    let missing = crate::pipeline::missing_policy_in(&resolved);
     Ok(RunSide { path: path.to_owned(), metrics, manifest, objects, missing })
 }
 
@@ -160,22 +159,7 @@ pub fn pairing(base: &RunSide, new: &RunSide) -> Pairing {
         let only: Vec<_> = sb.symmetric_difference(&sn).take(3).cloned().collect();
         return Pairing::Unpaired(format!("different scenes (e.g. {})", only.join(", ")));
     }
-    let mut per_domain: BTreeMap<Domain, std::collections::BTreeSet<&str>> = BTreeMap::new();
-    for o in ob {
-        per_domain.entry(o.domain).or_default().insert(&o.scene_id);
-    }
-    Pairing::Paired(if per_domain.values().all(|s| s.len() >= 2) { "scene" } else { "object" })
-}
-
-fn record(o: &ObjectResult) -> InstanceRecord<String> {
-    InstanceRecord {
-        class: o.category.clone(),
-        errors: match (o.rot_err_deg, o.trans_err_cm, o.iou) {
-            (Some(d), Some(c), Some(i)) => Some(PoseErrors { rot_err_deg: d, trans_err_cm: c, iou: i }),
-            _ => None,
-        },
-        detect_score: None,
-    }
+    Pairing::Paired(if crate::pipeline::resample_by_scene(ob) { "scene" } else { "object" })
 }
 
 /// Paired differences of one section (all objects, or one domain's) by the pairing unit.
@@ -209,7 +193,7 @@ fn paired_section(
         stratum_of[*c] = domains.iter().position(|x| x == d).unwrap_or(0);
     }
     let side = |objs: &[&ObjectResult]| -> (Vec<InstanceRecord<String>>, Vec<usize>) {
-        (objs.iter().map(|o| record(o)).collect(), objs.iter().map(|o| index[&key(o)].0).collect())
+        (crate::pipeline::records(objs.iter().copied()), objs.iter().map(|o| index[&key(o)].0).collect())
     };
     let (rb, cb) = side(base);
     let (rn, cn) = side(new);

@@ -793,7 +793,24 @@ fn grasp_trials(
         .collect()
 }
 
-fn records<'a>(rows: impl Iterator<Item = &'a ObjectResult>) -> Vec<InstanceRecord<String>> {
+/// Whether a bootstrap of these objects resamples scenes (every domain has at least two) rather than
+/// objects (a domain with one scene shows no scene-to-scene variation).
+pub(crate) fn resample_by_scene(objects: &[ObjectResult]) -> bool {
+    let mut per_domain: BTreeMap<Domain, std::collections::BTreeSet<&str>> = BTreeMap::new();
+    for o in objects {
+        per_domain.entry(o.domain).or_default().insert(&o.scene_id);
+    }
+    per_domain.values().all(|s| s.len() >= 2)
+}
+
+/// A run's missing-prediction policy, from the text of its `config.resolved.toml` (`fail` unless it
+/// says `Drop`).
+pub fn missing_policy_in(resolved_toml: &str) -> MissingPolicy {
+    if resolved_toml.contains("missing = \"Drop\"") { MissingPolicy::Drop } else { MissingPolicy::Fail }
+}
+
+/// The aggregation's records of evaluated objects (a missing error makes a missing prediction).
+pub(crate) fn records<'a>(rows: impl Iterator<Item = &'a ObjectResult>) -> Vec<InstanceRecord<String>> {
     rows.map(|r| InstanceRecord {
         class: r.category.clone(),
         errors: match (r.rot_err_deg, r.trans_err_cm, r.iou) {
@@ -829,12 +846,7 @@ pub fn metrics_json(result: &RunResult, missing: MissingPolicy, bootstrap: usize
     // scene-to-scene variation, so then objects are the unit (`bootstrap.unit` says which).
     let b_opts = BootstrapOptions { resamples: bootstrap, ..BootstrapOptions::default() };
     let domain_index = |d: Domain| Domain::ALL.iter().position(|x| *x == d).unwrap_or(0);
-    let scenes_per_domain: BTreeMap<usize, std::collections::BTreeSet<&str>> =
-        result.objects.iter().fold(BTreeMap::new(), |mut m, o| {
-            m.entry(domain_index(o.domain)).or_default().insert(o.scene_id.as_str());
-            m
-        });
-    let by_scene = scenes_per_domain.values().all(|s| s.len() >= 2);
+    let by_scene = resample_by_scene(&result.objects);
     let intervals = (bootstrap > 0 && !all.is_empty()).then(|| {
         let mut scene_index: BTreeMap<&str, usize> = BTreeMap::new();
         let mut stratum = Vec::new();

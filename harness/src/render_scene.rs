@@ -128,9 +128,9 @@ pub fn render_scene(
     params: &RenderParams,
     depth_model: &DepthModel,
 ) -> Result<Vec<SceneView>, RenderError> {
+    let items = assets.items(scene);
     let mut out = Vec::new();
     for (k, camera) in views_for(scene).into_iter().enumerate() {
-        let items = assets.items(scene);
         let view =
             renderer.render(&items, &camera.intrinsics, &camera.world_from_camera, &scene.lights, params)?;
         let sensor_depth_m = sensor_depth(renderer, scene, assets, (&camera, k), &view, params, depth_model)?;

@@ -6,7 +6,6 @@ use anyhow::Context;
 use posebench::fsutil::write_atomic;
 use posebench::outputs::{RunInfo, clean, write_outputs};
 use posebench::pipeline::{SceneResult, combine};
-use posebench_metrics::MissingPolicy;
 use serde_json::Value;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -75,8 +74,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut result = combine(scenes, first["render_adapter"].as_str().unwrap_or_default().to_owned());
     result.predictor_events = events;
     let resolved = std::fs::read_to_string(args.dirs[0].join("config.resolved.toml")).unwrap_or_default();
-    let missing =
-        if resolved.contains("missing = \"Drop\"") { MissingPolicy::Drop } else { MissingPolicy::Fail };
+    let missing = posebench::pipeline::missing_policy_in(&resolved);
     // Shards of one run saw the same sensors; a folder written before the field existed has the
     // suite's.
     let perception = match first.get("perception") {

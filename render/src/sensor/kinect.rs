@@ -6,8 +6,7 @@
 //! finish is an assumption (no published rates): the pattern is lost on glass and mirrored by bare
 //! metal facing away, and glazed surfaces lose it only in their highlight.
 
-use super::{SensorView, facing_cosine, luminance, normals_from_depth};
-use posebench_core::Finish;
+use super::{SensorView, in_highlight, luminance, normals_from_depth};
 use posebench_core::rng::Rng;
 
 /// Kinect-style noise parameters. `Default` as in the module docs.
@@ -29,7 +28,7 @@ pub struct KinectParams {
     pub dark_dropout: f64,
     /// Valid range, m. Default 0.3–4.
     pub range_m: [f64; 2],
-    /// Dropout probability by finish, in [`Finish::ALL`] order (matte, glossy, metal, transparent).
+    /// Dropout probability by finish, in [`posebench_core::Finish::ALL`] order (matte, glossy, metal, transparent).
     /// Default 0, 0.02, 0.4, 0.85.
     pub finish_dropout: [f64; 4],
     /// Cosine to the camera above which a glossy or metal surface is in its highlight (saturated,
@@ -90,14 +89,9 @@ pub fn kinect(view: &SensorView, p: &KinectParams, seed: u64) -> Vec<f32> {
                 continue;
             }
             let finish = view.finish_hxw[i];
-            let fi = Finish::ALL.iter().position(|&f| f == finish).unwrap_or(0);
-            if finish_roll < p.finish_dropout[fi] {
-                continue;
-            }
-            let highlight = matches!(finish, Finish::Glossy | Finish::Metal)
-                && normals[i]
-                    .is_some_and(|n| facing_cosine(n, su as usize, sv as usize, k) > p.highlight_cos);
-            if highlight {
+            if finish_roll < p.finish_dropout[finish.index()]
+                || in_highlight(finish, normals[i], (su as usize, sv as usize), k, p.highlight_cos)
+            {
                 continue;
             }
             let sigma = 0.0012 + 0.0019 * (z - 0.4).powi(2);

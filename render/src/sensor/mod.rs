@@ -90,6 +90,19 @@ pub(crate) fn normals_from_depth(depth: &[f32], k: &CameraIntrinsics) -> Vec<Opt
     out
 }
 
+/// Whether pixel `(u, v)` of a glossy or metal surface is in its specular highlight: its normal
+/// within `highlight_cos` of the direction back to the camera (and projector beside it).
+pub(crate) fn in_highlight(
+    finish: Finish,
+    normal: Option<[f64; 3]>,
+    (u, v): (usize, usize),
+    k: &CameraIntrinsics,
+    highlight_cos: f64,
+) -> bool {
+    matches!(finish, Finish::Glossy | Finish::Metal)
+        && normal.is_some_and(|n| facing_cosine(n, u, v, k) > highlight_cos)
+}
+
 /// Cosine between a pixel's normal and the direction back to the camera (1: facing it head on).
 pub(crate) fn facing_cosine(n: [f64; 3], u: usize, v: usize, k: &CameraIntrinsics) -> f64 {
     let ray = [(u as f64 - k.cx_px) / k.fx_px, (v as f64 - k.cy_px) / k.fy_px, 1.0];

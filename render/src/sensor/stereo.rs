@@ -19,7 +19,7 @@
 //! error: RMS depth error ≈ z² · σ_d / (f · B); Intel's guide quotes σ_d ≈ 0.08 px sub-pixel RMS
 //! for a well-textured target, and `reports/sensors.md` measures what this model achieves.
 
-use super::{SensorView, facing_cosine, luminance, normals_from_depth};
+use super::{SensorView, in_highlight, luminance, normals_from_depth};
 use posebench_core::rng::Rng;
 use posebench_core::{CameraIntrinsics, Finish};
 use rayon::prelude::*;
@@ -115,11 +115,8 @@ fn dot_pattern(w: usize, h: usize, density: f64, seed: u64) -> Vec<f32> {
 fn reflectance(view: &SensorView, normals: &[Option<[f64; 3]>], i: usize, p: &StereoParams) -> (f64, bool) {
     let w = view.k.width_px as usize;
     let finish = view.finish_hxw[i];
-    let fi = Finish::ALL.iter().position(|&f| f == finish).unwrap_or(0);
-    let albedo = luminance(&view.rgb_hxwx3[3 * i..3 * i + 3]).max(0.02) * p.finish_albedo[fi];
-    let highlight = matches!(finish, Finish::Glossy | Finish::Metal)
-        && normals[i].is_some_and(|n| facing_cosine(n, i % w, i / w, view.k) > p.highlight_cos);
-    (albedo, highlight)
+    let albedo = luminance(&view.rgb_hxwx3[3 * i..3 * i + 3]).max(0.02) * p.finish_albedo[finish.index()];
+    (albedo, in_highlight(finish, normals[i], (i % w, i / w), view.k, p.highlight_cos))
 }
 
 /// The IR pair for active stereo, from the left and right cameras' views (right camera at +x of
