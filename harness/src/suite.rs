@@ -24,6 +24,10 @@
 //! [grasp]                             # optional: grasp trials in every run of this suite
 //! enabled = true                      # (`posebench run --grasp` enables them for one run)
 //! clutter = true                      # also clutter rounds (`--grasp-clutter`)
+//!
+//! [balance]                           # optional: category-balanced draws
+//! per_category = 40                   # placements each category of the pool is owed, spread over
+//!                                     # the scenes of its domain first (`posebench_scenes::balance`)
 //! ```
 //!
 //! Unknown keys are errors, as are unknown values; each message names the file, the key and what
@@ -114,6 +118,20 @@ pub struct SuiteConfig {
     /// Grasp trials.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grasp: Option<GraspConfig>,
+    /// Category-balanced draws (absent: the layouts' own draws).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub balance: Option<BalanceConfig>,
+}
+
+/// The suite's `[balance]` table: every category of the pool is owed to the scenes this many
+/// times before any is generated (`posebench_scenes::balance`), so that small samples do not decide
+/// a category's numbers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BalanceConfig {
+    /// Placements owed per category (what is evaluated is fewer: the segmenter misses some, some
+    /// are out of every view, and what fits nowhere stays short).
+    pub per_category: usize,
 }
 
 /// Which depth-sensor model the predictor sees.
@@ -315,6 +333,11 @@ pub fn read_suite(path: &Path) -> Result<SuiteConfig, SuiteError> {
             ));
         }
     }
+    if let Some(b) = config.balance
+        && (b.per_category == 0 || b.per_category > 10_000)
+    {
+        return Err(invalid("balance.per_category", format!("{} is out of range 1..=10000", b.per_category)));
+    }
     Ok(config)
 }
 
@@ -373,10 +396,14 @@ pub fn resolve_suite(path: &Path) -> Result<SuitePlan, SuiteError> {
                 index,
                 max_objects: group.objects,
                 categories: pool.clone(),
+                owed: Vec::new(),
             });
             *k += 1;
             index += 1;
         }
+    }
+    if let Some(b) = config.balance {
+        posebench_scenes::balance::owe(&mut scenes, &catalog, b.per_category);
     }
     Ok(SuitePlan { config, path: path.to_owned(), catalog, scenes, warnings })
 }
@@ -420,5 +447,44 @@ mod tests {
             &format!("name='x'\nseed=1\nsplit='train'\ncategories=['banana']\n{scenes}"),
         ))
         .unwrap();
+    }
+
+    #[test]
+    fn a_balanced_suite_owes_every_category_and_a_bad_quota_is_named() {
+        let scenes = "[[scenes]]\ndomain='household'\ncount=4\nobjects=10\n";
+        let plan = resolve_suite(&write(
+            "balanced.toml",
+            &format!(
+                "name='x'\nseed=1\ncategories=['mug', 'banana', 'bowl']\n{scenes}[balance]\nper_category=2\n"
+            ),
+        ))
+        .unwrap();
+        for c in ["mug", "banana", "bowl"] {
+            let n: usize = plan.scenes.iter().map(|s| s.owed.iter().filter(|o| *o == c).count()).sum();
+            assert_eq!(n, 2, "{c}");
+        }
+        let plain =
+            resolve_suite(&write("plain.toml", &format!("name='x'\nseed=1\ncategories=['mug']\n{scenes}")))
+                .unwrap();
+        assert!(plain.scenes.iter().all(|s| s.owed.is_empty()));
+        let err = resolve_suite(&write(
+            "zero.toml",
+            &format!("name='x'\nseed=1\ncategories=['mug']\n{scenes}[balance]\nper_category=0\n"),
+        ))
+        .err()
+        .unwrap()
+        .to_string();
+        assert!(
+            err.contains("zero.toml") && err.contains("balance.per_category") && err.contains('0'),
+            "{err}"
+        );
+        let err = resolve_suite(&write(
+            "typo.toml",
+            &format!("name='x'\nseed=1\ncategories=['mug']\n{scenes}[balance]\nper_categry=3\n"),
+        ))
+        .err()
+        .unwrap()
+        .to_string();
+        assert!(err.contains("typo.toml") && err.contains("per_categry"), "{err}");
     }
 }

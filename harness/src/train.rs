@@ -146,6 +146,7 @@ pub fn generate(
                     index: (d * 1000 + i) as u64,
                     max_objects: file.data.objects,
                     categories: categories.clone(),
+                    owed: Vec::new(),
                 },
             ));
         }

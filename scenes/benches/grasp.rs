@@ -48,6 +48,7 @@ fn bench_trial(c: &mut Criterion) {
             index: i as u64,
             max_objects: 30,
             categories: catalog.category_names().into_iter().map(|c| c.0).collect(),
+            owed: Vec::new(),
         };
         let scene = generate_scene(&spec, &catalog, &SettleParams::default()).unwrap();
         let world = GraspWorld::from_scene(&scene, &catalog).unwrap();

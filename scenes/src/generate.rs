@@ -23,6 +23,9 @@ pub struct SceneSpec {
     pub max_objects: usize,
     /// Category names to draw objects from.
     pub categories: Vec<String>,
+    /// Categories this scene owes a category-balanced suite ([`crate::balance::owe`]), drawn first
+    /// wherever they fit; empty for the layouts' own draws.
+    pub owed: Vec<String>,
 }
 
 /// Why a scene could not be generated.
@@ -74,7 +77,7 @@ pub fn generate_scene(
         });
     }
     let layout_rng = Rng::for_stage(spec.seed, spec.index, "layout");
-    let planned = plan(spec.domain, layout_rng, catalog, &pool, spec.max_objects);
+    let planned = plan(spec.domain, layout_rng, catalog, &pool, &spec.owed, spec.max_objects);
 
     let mut cache: Vec<(String, SharedShape)> = Vec::new();
     let mut bodies = Vec::with_capacity(planned.placements.len());

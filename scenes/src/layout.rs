@@ -102,6 +102,16 @@ struct Builder<'a> {
     fixtures: Vec<PlannedFixture>,
     placements: Vec<Placement>,
     max_objects: usize,
+    /// Categories this scene owes the suite (category-balanced suites; see [`crate::balance`]): drawn
+    /// before the layout's own choice wherever one fits, one entry struck per object placed.
+    owed: Vec<String>,
+    /// Where the next owed draw starts (a draw that does not fit moves on to the next entry).
+    owed_cursor: usize,
+    /// A category-balanced suite's scene (it owed something at the start).
+    balanced: bool,
+    /// Owed draws since the last placement: after a whole round of them without one, the slot
+    /// takes the layout's own choice instead.
+    owed_misses: usize,
 }
 
 /// How an object is set on a support (see the module's table).
@@ -171,7 +181,24 @@ impl Builder<'_> {
         self.catalog.model(category, variant).ok()
     }
 
+    /// The next owed category that `admit` accepts, unless a whole round of owed draws has gone by
+    /// without a placement. No randomness is used: a suite without owed categories draws exactly
+    /// as before.
+    fn next_owed(&mut self, admit: &dyn Fn(&str) -> bool) -> Option<String> {
+        let admitted: Vec<&String> = self.owed.iter().filter(|c| admit(c)).collect();
+        if admitted.is_empty() || self.owed_misses >= admitted.len() {
+            return None;
+        }
+        let c = admitted[self.owed_cursor % admitted.len()].clone();
+        self.owed_cursor += 1;
+        self.owed_misses += 1;
+        Some(c)
+    }
+
     fn pick_category(&mut self, prefer: &[Domain]) -> String {
+        if let Some(c) = self.next_owed(&|_| true) {
+            return c;
+        }
         let preferred: Vec<String> = self
             .pool
             .iter()
@@ -184,6 +211,9 @@ impl Builder<'_> {
 
     /// A category from `names` that the pool holds (mostly), else one of the preferred domains.
     fn pick_named(&mut self, names: &[&str], prefer: &[Domain]) -> String {
+        if let Some(c) = self.next_owed(&|c| names.contains(&c)) {
+            return c;
+        }
         let named: Vec<String> = self.pool.iter().filter(|c| names.contains(&c.as_str())).cloned().collect();
         if named.is_empty() || self.rng.chance(0.2) {
             self.pick_category(prefer)
@@ -194,6 +224,10 @@ impl Builder<'_> {
 
     fn place(&mut self, model: ObjectModel, rotation: Rotation3<f64>, center: [f64; 3]) {
         if !self.full() {
+            if let Some(k) = self.owed.iter().position(|c| *c == model.category) {
+                self.owed.remove(k);
+                self.owed_misses = 0;
+            }
             self.placements
                 .push(Placement { model, world_from_object: Pose::new(rotation, Vector3::from(center)) });
         }
@@ -259,7 +293,8 @@ impl Builder<'_> {
 
     /// Sets `n` objects on a surface `[lo, hi]` (x, y) at `top_z`, one per cell of a grid with
     /// jitter, each at rest as `rest` chooses for it (given the model); flat and elongated things
-    /// lie in their canonical pose with any heading unless `rest` says they are dropped.
+    /// lie in their canonical pose with any heading unless `rest` says they are dropped. A
+    /// category-balanced suite sets them down freely instead ([`Builder::scatter_free`]).
     fn scatter_on(
         &mut self,
         n: usize,
@@ -269,6 +304,9 @@ impl Builder<'_> {
         prefer: &[Domain],
         rest: &mut dyn FnMut(&mut Rng, &ObjectModel) -> Rest,
     ) {
+        if self.balanced {
+            return self.scatter_free(n, lo, hi, top_z, prefer, rest);
+        }
         let cols = ((n as f64).sqrt().ceil() as usize).max(1);
         let rows = n.div_ceil(cols);
         let (cw, ch) = ((hi[0] - lo[0]) / cols as f64, (hi[1] - lo[1]) / rows as f64);
@@ -294,6 +332,59 @@ impl Builder<'_> {
             let y = lo[1] + ch * (j as f64 + 0.5) + self.rng.range(-slack[1], slack[1] + 1e-9);
             let drop = if how == Rest::Dropped { 0.02 } else { 0.005 };
             self.place(model, q, [x, y, top_z + ext[2] + drop]);
+        }
+    }
+
+    /// [`Builder::scatter_on`] without a grid: the `n` items are drawn first, then set down largest
+    /// footprint first, each at a random spot of the surface where its footprint (the world box of
+    /// its rotated model, 5 mm apart) overlaps none set down before (48 spots tried). An item that
+    /// finds no room is replaced by a new draw, once. So a plate or a pot finds room beside small
+    /// things instead of needing a grid cell of its size.
+    fn scatter_free(
+        &mut self,
+        n: usize,
+        lo: [f64; 2],
+        hi: [f64; 2],
+        top_z: f64,
+        prefer: &[Domain],
+        rest: &mut dyn FnMut(&mut Rng, &ObjectModel) -> Rest,
+    ) {
+        const GAP: f64 = 0.005;
+        let n = n.min(self.max_objects.saturating_sub(self.placements.len()));
+        let draw = |b: &mut Self, rest: &mut dyn FnMut(&mut Rng, &ObjectModel) -> Rest| {
+            let cat = b.pick_category(prefer);
+            let model = b.model(&cat)?;
+            let how = rest(&mut b.rng, &model);
+            let yaw = b.rng.range(-PI, PI);
+            let q = b.rest_rotation(how, yaw);
+            let ext = world_half_extent(&q, model.size_m);
+            Some((model, q, ext, how))
+        };
+        let mut items: Vec<_> = (0..n).filter_map(|_| draw(self, rest)).collect();
+        items.sort_by(|a, b| (b.2[0] * b.2[1]).total_cmp(&(a.2[0] * a.2[1])));
+        let mut taken: Vec<([f64; 2], [f64; 2])> = Vec::new(); // centre, half extent
+        let spot = |rng: &mut Rng, ext: &[f64; 3], taken: &[([f64; 2], [f64; 2])]| {
+            let (ex, ey) = (ext[0] + GAP / 2.0, ext[1] + GAP / 2.0);
+            if 2.0 * ex > hi[0] - lo[0] || 2.0 * ey > hi[1] - lo[1] {
+                return None;
+            }
+            (0..48).find_map(|_| {
+                let c = [rng.range(lo[0] + ex, hi[0] - ex), rng.range(lo[1] + ey, hi[1] - ey)];
+                let free = taken
+                    .iter()
+                    .all(|(o, e)| (c[0] - o[0]).abs() >= ex + e[0] || (c[1] - o[1]).abs() >= ey + e[1]);
+                free.then_some((c, [ex, ey]))
+            })
+        };
+        for item in items {
+            let mut found = spot(&mut self.rng, &item.2, &taken).map(|s| (item.clone(), s));
+            if found.is_none() {
+                found = draw(self, rest).and_then(|it| spot(&mut self.rng, &it.2, &taken).map(|s| (it, s)));
+            }
+            let Some(((model, q, ext, how), (c, half))) = found else { continue };
+            taken.push((c, half));
+            let drop = if how == Rest::Dropped { 0.02 } else { 0.005 };
+            self.place(model, q, [c[0], c[1], top_z + ext[2] + drop]);
         }
     }
 }
@@ -362,8 +453,16 @@ fn lights(rng: &mut Rng, key_strength: f32) -> Vec<Light> {
     ]
 }
 
-/// Plans a scene of `domain` with at most `max_objects` objects drawn from `pool` (category names).
-pub fn plan(domain: Domain, rng: Rng, catalog: &Catalog, pool: &[String], max_objects: usize) -> LayoutPlan {
+/// Plans a scene of `domain` with at most `max_objects` objects drawn from `pool` (category names),
+/// the `owed` categories first wherever they fit (empty: the layout's own draws only).
+pub fn plan(
+    domain: Domain,
+    rng: Rng,
+    catalog: &Catalog,
+    pool: &[String],
+    owed: &[String],
+    max_objects: usize,
+) -> LayoutPlan {
     let mut b = Builder {
         rng,
         catalog,
@@ -371,7 +470,23 @@ pub fn plan(domain: Domain, rng: Rng, catalog: &Catalog, pool: &[String], max_ob
         fixtures: Vec::new(),
         placements: Vec::new(),
         max_objects,
+        owed: owed.iter().filter(|c| pool.contains(c)).cloned().collect(),
+        owed_cursor: 0,
+        owed_misses: 0,
+        balanced: !owed.is_empty(),
     };
+    // Largest first: a big item finds a free spot on a surface while it is still empty, and small
+    // ones fit in what is left.
+    let footprint = |c: &String| {
+        catalog.model(c, 0).map_or(0.0, |m| {
+            let mut s = m.size_m;
+            s.sort_by(f32::total_cmp);
+            s[1] * s[2]
+        })
+    };
+    let mut keyed: Vec<(f32, String)> = b.owed.drain(..).map(|c| (footprint(&c), c)).collect();
+    keyed.sort_by(|a, b| b.0.total_cmp(&a.0));
+    b.owed = keyed.into_iter().map(|(_, c)| c).collect();
     let floor_color = [0.55, 0.55, 0.52];
     b.fixture("floor".into(), [0.0, 0.0, -0.05], [6.0, 6.0, 0.1], floor_color);
     match domain {

@@ -2,11 +2,12 @@
 //!
 //! Modules: [`shapes`] (mesh builders with convex collider
 //! pieces), [`catalog`] (categories and models), [`assets`] (manifest, glTF and OBJ import with
-//! validation), [`layout`] (the three domain generators), [`physics`] (rapier settling), [`generate`]
+//! validation), [`balance`] (which scene owes which categories in a category-balanced suite), [`layout`] (the three domain generators), [`physics`] (rapier settling), [`generate`]
 //! (a scene spec to a settled [`posebench_core::Scene`]), [`grasp`] (a planned grasp executed in the
 //! true scene).
 
 pub mod assets;
+pub mod balance;
 pub mod catalog;
 pub mod generate;
 pub mod grasp;

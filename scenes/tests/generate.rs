@@ -15,6 +15,7 @@ fn spec(domain: Domain, index: u64, seed: u64, n: usize) -> SceneSpec {
         index,
         max_objects: n,
         categories: catalog.category_names().into_iter().map(|c| c.0).collect(),
+        owed: Vec::new(),
     }
 }
 
@@ -164,4 +165,62 @@ fn results_do_not_depend_on_threads() {
         handles.into_iter().map(|h| h.join().unwrap()).collect()
     });
     assert_eq!(sequential, parallel);
+}
+
+/// A category-balanced suite of six small scenes: how many of the zero-shot pool's categories
+/// are placed, and the largest count over the smallest.
+fn coverage(balanced: bool) -> (usize, usize, Vec<Scene>) {
+    use posebench_core::Split;
+    let catalog = Catalog::builtin();
+    let pool: Vec<String> = catalog
+        .category_names()
+        .into_iter()
+        .filter(|(_, _, s)| *s == Split::ZeroShot)
+        .map(|(n, _, _)| n)
+        .collect();
+    let mut specs: Vec<SceneSpec> = (0..6)
+        .map(|i| SceneSpec { categories: pool.clone(), ..spec(Domain::ALL[i % 3], i as u64, 11, 20) })
+        .collect();
+    if balanced {
+        posebench_scenes::balance::owe(&mut specs, &catalog, 2);
+    }
+    let scenes: Vec<Scene> =
+        specs.iter().map(|s| generate_scene(s, &catalog, &SettleParams::default()).unwrap()).collect();
+    let placed = |c: &String| scenes.iter().flat_map(|s| &s.objects).filter(|o| o.category == *c).count();
+    let present = pool.iter().filter(|c| placed(c) > 0).count();
+    let owed_placed: usize = specs
+        .iter()
+        .zip(&scenes)
+        .map(|(sp, sc)| {
+            let mut left = sp.owed.clone();
+            for o in &sc.objects {
+                if let Some(k) = left.iter().position(|c| *c == o.category) {
+                    left.remove(k);
+                }
+            }
+            sp.owed.len() - left.len()
+        })
+        .sum();
+    eprintln!(
+        "balanced {balanced}: {present} of {} categories placed, {owed_placed} of {} owed",
+        pool.len(),
+        specs.iter().map(|s| s.owed.len()).sum::<usize>()
+    );
+    (present, pool.len(), scenes)
+}
+
+#[test]
+fn a_balanced_suite_places_what_it_owes_and_covers_the_pool() {
+    let (plain, pool, _) = coverage(false);
+    let (balanced, _, scenes) = coverage(true);
+    // Six scenes of 20 objects cannot hold the whole pool twice over, but balance must bring in
+    // nearly every category, far more than the layouts' own draws.
+    assert!(balanced >= pool * 9 / 10, "balanced: {balanced} of {pool}");
+    assert!(balanced > plain + 5, "balanced {balanced} vs plain {plain}");
+    // Deterministic: the owed lists and the draws depend on the seed only.
+    let (_, _, again) = coverage(true);
+    assert_eq!(scenes, again);
+    for s in &scenes {
+        assert!(s.objects.len() >= 10, "{}: {} objects", s.scene_id, s.objects.len());
+    }
 }
