@@ -206,7 +206,7 @@ pub fn export_bop(
                     .view
                     .amodal
                     .get(&o.instance_id)
-                    .map(|a| a.mask_hxw.clone())
+                    .map(|a| a.full_hxw(w, h))
                     .unwrap_or_else(|| vec![false; visible.len()]);
                 let valid = amodal.iter().zip(&v.view.depth_hxw_m).filter(|(m, d)| **m && **d > 0.0).count();
                 let (n_all, n_vis) =

@@ -1,5 +1,8 @@
 //! The wgpu renderer: one pass writes colour, instance id, linear depth and NOCS into four targets;
-//! per-object passes (on request) give amodal masks. Everything is read back to the CPU.
+//! on request a second pass gives every object's amodal mask at once: each object is drawn alone
+//! into its own cell of an atlas, a cell the size of its image rectangle (its mesh box projected),
+//! through a clip-space crop that maps that rectangle onto the cell pixel for pixel. Everything is
+//! read back to the CPU.
 
 use crate::texture::RgbaImage;
 use nalgebra::{Matrix4, Vector3};
@@ -88,13 +91,28 @@ pub struct RenderItem<'a> {
     pub size_m: [f32; 3],
 }
 
-/// An amodal (unoccluded) mask of one instance.
+/// An amodal (unoccluded) mask of one instance, kept as the image rectangle that holds it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AmodalMask {
     /// Pixels covered if nothing occluded the object.
     pub pixels: usize,
-    /// Row-major H×W bitmap.
-    pub mask_hxw: Vec<bool>,
+    /// The rectangle of the image the mask lies in: x, y (top left), width, height, px.
+    pub rect_px: [u32; 4],
+    /// Row-major bitmap of the rectangle (width × height).
+    pub mask: Vec<bool>,
+}
+
+impl AmodalMask {
+    /// The mask over the whole `width` × `height` image, row-major.
+    pub fn full_hxw(&self, width: u32, height: u32) -> Vec<bool> {
+        let mut out = vec![false; (width * height) as usize];
+        let [x0, y0, w, _] = self.rect_px;
+        for (r, row) in self.mask.chunks(w.max(1) as usize).enumerate() {
+            let at = (y0 as usize + r) * width as usize + x0 as usize;
+            out[at..at + row.len()].copy_from_slice(row);
+        }
+        out
+    }
 }
 
 /// What one camera sees.
@@ -122,6 +140,8 @@ struct GpuMesh {
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
     count: u32,
+    /// The vertices' box in the object frame (min, max), for the image rectangle of amodal masks.
+    aabb: [[f32; 3]; 2],
 }
 
 /// A headless renderer bound to one adapter.
@@ -144,6 +164,8 @@ const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 const OBJECT_STRIDE: u64 = 256;
+/// No crop: the main pass draws the whole image.
+const IDENTITY_CROP: [f32; 4] = [1.0, 1.0, 0.0, 0.0];
 
 fn vertex_bytes(mesh: &TriMesh) -> Vec<u8> {
     let mut out = Vec::with_capacity(mesh.positions_m.len() * 32);
@@ -436,7 +458,14 @@ impl Renderer {
             contents: &u32_bytes(&flat),
             usage: wgpu::BufferUsages::INDEX,
         });
-        GpuMesh { vertices, indices, count: flat.len() as u32 }
+        let mut aabb = [[f32::INFINITY; 3], [f32::NEG_INFINITY; 3]];
+        for p in &mesh.positions_m {
+            for i in 0..3 {
+                aabb[0][i] = aabb[0][i].min(p[i]);
+                aabb[1][i] = aabb[1][i].max(p[i]);
+            }
+        }
+        GpuMesh { vertices, indices, count: flat.len() as u32, aabb }
     }
 
     fn target(&self, w: u32, h: u32, format: wgpu::TextureFormat) -> wgpu::Texture {
@@ -509,34 +538,9 @@ impl Renderer {
             entries: &[wgpu::BindGroupEntry { binding: 0, resource: cam_buf.as_entire_binding() }],
         });
         // Object uniforms, one 256-byte slot each.
-        let mut obj_data = vec![0u8; (items.len().max(1) as u64 * OBJECT_STRIDE) as usize];
-        for (k, item) in items.iter().enumerate() {
-            let m = pose_matrix(&camera_from_world.compose(&item.world_from_object));
-            let inv = item.size_m.map(|s| if s > 0.0 { 1.0 / s } else { 0.0 });
-            let mut bytes = f32_bytes(&mat_f32(&m));
-            bytes.extend(f32_bytes(&item.color_rgba));
-            bytes.extend(f32_bytes(&[inv[0], inv[1], inv[2], 0.0]));
-            bytes.extend(u32_bytes(&[item.instance_id, u32::from(item.texture.is_some()), 0, 0]));
-            let at = k * OBJECT_STRIDE as usize;
-            obj_data[at..at + bytes.len()].copy_from_slice(&bytes);
-        }
-        let obj_buf = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("objects"),
-            contents: &obj_data,
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-        let obj_bg = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("objects"),
-            layout: &self.object_layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                    buffer: &obj_buf,
-                    offset: 0,
-                    size: wgpu::BufferSize::new(OBJECT_STRIDE),
-                }),
-            }],
-        });
+        let camera_from_object: Vec<Pose> =
+            items.iter().map(|item| camera_from_world.compose(&item.world_from_object)).collect();
+        let obj_bg = self.object_uniforms(items, &camera_from_object, &vec![IDENTITY_CROP; items.len()]);
 
         // Each item's mesh: cached by key, or uploaded for this call (in item order).
         let mut uploaded = transient.iter();
@@ -603,6 +607,7 @@ impl Renderer {
         let readback = [&color, &ids, &depth_bits, &nocs].map(|t| self.copy_out(&mut encoder, t, w, h));
         self.queue.submit([encoder.finish()]);
         let [rgba, id_raw, depth_raw, nocs_raw] = readback.map(|b| self.map(&b, w, h));
+        let (rgba, id_raw, depth_raw, nocs_raw) = (rgba?, id_raw?, depth_raw?, nocs_raw?);
         let n = (w * h) as usize;
         let mut view = RenderedView {
             width: w,
@@ -619,38 +624,157 @@ impl Renderer {
             view.nocs_hxwx3.extend(if inside { [p[0], p[1], p[2]] } else { [0, 0, 0] });
         }
         if params.amodal {
-            self.amodal(items, &meshes, &cam_bg, &obj_bg, &mut view)?;
+            self.amodal(items, &meshes, &camera_from_object, intrinsics, params.near_m, &cam_bg, &mut view)?;
         }
         Ok(view)
     }
 
+    /// The object uniforms, one 256-byte slot per item, each with its clip-space crop.
+    fn object_uniforms(
+        &self,
+        items: &[RenderItem<'_>],
+        camera_from_object: &[Pose],
+        crops: &[[f32; 4]],
+    ) -> wgpu::BindGroup {
+        let mut obj_data = vec![0u8; (items.len().max(1) as u64 * OBJECT_STRIDE) as usize];
+        for (k, item) in items.iter().enumerate() {
+            let m = pose_matrix(&camera_from_object[k]);
+            let inv = item.size_m.map(|s| if s > 0.0 { 1.0 / s } else { 0.0 });
+            let mut bytes = f32_bytes(&mat_f32(&m));
+            bytes.extend(f32_bytes(&item.color_rgba));
+            bytes.extend(f32_bytes(&[inv[0], inv[1], inv[2], 0.0]));
+            bytes.extend(u32_bytes(&[item.instance_id, u32::from(item.texture.is_some()), 0, 0]));
+            bytes.extend(f32_bytes(&crops[k]));
+            let at = k * OBJECT_STRIDE as usize;
+            obj_data[at..at + bytes.len()].copy_from_slice(&bytes);
+        }
+        let obj_buf = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("objects"),
+            contents: &obj_data,
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("objects"),
+            layout: &self.object_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &obj_buf,
+                    offset: 0,
+                    size: wgpu::BufferSize::new(OBJECT_STRIDE),
+                }),
+            }],
+        })
+    }
+
+    /// Every object's amodal mask in one pass: each object with an instance id is drawn alone into
+    /// its cell of an atlas (shelf-packed; several atlases when one would exceed the adapter's
+    /// texture size), the cell being the image rectangle of its mesh box (the whole image when the
+    /// box reaches behind the near plane), mapped there by a clip-space crop so that its pixels
+    /// are the image's pixels shifted by whole numbers. One submission, one readback per atlas.
+    #[allow(clippy::too_many_arguments)]
     fn amodal(
         &self,
         items: &[RenderItem<'_>],
         meshes: &[Option<&GpuMesh>],
+        camera_from_object: &[Pose],
+        k: &CameraIntrinsics,
+        near_m: f32,
         cam_bg: &wgpu::BindGroup,
-        obj_bg: &wgpu::BindGroup,
         view: &mut RenderedView,
     ) -> Result<(), RenderError> {
         let (w, h) = (view.width, view.height);
-        let ids = self.target(w, h, ID_FORMAT);
-        let zbuf = self.target(w, h, DEPTH_FORMAT);
-        let (id_view, z_view) = (ids.create_view(&Default::default()), zbuf.create_view(&Default::default()));
         let mut visible = BTreeMap::<u32, usize>::new();
         for &id in &view.instance_hxw {
             if id != 0 {
                 *visible.entry(id).or_default() += 1;
             }
         }
-        for (k, (item, mesh)) in items.iter().zip(meshes).enumerate() {
+        // Each object's image rectangle [x0, y0, x1, y1) (empty when it is out of the image).
+        let rect_of = |mesh: &GpuMesh, pose: &Pose| -> [u32; 4] {
+            let [lo, hi] = mesh.aabb;
+            let (mut u0, mut v0, mut u1, mut v1) =
+                (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+            for corner in 0..8 {
+                let pick = |i: usize| f64::from(if corner >> i & 1 == 0 { lo[i] } else { hi[i] });
+                let p = pose.transform_point(&nalgebra::Point3::new(pick(0), pick(1), pick(2)));
+                if p.z <= f64::from(near_m) {
+                    return [0, 0, w, h];
+                }
+                let (u, v) = (k.fx_px * p.x / p.z + k.cx_px, k.fy_px * p.y / p.z + k.cy_px);
+                (u0, v0, u1, v1) = (u0.min(u), v0.min(v), u1.max(u), v1.max(v));
+            }
+            // Pixel centres at integers: a pixel x is covered only if u0 ≤ x + ½ ≤ u1; one to spare.
+            let clamp = |x: f64, n: u32| x.clamp(0.0, f64::from(n)) as u32;
+            [
+                clamp(u0.floor() - 1.0, w),
+                clamp(v0.floor() - 1.0, h),
+                clamp(u1.ceil() + 2.0, w),
+                clamp(v1.ceil() + 2.0, h),
+            ]
+        };
+        let max_side = self.device.limits().max_texture_dimension_2d;
+        let atlas_w = w.min(max_side);
+        // (item, image rect x0 y0 w h, atlas index, cell x, y)
+        let mut cells: Vec<(usize, [u32; 4], usize, u32, u32)> = Vec::new();
+        for (i, (item, mesh)) in items.iter().zip(meshes).enumerate() {
             let Some(mesh) = mesh else { continue };
             if item.instance_id == 0 {
                 continue;
             }
-            let mut encoder = self.device.create_command_encoder(&Default::default());
+            let [x0, y0, x1, y1] = rect_of(mesh, &camera_from_object[i]);
+            if x1 <= x0 || y1 <= y0 {
+                view.visib_fract.insert(item.instance_id, 0.0);
+                view.amodal.insert(
+                    item.instance_id,
+                    AmodalMask { pixels: 0, rect_px: [0, 0, 0, 0], mask: Vec::new() },
+                );
+                continue;
+            }
+            cells.push((i, [x0, y0, x1 - x0, y1 - y0], 0, 0, 0));
+        }
+        // Shelf packing, tallest first.
+        let mut order: Vec<usize> = (0..cells.len()).collect();
+        order.sort_by_key(|&c| (std::cmp::Reverse(cells[c].1[3]), c));
+        let (mut atlas, mut x, mut y, mut shelf) = (0usize, 0u32, 0u32, 0u32);
+        let mut heights = vec![0u32];
+        for &c in &order {
+            let [_, _, cw, ch] = cells[c].1;
+            if x + cw > atlas_w {
+                (x, y, shelf) = (0, y + shelf, 0);
+            }
+            if y + ch > max_side {
+                (atlas, x, y, shelf) = (atlas + 1, 0, 0, 0);
+                heights.push(0);
+            }
+            cells[c].2 = atlas;
+            cells[c].3 = x;
+            cells[c].4 = y;
+            x += cw;
+            shelf = shelf.max(ch);
+            heights[atlas] = heights[atlas].max(y + ch);
+        }
+        if cells.is_empty() {
+            return Ok(());
+        }
+        // The crop that maps the image rectangle onto the cell (derivation in the shader's terms:
+        // window x = (ndc + 1)/2 · W in the image, (ndc' + 1)/2 · cw + cell x in the atlas).
+        let mut crops = vec![IDENTITY_CROP; items.len()];
+        for &(i, [x0, y0, cw, ch], _, _, _) in &cells {
+            let (fw, fh, x0, y0, cw, ch) = (w as f32, h as f32, x0 as f32, y0 as f32, cw as f32, ch as f32);
+            crops[i] = [fw / cw, fh / ch, (fw - 2.0 * x0) / cw - 1.0, 1.0 - (fh - 2.0 * y0) / ch];
+        }
+        let obj_bg = self.object_uniforms(items, camera_from_object, &crops);
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        let mut readbacks = Vec::new();
+        for (a, &ah) in heights.iter().enumerate() {
+            let ids = self.target(atlas_w, ah.max(1), ID_FORMAT);
+            let zbuf = self.target(atlas_w, ah.max(1), DEPTH_FORMAT);
+            let (id_view, z_view) =
+                (ids.create_view(&Default::default()), zbuf.create_view(&Default::default()));
             {
                 let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("amodal"),
+                    label: Some("amodal atlas"),
                     color_attachments: &[Some(wgpu::RenderPassColorAttachment {
                         view: &id_view,
                         depth_slice: None,
@@ -667,21 +791,34 @@ impl Renderer {
                 });
                 pass.set_pipeline(&self.id_pipeline);
                 pass.set_bind_group(0, cam_bg, &[]);
-                pass.set_bind_group(1, obj_bg, &[(k as u64 * OBJECT_STRIDE) as u32]);
                 pass.set_bind_group(2, &self.white, &[]);
-                pass.set_vertex_buffer(0, mesh.vertices.slice(..));
-                pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-                pass.draw_indexed(0..mesh.count, 0, 0..1);
+                for &(i, [_, _, cw, ch], atlas, cx, cy) in &cells {
+                    let Some(mesh) = meshes[i].filter(|_| atlas == a) else { continue };
+                    pass.set_viewport(cx as f32, cy as f32, cw as f32, ch as f32, 0.0, 1.0);
+                    pass.set_scissor_rect(cx, cy, cw, ch);
+                    pass.set_bind_group(1, &obj_bg, &[(i as u64 * OBJECT_STRIDE) as u32]);
+                    pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+                    pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+                    pass.draw_indexed(0..mesh.count, 0, 0..1);
+                }
             }
-            let buf = self.copy_out(&mut encoder, &ids, w, h);
-            self.queue.submit([encoder.finish()]);
-            let raw = self.map(&buf, w, h);
-            let mask: Vec<bool> = raw.chunks(4).map(|b| b.iter().any(|&x| x != 0)).collect();
+            readbacks.push((self.copy_out(&mut encoder, &ids, atlas_w, ah.max(1)), ah.max(1)));
+        }
+        self.queue.submit([encoder.finish()]);
+        let raws: Vec<Vec<u8>> =
+            readbacks.iter().map(|(b, ah)| self.map(b, atlas_w, *ah)).collect::<Result<_, _>>()?;
+        for &(i, [x0, y0, cw, ch], atlas, cx, cy) in &cells {
+            let raw = &raws[atlas];
+            let id = items[i].instance_id;
+            let mut mask = Vec::with_capacity((cw * ch) as usize);
+            for r in 0..ch {
+                let at = (((cy + r) * atlas_w + cx) * 4) as usize;
+                mask.extend(raw[at..at + (cw * 4) as usize].chunks(4).map(|b| b.iter().any(|&x| x != 0)));
+            }
             let pixels = mask.iter().filter(|&&m| m).count();
-            let vis = visible.get(&item.instance_id).copied().unwrap_or(0);
-            view.visib_fract
-                .insert(item.instance_id, if pixels > 0 { vis as f64 / pixels as f64 } else { 0.0 });
-            view.amodal.insert(item.instance_id, AmodalMask { pixels, mask_hxw: mask });
+            let vis = visible.get(&id).copied().unwrap_or(0);
+            view.visib_fract.insert(id, if pixels > 0 { vis as f64 / pixels as f64 } else { 0.0 });
+            view.amodal.insert(id, AmodalMask { pixels, rect_px: [x0, y0, cw, ch], mask });
         }
         Ok(())
     }
@@ -720,19 +857,30 @@ impl Renderer {
         buffer
     }
 
-    /// Maps a readback buffer and strips the row padding: W×H×4 bytes.
-    fn map(&self, buffer: &wgpu::Buffer, w: u32, h: u32) -> Vec<u8> {
+    /// Maps a readback buffer and strips the row padding: W×H×4 bytes. A failed map or poll is
+    /// an error, never an empty image.
+    fn map(&self, buffer: &wgpu::Buffer, w: u32, h: u32) -> Result<Vec<u8>, RenderError> {
         let row = ((w * 4).div_ceil(256) * 256) as usize;
         let slice = buffer.slice(..);
-        slice.map_async(wgpu::MapMode::Read, |_| {});
-        let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::Device(format!("poll: {e}")))?;
+        rx.recv()
+            .map_err(|e| RenderError::Device(format!("readback never mapped: {e}")))?
+            .map_err(|e| RenderError::Device(format!("readback map: {e}")))?;
         let mut out = Vec::with_capacity((w * h * 4) as usize);
-        if let Ok(data) = slice.get_mapped_range() {
+        {
+            let data =
+                slice.get_mapped_range().map_err(|e| RenderError::Device(format!("readback range: {e}")))?;
             for y in 0..h as usize {
                 out.extend_from_slice(&data[y * row..y * row + (w * 4) as usize]);
             }
         }
         buffer.unmap();
-        out
+        Ok(out)
     }
 }

@@ -16,6 +16,9 @@ struct Object {
     inv_size: vec4<f32>,
     // x: instance id, y: 1 when textured.
     ids: vec4<u32>,
+    // Clip-space crop (sx, sy, ox, oy): clip.xy · s + o · clip.w. Identity (1, 1, 0, 0) in the main
+    // pass; in the amodal atlas it maps the object's image rectangle onto its atlas cell.
+    crop: vec4<f32>,
 };
 
 @group(0) @binding(0) var<uniform> cam: Camera;
@@ -42,7 +45,8 @@ fn vs(v: VIn) -> VOut {
     var o: VOut;
     let p = obj.camera_from_object * vec4<f32>(v.pos, 1.0);
     o.p_cam = p.xyz;
-    o.clip = cam.proj * vec4<f32>(p.xyz, 1.0);
+    let c = cam.proj * vec4<f32>(p.xyz, 1.0);
+    o.clip = vec4<f32>(c.xy * obj.crop.xy + obj.crop.zw * c.w, c.z, c.w);
     o.n_cam = (obj.camera_from_object * vec4<f32>(v.nrm, 0.0)).xyz;
     o.uv = v.uv;
     o.nocs = v.pos * obj.inv_size.xyz + vec3<f32>(0.5);

@@ -172,6 +172,53 @@ fn renders_repeat_exactly_and_occlusion_gives_visible_fractions() {
     assert!(a.amodal[&1].pixels > a.instance_hxw.iter().filter(|&&i| i == 1).count());
 }
 
+/// The atlas pass draws every object into its own cell through a crop; each mask must be the
+/// object's own full-image render, pixel for pixel: the same rasterisation, shifted by whole pixels.
+#[test]
+fn amodal_masks_from_the_atlas_equal_each_object_rendered_alone() {
+    let mut r = renderer();
+    let s = sphere(0.1, 32, 64);
+    let plane = quad(0.1);
+    let mut tilted = item(&plane, "quad", [-0.12, 0.05, 0.9], 3);
+    tilted.world_from_object =
+        Pose::new(Rotation3::from_euler_angles(0.5, 0.3, 0.2), Vector3::new(-0.12, 0.05, 0.9));
+    let items = vec![
+        item(&s, "sphere", [0.0, 0.0, 1.0], 1),
+        item(&plane, "quad", [0.1, 0.0, 0.8], 2),
+        tilted,
+        // Partly out of the image on the right, and wholly out of it.
+        item(&s, "sphere", [0.42, 0.0, 1.0], 4),
+        item(&s, "sphere", [3.0, 0.0, 1.0], 5),
+    ];
+    let k = intrinsics();
+    let all = r.render(&items, &k, &identity_camera(), &lights(), &RenderParams::default()).unwrap();
+    for (n, it) in items.iter().enumerate() {
+        let id = it.instance_id;
+        let alone = r
+            .render(
+                std::slice::from_ref(&items[n]),
+                &k,
+                &identity_camera(),
+                &lights(),
+                &RenderParams { amodal: false, ..Default::default() },
+            )
+            .unwrap();
+        let want: Vec<bool> = alone.instance_hxw.iter().map(|&i| i == id).collect();
+        let got = all.amodal[&id].full_hxw(k.width_px, k.height_px);
+        let differ = want.iter().zip(&got).filter(|(a, b)| a != b).count();
+        let pixels = want.iter().filter(|&&x| x).count();
+        assert_eq!(all.amodal[&id].pixels, got.iter().filter(|&&x| x).count());
+        assert!(differ == 0, "instance {id}: {differ} of {pixels} pixels differ from its render alone");
+        if id == 5 {
+            assert_eq!(pixels, 0);
+            assert_eq!(all.visib_fract[&id], 0.0);
+        } else {
+            assert!(pixels > 100, "instance {id}: {pixels} px");
+        }
+    }
+    assert!(all.visib_fract[&4] > 0.99, "{}", all.visib_fract[&4]);
+}
+
 fn golden_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
 }
