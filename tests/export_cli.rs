@@ -72,7 +72,8 @@ fn the_omni6dpose_toolkit_reads_an_export_consistently() {
         let scene = read_json(&run.join("scenes").join(scene_dir).join("scene.json"));
         let meta = read_json(&out.join(format!("{prefix}meta.json")));
         let world_from_camera = pose_from(&meta["camera"]["quaternion"], &meta["camera"]["translation"]);
-        assert_eq!(f["fx"].as_f64().unwrap(), 605.0);
+        // The D435 colour intrinsics at 640×480 (`posebench_render::camera::Resolution`).
+        assert_eq!(f["fx"].as_f64().unwrap(), 615.0);
         for o in f["objects"].as_array().unwrap() {
             // What cutoop decodes: the mask id selects pixels, the pose composes back to the scene's.
             assert!(o["mask_pixels"].as_u64().unwrap() > 0, "{o}");

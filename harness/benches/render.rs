@@ -1,5 +1,8 @@
 //! Rendering a settled 40-object scene at 640×480 on whatever adapter is present (lavapipe or
-//! llvmpipe-GL on a CPU): RGB + depth + instance mask, and the same with amodal masks; then each
+//! llvmpipe-GL on a CPU): RGB (procedural surfaces, the key light's shadows, the colour sensor's
+//! exposure, noise and blur) + depth + instance mask, the same without the colour sensor, and the
+//! same with amodal masks; every iteration is a fresh scene render (its shadow map drawn once and
+//! shared by its views, as in a run); then each
 //! depth-sensor model and the degraded segmenter on one of its views (stereo includes rendering
 //! the right camera).
 //!
@@ -62,6 +65,11 @@ fn bench(c: &mut Criterion) {
             )
             .unwrap()
         })
+    });
+    // The renderer alone (textures, shadows, no colour-sensor noise or blur).
+    g.bench_function("rgb_depth_mask_without_rgb_camera", |b| {
+        let p = RenderParams { amodal: false, rgb_camera: None, ..Default::default() };
+        b.iter(|| render_scene(&mut renderer, &scene, &assets, &p, &DepthModel::Perfect).unwrap())
     });
     g.sample_size(10);
     g.bench_function("with_amodal_masks", |b| {

@@ -43,6 +43,8 @@ pub struct RunOptions {
     pub depth_model: DepthModel,
     /// Segmenter model.
     pub segmenter: SegmenterModel,
+    /// The RGB stream's resolution.
+    pub resolution: posebench_render::camera::Resolution,
     /// Missing-prediction policy.
     pub missing: MissingPolicy,
     /// `(i, n)`: run only the scenes whose suite index is `i` modulo `n`.
@@ -369,8 +371,14 @@ fn run_scene(
     };
     let t = Instant::now();
     let views = SceneAssets::resolve(scene, &plan.catalog).and_then(|assets| {
-        render_scene(renderer, scene, &assets, &RenderParams::default(), &options.depth_model)
-            .map_err(|e| e.to_string())
+        render_scene(
+            renderer,
+            scene,
+            &assets,
+            &RenderParams { resolution: options.resolution, ..Default::default() },
+            &options.depth_model,
+        )
+        .map_err(|e| e.to_string())
     });
     add("render", t);
     let views = match views {
@@ -581,8 +589,14 @@ fn clutter_rounds(
             break;
         }
         let views = SceneAssets::resolve(&current, &plan.catalog).and_then(|assets| {
-            render_scene(renderer, &current, &assets, &RenderParams::default(), &options.depth_model)
-                .map_err(|e| e.to_string())
+            render_scene(
+                renderer,
+                &current,
+                &assets,
+                &RenderParams { resolution: options.resolution, ..Default::default() },
+                &options.depth_model,
+            )
+            .map_err(|e| e.to_string())
         });
         let Some(v) = views.as_ref().ok().and_then(|v| v.first()) else {
             fail(&mut result, format!("render failed: {}", views.err().unwrap_or_default()));

@@ -3,9 +3,11 @@
 
 use posebench_core::Finish;
 use posebench_core::{Pose, Scene, TriMesh};
+use posebench_render::camera::RgbCamera;
+use posebench_render::material::{Pattern, Surface};
 use posebench_render::sensor::{DepthModel, SensorView, kinect, learned_stereo, stereo};
 use posebench_render::texture::{RgbaImage, decode_any, load_texture};
-use posebench_render::views::{CameraView, views_for};
+use posebench_render::views::{CameraView, views_for_at};
 use posebench_render::{RenderError, RenderItem, RenderParams, RenderedView, Renderer};
 use posebench_scenes::Catalog;
 use posebench_scenes::assets::gltf_base_color_image;
@@ -37,7 +39,7 @@ pub struct SceneView {
 pub struct SceneAssets {
     meshes: BTreeMap<String, TriMesh>,
     textures: BTreeMap<String, RgbaImage>,
-    fixtures: Vec<(TriMesh, Pose, [f32; 4])>,
+    fixtures: Vec<(TriMesh, Pose, [f32; 4], Surface)>,
 }
 
 impl SceneAssets {
@@ -70,10 +72,14 @@ impl SceneAssets {
             .iter()
             .map(|f| {
                 let h = f.size_m / 2.0;
+                let c = f.color_rgba;
+                let finish = if f.name.starts_with("conveyor/rail") { Finish::Metal } else { Finish::Matte };
+                let seed = scene.seed ^ fnv(&f.name) ^ fnv(&scene.scene_id);
                 (
                     cuboid([h.x as f32, h.y as f32, h.z as f32], [0.0; 3]).mesh,
                     f.world_from_fixture,
-                    f.color_rgba,
+                    c,
+                    Surface::seeded(fixture_pattern(&f.name), finish, seed, [c[0], c[1], c[2]]),
                 )
             })
             .collect();
@@ -84,7 +90,7 @@ impl SceneAssets {
         let mut items: Vec<RenderItem<'a>> = self
             .fixtures
             .iter()
-            .map(|(mesh, pose, color)| RenderItem {
+            .map(|(mesh, pose, color, surface)| RenderItem {
                 mesh_key: None,
                 mesh,
                 world_from_object: *pose,
@@ -92,6 +98,7 @@ impl SceneAssets {
                 texture: None,
                 instance_id: 0,
                 size_m: [0.0; 3],
+                surface: *surface,
             })
             .collect();
         for o in &scene.objects {
@@ -107,10 +114,70 @@ impl SceneAssets {
                 texture,
                 instance_id: o.instance_id,
                 size_m: [o.size_m.x as f32, o.size_m.y as f32, o.size_m.z as f32],
+                surface: object_surface(scene, o, texture.is_some()),
             });
         }
         items
     }
+}
+
+/// The printed or natural pattern of a category's objects (`posebench_render::material`): labels
+/// on round packaging, print on boxes and cartons, cardboard on parcels, wood, brushed metal, glazed
+/// ceramic, moulded plastic, and mottled organic surfaces; everything else plain plastic.
+pub fn pattern_of(category: &str) -> Pattern {
+    match category {
+        "can" | "soda_can" | "food_can" | "tuna_can" | "chips_tube" | "bottle" | "jar" | "ketchup_bottle"
+        | "condiment_bottle" | "cleaning_bottle" | "spray_bottle" | "spray_can" | "detergent_jug"
+        | "medicine_bottle" | "yoghurt_cup" | "salt_shaker" | "candle" | "toilet_roll" | "parcel_tube"
+        | "tape_roll" | "drum" | "gas_cylinder" | "jerrycan" | "soap_dispenser" | "tube" | "marker"
+        | "pen" => Pattern::Label,
+        "cereal_box" | "milk_carton" | "tea_box" | "tissue_box" | "egg_carton" | "shoe_box"
+        | "product_box" | "book" | "takeaway_box" | "snack_bag" | "folder" | "textured_box" | "toy_block"
+        | "domino" | "shape_sorter" | "remote" | "phone" => Pattern::Print,
+        "shipping_box" | "cardboard_box" | "padded_envelope" => Pattern::Cardboard,
+        "cutting_board" | "pallet" | "crate" | "rolling_pin" | "stool" | "cutlery_tray" => Pattern::Wood,
+        "cooking_pot" | "frying_pan" | "saucepan" | "baking_tin" | "fork" | "knife" | "spoon" | "ladle"
+        | "whisk" | "wrench" | "pliers" | "hammer" | "screwdriver" | "scissors" | "box_cutter" | "saw"
+        | "key" | "funnel" | "bucket" => Pattern::Metal,
+        "mug" | "cup" | "plate" | "bowl" | "teapot" | "vase" | "tea_set" | "flower_pot"
+        | "mortar_and_pestle" => Pattern::Ceramic,
+        "apple" | "orange" | "lemon" | "potato" | "banana" | "fruit" | "bell_pepper" | "mushroom"
+        | "bread_loaf" | "bread_slice" | "pizza" | "teddy_bear" | "sponge" | "shoe" | "shopping_bag"
+        | "scrub_brush" => Pattern::Organic,
+        _ => Pattern::Plastic,
+    }
+}
+
+/// The pattern of a fixture, by its name: tiled floor, wooden tables, drawers, crates and pallets,
+/// laminate shelves, cabinets, totes and bins; the conveyor belt plain.
+pub fn fixture_pattern(name: &str) -> Pattern {
+    let part = name.split('/').next().unwrap_or(name);
+    match part {
+        "floor" => Pattern::Tiles,
+        "table" | "pallet" | "crate" | "stand" => Pattern::Wood,
+        "conveyor" => Pattern::Plain,
+        _ if name.starts_with("cabinet/drawer") || name == "cabinet/door" => Pattern::Wood,
+        _ => Pattern::Laminate,
+    }
+}
+
+/// The surface of an object instance: its category's pattern, unless it has its own texture, with
+/// colours seeded by the scene seed and instance id (two cans of one scene differ).
+fn object_surface(scene: &Scene, o: &posebench_core::ObjectInstance, textured: bool) -> Surface {
+    let pattern = if textured { Pattern::Plain } else { pattern_of(&o.category) };
+    let seed = scene.seed ^ (u64::from(o.instance_id) << 32) ^ fnv(&scene.scene_id);
+    let c = o.material.base_color_rgba;
+    Surface::seeded(pattern, o.material.finish, seed, [c[0], c[1], c[2]])
+}
+
+fn fnv(text: &str) -> u64 {
+    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+}
+
+/// The colour sensor on view `k` of a scene (seeded by the scene and the view).
+pub fn apply_rgb_camera(camera: &RgbCamera, scene: &Scene, k: usize, view: &mut RenderedView) {
+    let seed = scene.seed ^ fnv(&scene.scene_id) ^ ((k as u64) << 48);
+    camera.apply(&mut view.rgb_hxwx3, view.width as usize, view.height as usize, seed);
 }
 
 /// The surface finish of every pixel of a view (fixtures and background: matte).
@@ -129,10 +196,15 @@ pub fn render_scene(
     depth_model: &DepthModel,
 ) -> Result<Vec<SceneView>, RenderError> {
     let items = assets.items(scene);
+    // A scene's views share one shadow map; it is drawn afresh for every scene rendered.
+    renderer.forget_shadow_map();
     let mut out = Vec::new();
-    for (k, camera) in views_for(scene).into_iter().enumerate() {
-        let view =
+    for (k, camera) in views_for_at(scene, params.resolution.intrinsics()).into_iter().enumerate() {
+        let mut view =
             renderer.render(&items, &camera.intrinsics, &camera.world_from_camera, &scene.lights, params)?;
+        if let Some(rgb_camera) = &params.rgb_camera {
+            apply_rgb_camera(rgb_camera, scene, k, &mut view);
+        }
         let sensor_depth_m = sensor_depth(renderer, scene, assets, (&camera, k), &view, params, depth_model)?;
         out.push(SceneView { camera, view, sensor_depth_m });
     }

@@ -19,6 +19,7 @@
 //! [perception]                        # optional; the default is the paper's setting:
 //! depth_model = "learned-stereo"      # perfect | kinect | stereo | learned-stereo (what the predictor sees)
 //! segmenter = "degraded"              # perfect | degraded (the masks it is given)
+//! resolution = "640x480"              # 640x480 | 1280x720 (RGB stream; D435 colour intrinsics)
 //!                                     # (`posebench run --depth-model/--segmenter` override them)
 //!
 //! [grasp]                             # optional: grasp trials in every run of this suite
@@ -34,6 +35,7 @@
 //! is allowed.
 
 use posebench_core::{Domain, Split};
+use posebench_render::camera::Resolution;
 use posebench_render::segmenter::{DegradedParams, SegmenterModel};
 use posebench_render::sensor::DepthModel;
 use posebench_scenes::assets::load_manifest;
@@ -209,6 +211,19 @@ pub struct PerceptionConfig {
     /// Segmenter model.
     #[serde(default = "default_segmenter")]
     pub segmenter: SegmenterChoice,
+    /// The RGB stream's resolution (`640x480`, the default, or `1280x720`): the cameras'
+    /// intrinsics, a RealSense D435's colour stream.
+    #[serde(default, skip_serializing_if = "is_default_resolution")]
+    pub resolution: Resolution,
+}
+
+/// Parses a `--resolution` argument.
+pub fn parse_resolution(text: &str) -> Result<Resolution, String> {
+    Resolution::parse(text).ok_or_else(|| format!("{text:?}: allowed values are 640x480 and 1280x720"))
+}
+
+fn is_default_resolution(r: &Resolution) -> bool {
+    *r == Resolution::default()
 }
 
 fn default_depth() -> DepthChoice {
@@ -222,14 +237,24 @@ fn default_segmenter() -> SegmenterChoice {
 impl Default for PerceptionConfig {
     /// The paper's setting: learned stereo depth and a degraded (open-vocabulary) segmenter.
     fn default() -> Self {
-        PerceptionConfig { depth_model: default_depth(), segmenter: default_segmenter() }
+        PerceptionConfig {
+            depth_model: default_depth(),
+            segmenter: default_segmenter(),
+            resolution: Resolution::default(),
+        }
     }
 }
 
 impl PerceptionConfig {
-    /// One line for reports: `learned-stereo depth, degraded segmenter`.
+    /// One line for reports: `learned-stereo depth, degraded segmenter` (and `, 1280x720 RGB` when
+    /// not the default resolution).
     pub fn describe(&self) -> String {
-        format!("{} depth, {} segmenter", self.depth_model.name(), self.segmenter.name())
+        let res = if self.resolution == Resolution::default() {
+            String::new()
+        } else {
+            format!(", {} RGB", self.resolution.name())
+        };
+        format!("{} depth, {} segmenter{res}", self.depth_model.name(), self.segmenter.name())
     }
 }
 

@@ -4,6 +4,7 @@
 //! through a clip-space crop that maps that rectangle onto the cell pixel for pixel. Everything is
 //! read back to the CPU.
 
+use crate::material::Surface;
 use crate::texture::RgbaImage;
 use nalgebra::{Matrix4, Vector3};
 use posebench_core::{CameraIntrinsics, Light, Pose, TriMesh};
@@ -65,11 +66,29 @@ pub struct RenderParams {
     pub background_rgb: [f32; 3],
     /// Render per-object amodal masks and visible fractions. Default true.
     pub amodal: bool,
+    /// Shadows from the key light (a shadow map, 4-tap bilinear PCF). Default true.
+    pub shadows: bool,
+    /// Side of the square shadow map, px. Default 1024.
+    pub shadow_map_px: u32,
+    /// The RGB stream's resolution (the cameras' intrinsics). Default 640×480.
+    pub resolution: crate::camera::Resolution,
+    /// The colour sensor applied to every view's RGB by the scene renderer (`None`: the perfect
+    /// render). Default on.
+    pub rgb_camera: Option<crate::camera::RgbCamera>,
 }
 
 impl Default for RenderParams {
     fn default() -> Self {
-        RenderParams { near_m: 0.05, far_m: 20.0, background_rgb: [0.45, 0.47, 0.5], amodal: true }
+        RenderParams {
+            near_m: 0.05,
+            far_m: 20.0,
+            background_rgb: [0.45, 0.47, 0.5],
+            amodal: true,
+            shadows: true,
+            shadow_map_px: 1024,
+            resolution: Default::default(),
+            rgb_camera: Some(Default::default()),
+        }
     }
 }
 
@@ -89,6 +108,8 @@ pub struct RenderItem<'a> {
     pub instance_id: u32,
     /// Full box sides (object frame) for NOCS; zero for none.
     pub size_m: [f32; 3],
+    /// Pattern, finish and colours of the surface.
+    pub surface: Surface,
 }
 
 /// An amodal (unoccluded) mask of one instance, kept as the image rectangle that holds it.
@@ -149,21 +170,58 @@ pub struct Renderer {
     device: wgpu::Device,
     queue: wgpu::Queue,
     info: wgpu::AdapterInfo,
-    pipeline: wgpu::RenderPipeline,
+    /// Main pipelines by pattern (`Pattern as u32`), built on first use.
+    pipelines: BTreeMap<u32, wgpu::RenderPipeline>,
+    shader: wgpu::ShaderModule,
+    layout: wgpu::PipelineLayout,
     id_pipeline: wgpu::RenderPipeline,
+    shadow_pipeline: wgpu::RenderPipeline,
     camera_layout: wgpu::BindGroupLayout,
+    shadow_camera_layout: wgpu::BindGroupLayout,
+    shadow_sampler: wgpu::Sampler,
+    /// A 1×1 shadow map of "lit everywhere", bound when shadows are off.
+    no_shadow: wgpu::TextureView,
     object_layout: wgpu::BindGroupLayout,
     texture_layout: wgpu::BindGroupLayout,
     sampler: wgpu::Sampler,
     white: wgpu::BindGroup,
     meshes: BTreeMap<String, GpuMesh>,
     textures: BTreeMap<String, wgpu::BindGroup>,
+    /// The last shadow map and the key of the world and light it was drawn for.
+    shadow_cache: Option<(u64, wgpu::Texture)>,
+}
+
+/// FNV-1a, for cache keys.
+#[derive(Default)]
+struct Fnv(u64);
+
+impl Fnv {
+    fn bytes(&mut self, b: &[u8]) {
+        if self.0 == 0 {
+            self.0 = 0xcbf2_9ce4_8422_2325;
+        }
+        for x in b {
+            self.0 = (self.0 ^ u64::from(*x)).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    fn u64(&mut self, v: u64) {
+        self.bytes(&v.to_le_bytes());
+    }
+    fn f64(&mut self, v: f64) {
+        self.u64(v.to_bits());
+    }
 }
 
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 const OBJECT_STRIDE: u64 = 256;
+/// Position, normal, UV.
+const VERTEX_LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {
+    array_stride: 32,
+    step_mode: wgpu::VertexStepMode::Vertex,
+    attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2],
+};
 /// No crop: the main pass draws the whole image.
 const IDENTITY_CROP: [f32; 4] = [1.0, 1.0, 0.0, 0.0];
 
@@ -219,6 +277,69 @@ pub fn projection(k: &CameraIntrinsics, near: f32, far: f32) -> Matrix4<f64> {
         1.0,
         0.0,
     )
+}
+
+/// The key light's shadow frame: an orthographic light-clip-from-world matrix along `dir` (the
+/// direction the light travels) covering every item's bounding sphere sideways (except items
+/// larger than 3 m across, the floor, which only receive) and in depth, and the depth bias
+/// (one shadow-map texel of the covered width, in clip depth).
+fn shadow_frame(
+    items: &[RenderItem<'_>],
+    meshes: &[Option<&GpuMesh>],
+    dir: &Vector3<f64>,
+    map_px: u32,
+) -> (Matrix4<f64>, f32) {
+    let d = dir.normalize();
+    let up = if d.z.abs() < 0.9 { Vector3::z() } else { Vector3::x() };
+    let right = d.cross(&up).normalize();
+    let upv = right.cross(&d);
+    let spheres: Vec<(Vector3<f64>, f64)> = items
+        .iter()
+        .zip(meshes)
+        .filter_map(|(item, mesh)| {
+            let [lo, hi] = (*mesh)?.aabb;
+            let lo = Vector3::new(f64::from(lo[0]), f64::from(lo[1]), f64::from(lo[2]));
+            let hi = Vector3::new(f64::from(hi[0]), f64::from(hi[1]), f64::from(hi[2]));
+            let c = item.world_from_object.transform_point(&nalgebra::Point3::from((lo + hi) / 2.0));
+            Some((c.coords, (hi - lo).norm() / 2.0))
+        })
+        .collect();
+    let sideways: Vec<&(Vector3<f64>, f64)> = {
+        let small: Vec<_> = spheres.iter().filter(|(_, r)| *r < 1.5).collect();
+        if small.is_empty() { spheres.iter().collect() } else { small }
+    };
+    let range = |axis: &Vector3<f64>, set: &[&(Vector3<f64>, f64)]| {
+        set.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (c, r)| {
+            (lo.min(axis.dot(c) - r), hi.max(axis.dot(c) + r))
+        })
+    };
+    let all: Vec<&(Vector3<f64>, f64)> = spheres.iter().collect();
+    let (x0, x1) = range(&right, &sideways);
+    let (y0, y1) = range(&upv, &sideways);
+    let (z0, z1) = range(&d, &all);
+    let (hx, hy) = (((x1 - x0) / 2.0).max(0.05), ((y1 - y0) / 2.0).max(0.05));
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let (z0, zr) = (z0 - 0.01, (z1 - z0 + 0.02).max(0.05));
+    let m = Matrix4::new(
+        right.x / hx,
+        right.y / hx,
+        right.z / hx,
+        -cx / hx,
+        upv.x / hy,
+        upv.y / hy,
+        upv.z / hy,
+        -cy / hy,
+        d.x / zr,
+        d.y / zr,
+        d.z / zr,
+        -z0 / zr,
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+    );
+    let texel_m = 2.0 * hx.max(hy) / f64::from(map_px);
+    (m, (texel_m / zr) as f32)
 }
 
 fn pose_matrix(p: &Pose) -> Matrix4<f64> {
@@ -331,6 +452,28 @@ impl Renderer {
         };
         let camera_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("camera"),
+            entries: &[
+                uniform_entry(false),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Depth,
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+                    count: None,
+                },
+            ],
+        });
+        let shadow_camera_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("shadow camera"),
             entries: &[uniform_entry(false)],
         });
         let object_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -363,11 +506,7 @@ impl Renderer {
             bind_group_layouts: &[Some(&camera_layout), Some(&object_layout), Some(&texture_layout)],
             immediate_size: 0,
         });
-        let vertex_layout = Some(wgpu::VertexBufferLayout {
-            array_stride: 32,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2],
-        });
+        let vertex_layout = Some(VERTEX_LAYOUT);
         let depth = Some(wgpu::DepthStencilState {
             format: DEPTH_FORMAT,
             depth_write_enabled: Some(true),
@@ -401,12 +540,55 @@ impl Renderer {
                 cache: None,
             })
         };
-        let pipeline = make_pipeline(
-            "main",
-            "fs",
-            &[target(COLOR_FORMAT), target(ID_FORMAT), target(ID_FORMAT), target(COLOR_FORMAT)],
-        );
         let id_pipeline = make_pipeline("amodal", "fs_id", &[target(ID_FORMAT)]);
+        let shadow_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("shadow layout"),
+            bind_group_layouts: &[Some(&shadow_camera_layout), Some(&object_layout)],
+            immediate_size: 0,
+        });
+        let shadow_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("shadow"),
+            layout: Some(&shadow_layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_shadow"),
+                compilation_options: Default::default(),
+                buffers: std::slice::from_ref(&vertex_layout),
+            },
+            primitive,
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: wgpu::StencilState::default(),
+                bias: wgpu::DepthBiasState { constant: 2, slope_scale: 2.0, clamp: 0.0 },
+            }),
+            multisample: wgpu::MultisampleState::default(),
+            fragment: None,
+            multiview_mask: None,
+            cache: None,
+        });
+        let shadow_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("shadow"),
+            address_mode_u: wgpu::AddressMode::ClampToEdge,
+            address_mode_v: wgpu::AddressMode::ClampToEdge,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            compare: Some(wgpu::CompareFunction::LessEqual),
+            ..Default::default()
+        });
+        let no_shadow = device
+            .create_texture(&wgpu::TextureDescriptor {
+                label: Some("no shadow"),
+                size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: DEPTH_FORMAT,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            })
+            .create_view(&Default::default());
         let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             address_mode_u: wgpu::AddressMode::Repeat,
             address_mode_v: wgpu::AddressMode::Repeat,
@@ -425,16 +607,65 @@ impl Renderer {
             device,
             queue,
             info,
-            pipeline,
+            pipelines: BTreeMap::new(),
+            shader,
+            layout,
             id_pipeline,
+            shadow_pipeline,
             camera_layout,
+            shadow_camera_layout,
+            shadow_sampler,
+            no_shadow,
             object_layout,
             texture_layout,
             sampler,
             white,
             meshes: BTreeMap::new(),
             textures: BTreeMap::new(),
+            shadow_cache: None,
         })
+    }
+
+    /// The main pipeline of `pattern` (colour, id, depth bits, NOCS), with the shader's `PATTERN`
+    /// constant set.
+    fn main_pipeline(&self, pattern: u32) -> wgpu::RenderPipeline {
+        let target =
+            |format| Some(wgpu::ColorTargetState { format, blend: None, write_mask: wgpu::ColorWrites::ALL });
+        let constants = [("PATTERN", f64::from(pattern))];
+        let options = wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() };
+        self.device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("main"),
+            layout: Some(&self.layout),
+            vertex: wgpu::VertexState {
+                module: &self.shader,
+                entry_point: Some("vs"),
+                compilation_options: Default::default(),
+                buffers: &[Some(VERTEX_LAYOUT)],
+            },
+            primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: wgpu::StencilState::default(),
+                bias: wgpu::DepthBiasState::default(),
+            }),
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &self.shader,
+                entry_point: Some("fs"),
+                compilation_options: options,
+                targets: &[target(COLOR_FORMAT), target(ID_FORMAT), target(ID_FORMAT), target(COLOR_FORMAT)],
+            }),
+            multiview_mask: None,
+            cache: None,
+        })
+    }
+
+    /// Forgets the cached shadow map, so that the next render draws it again (a new scene does
+    /// anyway; benchmarks call this to time a scene's first view honestly).
+    pub fn forget_shadow_map(&mut self) {
+        self.shadow_cache = None;
     }
 
     /// The adapter's name and backend, e.g. `llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan)`.
@@ -508,6 +739,13 @@ impl Renderer {
                 self.textures.insert(key.to_owned(), bg);
             }
         }
+        for item in items {
+            let pattern = item.surface.pattern as u32;
+            if !self.pipelines.contains_key(&pattern) {
+                let p = self.main_pipeline(pattern);
+                self.pipelines.insert(pattern, p);
+            }
+        }
         // Camera uniform: projection and lights in the camera frame.
         let light = |role: &str| lights.iter().find(|l| l.role == role);
         let dir = |l: Option<&Light>| {
@@ -519,29 +757,6 @@ impl Renderer {
             let c = l.map_or([default; 3], |l| l.intensity_rgb);
             [c[0], c[1], c[2], 0.0]
         };
-        let mut cam = Vec::with_capacity(36);
-        cam.extend_from_slice(&mat_f32(&projection(intrinsics, params.near_m, params.far_m)));
-        cam.extend_from_slice(&dir(light("key")));
-        cam.extend_from_slice(&rgb(light("key"), 0.8));
-        cam.extend_from_slice(&dir(light("fill")));
-        cam.extend_from_slice(&rgb(light("fill"), 0.3));
-        cam.extend_from_slice(&[0.0; 4]);
-        cam.extend_from_slice(&rgb(light("ambient"), 0.2));
-        let cam_buf = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("camera"),
-            contents: &f32_bytes(&cam[..16 + 8 + 8 + 4]),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-        let cam_bg = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("camera"),
-            layout: &self.camera_layout,
-            entries: &[wgpu::BindGroupEntry { binding: 0, resource: cam_buf.as_entire_binding() }],
-        });
-        // Object uniforms, one 256-byte slot each.
-        let camera_from_object: Vec<Pose> =
-            items.iter().map(|item| camera_from_world.compose(&item.world_from_object)).collect();
-        let obj_bg = self.object_uniforms(items, &camera_from_object, &vec![IDENTITY_CROP; items.len()]);
-
         // Each item's mesh: cached by key, or uploaded for this call (in item order).
         let mut uploaded = transient.iter();
         let meshes: Vec<Option<&GpuMesh>> = items
@@ -551,6 +766,94 @@ impl Renderer {
                 None => uploaded.next(),
             })
             .collect();
+        let key = light("key").filter(|l| l.direction_world.norm() > 1e-9);
+        let shadow = match key {
+            Some(l) if params.shadows && params.shadow_map_px > 0 => {
+                Some(shadow_frame(items, &meshes, &l.direction_world, params.shadow_map_px))
+            }
+            _ => None,
+        };
+        let light_from_camera =
+            shadow.as_ref().map_or(Matrix4::identity(), |(m, _)| m * pose_matrix(world_from_camera));
+        let mut cam = Vec::with_capacity(56);
+        cam.extend_from_slice(&mat_f32(&projection(intrinsics, params.near_m, params.far_m)));
+        cam.extend_from_slice(&dir(light("key")));
+        cam.extend_from_slice(&rgb(light("key"), 0.8));
+        cam.extend_from_slice(&dir(light("fill")));
+        cam.extend_from_slice(&rgb(light("fill"), 0.3));
+        cam.extend_from_slice(&rgb(light("ambient"), 0.2));
+        cam.extend_from_slice(&mat_f32(&light_from_camera));
+        let map_px = params.shadow_map_px.max(1);
+        cam.extend_from_slice(&[
+            1.0 / map_px as f32,
+            if shadow.is_some() { 1.0 } else { 0.0 },
+            shadow.as_ref().map_or(0.0, |(_, bias)| *bias),
+            0.0,
+        ]);
+        let cam_buf = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("camera"),
+            contents: &f32_bytes(&cam),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        // The shadow map depends on the world and the light only: the views of one scene share it.
+        let shadow_key = key.map(|l| {
+            let mut h = Fnv::default();
+            l.direction_world.iter().for_each(|v| h.f64(*v));
+            h.u64(u64::from(map_px));
+            for (k, item) in items.iter().enumerate() {
+                match item.mesh_key {
+                    Some(m) => h.bytes(m.as_bytes()),
+                    None => {
+                        h.u64(k as u64 | 1 << 63);
+                        item.mesh.positions_m.iter().flatten().for_each(|v| h.u64(u64::from(v.to_bits())));
+                    }
+                }
+                item.world_from_object.rotation.matrix().iter().for_each(|v| h.f64(*v));
+                item.world_from_object.translation_m.iter().for_each(|v| h.f64(*v));
+            }
+            h.0
+        });
+        let mut draw_shadow = false;
+        if let (Some(_), Some(k)) = (&shadow, shadow_key)
+            && self.shadow_cache.as_ref().is_none_or(|(cached, _)| *cached != k)
+        {
+            let texture = self.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("shadow map"),
+                size: wgpu::Extent3d { width: map_px, height: map_px, depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: DEPTH_FORMAT,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            });
+            self.shadow_cache = Some((k, texture));
+            draw_shadow = true;
+        }
+        let shadow_view =
+            shadow.as_ref().and(self.shadow_cache.as_ref()).map(|(_, t)| t.create_view(&Default::default()));
+        let cam_bg = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("camera"),
+            layout: &self.camera_layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: cam_buf.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(
+                        shadow_view.as_ref().unwrap_or(&self.no_shadow),
+                    ),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::Sampler(&self.shadow_sampler),
+                },
+            ],
+        });
+        // Object uniforms, one 256-byte slot each.
+        let camera_from_object: Vec<Pose> =
+            items.iter().map(|item| camera_from_world.compose(&item.world_from_object)).collect();
+        let obj_bg = self.object_uniforms(items, &camera_from_object, &vec![IDENTITY_CROP; items.len()]);
+
         let color = self.target(w, h, COLOR_FORMAT);
         let ids = self.target(w, h, ID_FORMAT);
         let depth_bits = self.target(w, h, ID_FORMAT);
@@ -563,6 +866,30 @@ impl Renderer {
         let bg = params.background_rgb;
         let mut encoder =
             self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("render") });
+        if let Some(view) = shadow_view.as_ref().filter(|_| draw_shadow) {
+            let shadow_cam = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("shadow camera"),
+                layout: &self.shadow_camera_layout,
+                entries: &[wgpu::BindGroupEntry { binding: 0, resource: cam_buf.as_entire_binding() }],
+            });
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("shadow"),
+                color_attachments: &[],
+                depth_stencil_attachment: Some(clear_depth(view)),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.shadow_pipeline);
+            pass.set_bind_group(0, &shadow_cam, &[]);
+            for (k, mesh) in meshes.iter().enumerate() {
+                let Some(mesh) = mesh else { continue };
+                pass.set_bind_group(1, &obj_bg, &[(k as u64 * OBJECT_STRIDE) as u32]);
+                pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+                pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..mesh.count, 0, 0..1);
+            }
+        }
         {
             let clear = |c: wgpu::Color| wgpu::Operations {
                 load: wgpu::LoadOp::Clear(c),
@@ -592,10 +919,25 @@ impl Renderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(&self.pipeline);
             pass.set_bind_group(0, &cam_bg, &[]);
-            for (k, (item, mesh)) in items.iter().zip(&meshes).enumerate() {
-                let Some(mesh) = mesh else { continue };
+            // Front to back (large items such as the floor last), so that the depth test rejects
+            // hidden fragments before the shader runs.
+            let mut order: Vec<usize> = (0..items.len()).collect();
+            let key = |k: usize| {
+                let big = meshes[k].is_some_and(|m| {
+                    (0..3).map(|i| m.aabb[1][i] - m.aabb[0][i]).fold(0.0f32, f32::max) > 3.0
+                });
+                camera_from_object[k].translation_m.z + if big { 1e3 } else { 0.0 }
+            };
+            order.sort_by(|&a, &b| key(a).total_cmp(&key(b)).then(a.cmp(&b)));
+            let mut bound = None;
+            for k in order {
+                let (item, Some(mesh)) = (&items[k], meshes[k]) else { continue };
+                let pattern = item.surface.pattern as u32;
+                if bound != Some(pattern) {
+                    pass.set_pipeline(&self.pipelines[&pattern]);
+                    bound = Some(pattern);
+                }
                 let tex = item.texture.map_or(&self.white, |(key, _)| &self.textures[key]);
                 pass.set_bind_group(1, &obj_bg, &[(k as u64 * OBJECT_STRIDE) as u32]);
                 pass.set_bind_group(2, tex, &[]);
@@ -643,8 +985,16 @@ impl Renderer {
             let mut bytes = f32_bytes(&mat_f32(&m));
             bytes.extend(f32_bytes(&item.color_rgba));
             bytes.extend(f32_bytes(&[inv[0], inv[1], inv[2], 0.0]));
-            bytes.extend(u32_bytes(&[item.instance_id, u32::from(item.texture.is_some()), 0, 0]));
+            let sf = &item.surface;
+            bytes.extend(u32_bytes(&[
+                item.instance_id,
+                u32::from(item.texture.is_some()),
+                sf.pattern as u32,
+                sf.seed,
+            ]));
             bytes.extend(f32_bytes(&crops[k]));
+            bytes.extend(f32_bytes(&[sf.color2[0], sf.color2[1], sf.color2[2], sf.finish.index() as f32]));
+            bytes.extend(f32_bytes(&[sf.color3[0], sf.color3[1], sf.color3[2], 0.0]));
             let at = k * OBJECT_STRIDE as usize;
             obj_data[at..at + bytes.len()].copy_from_slice(&bytes);
         }

@@ -1,9 +1,11 @@
 #![doc = include_str!("../README.md")]
 //!
-//! Modules: [`gpu`] (the wgpu renderer), [`texture`] (PNG/JPEG/GLB texture decoding), [`views`]
+//! Modules: [`camera`] (RGB camera: resolution, intrinsics, exposure, noise, blur), [`gpu`] (the wgpu renderer), [`material`] (procedural surfaces and finishes), [`texture`] (PNG/JPEG/GLB texture decoding), [`views`]
 //! (camera placement per domain), [`sensor`] (depth-sensor models), [`segmenter`] (mask models).
 
+pub mod camera;
 pub mod gpu;
+pub mod material;
 mod noise;
 pub mod segmenter;
 pub mod sensor;

@@ -17,9 +17,9 @@ pub struct CameraView {
     pub world_from_camera: Pose,
 }
 
-/// 640×480, 605 px focal length (a RealSense D435 colour stream at that resolution).
+/// The default cameras' intrinsics: a RealSense D435 colour stream at 640×480 (`camera::Resolution`).
 pub fn default_intrinsics() -> CameraIntrinsics {
-    CameraIntrinsics { width_px: 640, height_px: 480, fx_px: 605.0, fy_px: 605.0, cx_px: 319.5, cy_px: 239.5 }
+    crate::camera::Resolution::default().intrinsics()
 }
 
 /// `world_from_camera` for a camera at `eye` looking at `target`, world up +z (OpenCV axes).
@@ -126,7 +126,11 @@ fn region_of(scene: &Scene, name: &str, below: f64, above: f64) -> Option<(Vecto
 /// place after settling (centres inside the image) is left out, so that no view shows an empty
 /// container.
 pub fn views_for(scene: &Scene) -> Vec<CameraView> {
-    let k = default_intrinsics();
+    views_for_at(scene, default_intrinsics())
+}
+
+/// [`views_for`] with the cameras' intrinsics `k` (the RGB stream's resolution).
+pub fn views_for_at(scene: &Scene, k: CameraIntrinsics) -> Vec<CameraView> {
     let mut out = Vec::new();
     let mut add = |name: &str,
                    eye: Vector3<f64>,

@@ -436,20 +436,59 @@ pub fn random_rotation(rng: &mut Rng) -> Rotation3<f64> {
     nalgebra::UnitQuaternion::from_quaternion(q).to_rotation_matrix()
 }
 
+/// Linear RGB of a black body at `kelvin` (2 500–10 000 K) as a camera with half-way white
+/// balance sees it: a fit to the Planckian locus through sRGB primaries (Tanner Helland's,
+/// linearised), normalised to unit luminance, then mixed half-way towards white.
+pub fn kelvin_rgb(kelvin: f32) -> [f32; 3] {
+    let t = kelvin / 100.0;
+    let srgb = |x: f32| (x / 255.0).clamp(0.0, 1.0);
+    let r = if t <= 66.0 { 1.0 } else { srgb(329.698_73 * (t - 60.0).powf(-0.133_204_76)) };
+    let g = if t <= 66.0 {
+        srgb(99.470_8 * t.ln() - 161.119_57)
+    } else {
+        srgb(288.122_16 * (t - 60.0).powf(-0.075_514_846))
+    };
+    let b = if t >= 66.0 {
+        1.0
+    } else if t <= 19.0 {
+        0.0
+    } else {
+        srgb(138.517_73 * (t - 10.0).ln() - 305.044_8)
+    };
+    let lin = |c: f32| if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) };
+    let (r, g, b) = (lin(r), lin(g), lin(b));
+    let y = 0.2126 * r + 0.7152 * g + 0.0722 * b;
+    [0.5 + 0.5 * r / y, 0.5 + 0.5 * g / y, 0.5 + 0.5 * b / y]
+}
+
+/// The scene's lights, drawn per scene (documented ranges):
+/// - **key** (directional, casts the shadow): azimuth ±0.8 rad about the camera side (−y), elevation
+///   0.6–1.1 rad, strength `key_strength` (0.8–1.2 from the caller) × 0.75–1.15, colour temperature
+///   3 000–6 500 K (warm indoor to daylight);
+/// - **fill** (directional, no shadow): from a random azimuth opposite the key's ±0.9 rad, elevation
+///   0.3–0.9 rad, strength 0.15–0.45, 4 000–7 500 K;
+/// - **ambient**: 0.06–0.22, tinted halfway towards the key's colour.
 fn lights(rng: &mut Rng, key_strength: f32) -> Vec<Light> {
     let az = rng.range(-0.8, 0.8);
     let el = rng.range(0.6, 1.1);
     let key = Vector3::new(az.sin() * el.cos(), el.cos() * az.cos(), -el.sin()).normalize();
-    let fill = Vector3::new(-key.x, -key.y * 0.5, -0.6).normalize();
-    let warm = rng.rangef(0.9, 1.1);
+    let key_rgb = kelvin_rgb(rng.rangef(3000.0, 6500.0));
+    let k = key_strength * rng.rangef(0.75, 1.15);
+    let faz = az + PI + rng.range(-0.9, 0.9);
+    let fel = rng.range(0.3, 0.9);
+    let fill = Vector3::new(faz.sin() * fel.cos(), fel.cos() * faz.cos(), -fel.sin()).normalize();
+    let fill_rgb = kelvin_rgb(rng.rangef(4000.0, 7500.0));
+    let f = rng.rangef(0.15, 0.45);
+    let a = rng.rangef(0.06, 0.22);
+    let tint = |c: f32| a * (0.5 + 0.5 * c);
     vec![
+        Light { role: "key".into(), direction_world: key, intensity_rgb: key_rgb.map(|c| c * k) },
+        Light { role: "fill".into(), direction_world: fill, intensity_rgb: fill_rgb.map(|c| c * f) },
         Light {
-            role: "key".into(),
-            direction_world: key,
-            intensity_rgb: [key_strength * warm, key_strength, key_strength / warm],
+            role: "ambient".into(),
+            direction_world: Vector3::zeros(),
+            intensity_rgb: [tint(key_rgb[0]), tint(key_rgb[1]), tint(key_rgb[2])],
         },
-        Light { role: "fill".into(), direction_world: fill, intensity_rgb: [0.35, 0.35, 0.38] },
-        Light { role: "ambient".into(), direction_world: Vector3::zeros(), intensity_rgb: [0.2, 0.2, 0.2] },
     ]
 }
 
@@ -856,4 +895,25 @@ fn logistics(b: &mut Builder<'_>) {
     }
     let (lo, hi) = ([px - stack[0], py - stack[1]], [px + stack[0], py + stack[1]]);
     b.scatter_on(n_top, lo, hi, z, &[Logistics], &mut |_, _| Rest::Dropped);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn colour_temperature_runs_from_warm_to_neutral_and_lights_vary_by_seed() {
+        let warm = kelvin_rgb(3000.0);
+        let day = kelvin_rgb(6500.0);
+        assert!(warm[0] > warm[1] && warm[1] > warm[2], "{warm:?}");
+        assert!(day.iter().all(|c| (c - 1.0).abs() < 0.08), "{day:?}");
+        let a = lights(&mut Rng::new(1), 1.0);
+        let b = lights(&mut Rng::new(2), 1.0);
+        assert_eq!(a.len(), 3);
+        assert_ne!(a[0].direction_world, b[0].direction_world);
+        assert_ne!(a[2].intensity_rgb, b[2].intensity_rgb);
+        for l in &a[..2] {
+            assert!((l.direction_world.norm() - 1.0).abs() < 1e-9 && l.direction_world.z < 0.0);
+        }
+    }
 }

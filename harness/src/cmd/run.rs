@@ -6,10 +6,11 @@ use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use posebench::outputs::{RunInfo, clean, write_outputs};
 use posebench::pipeline::{PredictorChoice, RunObserver, RunOptions, parse_noise, parse_shard, run};
 use posebench::recording::Recorder;
-use posebench::suite::{DepthChoice, PerceptionConfig, SegmenterChoice, resolve_suite};
+use posebench::suite::{DepthChoice, PerceptionConfig, SegmenterChoice, parse_resolution, resolve_suite};
 use posebench_metrics::MissingPolicy;
 use posebench_predictor::exec::{ExecOptions, ExecPredictor};
 use posebench_predictor::{Entry, registry};
+use posebench_render::camera::Resolution;
 use std::time::Duration;
 
 /// The registry entry standing for `exec:` and `tcp:` predictors.
@@ -47,6 +48,9 @@ pub struct Args {
     /// Segmenter model (default: the suite's `[perception]`, else degraded).
     #[arg(long, value_enum)]
     segmenter: Option<SegmenterChoice>,
+    /// RGB resolution, `640x480` or `1280x720` (default: the suite's `[perception]`, else 640x480).
+    #[arg(long, value_parser = parse_resolution)]
+    resolution: Option<Resolution>,
     /// What a missing prediction counts as.
     #[arg(long, value_enum, default_value = "fail")]
     missing: MissingArg,
@@ -229,6 +233,7 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
     let perception = PerceptionConfig {
         depth_model: args.depth_model.unwrap_or(plan.config.perception.depth_model),
         segmenter: args.segmenter.unwrap_or(plan.config.perception.segmenter),
+        resolution: args.resolution.unwrap_or(plan.config.perception.resolution),
     };
     let mut renderer = Renderer::new(BackendChoice::from_env()?)?;
     let missing = match args.missing {
@@ -239,6 +244,7 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
         predictor,
         depth_model: perception.depth_model.model(),
         segmenter: perception.segmenter.model(),
+        resolution: perception.resolution,
         missing,
         shard,
         resume: args.resume,
@@ -284,6 +290,7 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
             "oracle_noise": args.oracle_noise.as_deref().unwrap_or("none"),
             "depth_model": format!("{:?}", options.depth_model),
             "segmenter": format!("{:?}", options.segmenter),
+            "resolution": options.resolution.name(),
             "missing": format!("{missing:?}"),
             "grasp": options.grasp.as_ref().map(|g| format!("{g:?}")).unwrap_or_else(|| "off".into()),
         },

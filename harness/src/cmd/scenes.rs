@@ -5,9 +5,11 @@
 use anyhow::Context;
 use posebench::fsutil::write_atomic;
 use posebench::images::{depth_to_mm, write_npy_f32, write_rgb_png, write_u16_png};
-use posebench::render_scene::{SceneAssets, render_scene};
-use posebench::suite::{DepthChoice, resolve_suite};
+use posebench::render_scene::{SceneAssets, apply_rgb_camera, render_scene};
+use posebench::suite::{DepthChoice, parse_resolution, resolve_suite};
 use posebench_core::Scene;
+use posebench_render::camera::Resolution;
+use posebench_render::material::{MULTI_HUED_SPREAD, chroma_spread};
 use posebench_render::sensor::DepthModel;
 use posebench_render::{BackendChoice, RenderParams, Renderer};
 use posebench_scenes::{Catalog, SettleParams, generate_scene};
@@ -29,6 +31,9 @@ pub struct Args {
     /// `cameras.json` (intrinsics, poses, visible fractions).
     #[arg(long)]
     render: bool,
+    /// RGB resolution, `640x480` or `1280x720` (default: the suite's `[perception]`).
+    #[arg(long, value_parser = parse_resolution)]
+    resolution: Option<Resolution>,
     /// Depth-sensor model for the extra `<view>_depth_<model>.*` files (with --render).
     #[arg(long, value_enum, default_value = "perfect")]
     depth_model: DepthChoice,
@@ -49,6 +54,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut rows = Vec::new();
     let mut failures = 0;
     let mut categories = BTreeSet::new();
+    let mut spreads: Vec<f64> = Vec::new();
+    let resolution = args.resolution.unwrap_or(plan.config.perception.resolution);
     for spec in &plan.scenes {
         let _span = tracing::info_span!("scene", scene_id = %spec.scene_id).entered();
         let t = Instant::now();
@@ -63,7 +70,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 if let Some(r) = renderer.as_mut() {
                     let t = Instant::now();
                     let dir = args.out.join("scenes").join(&scene.scene_id);
-                    write_renders(r, &scene, &plan.catalog, &depth_model, args.depth_model, &dir)?;
+                    spreads.extend(write_renders(
+                        r,
+                        &scene,
+                        &plan.catalog,
+                        &depth_model,
+                        args.depth_model,
+                        resolution,
+                        &dir,
+                    )?);
                     render_ms = t.elapsed().as_secs_f64() * 1e3;
                 }
                 println!(
@@ -102,10 +117,19 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         "n_categories": categories.len(),
         "settle_params": format!("{params:?}"),
         "total_time_ms": total_ms,
+        "appearance": renderer.is_some().then(|| appearance(&spreads)),
     });
     let file = args.out.join("summary.json");
     write_atomic(&file, &serde_json::to_vec_pretty(&summary)?)
         .with_context(|| format!("{}: cannot write", file.display()))?;
+    if renderer.is_some() && !spreads.is_empty() {
+        let multi = spreads.iter().filter(|&&s| s > MULTI_HUED_SPREAD).count();
+        println!(
+            "appearance: {multi} of {} rendered objects multi-hued ({:.1} %, chromaticity spread > {MULTI_HUED_SPREAD})",
+            spreads.len(),
+            100.0 * multi as f64 / spreads.len() as f64
+        );
+    }
     println!(
         "{} scenes, {} categories, {} failed, {:.1} s",
         plan.scenes.len(),
@@ -116,18 +140,50 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     Ok(if failures > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
 
+/// Chromaticity spread of the rendered objects (one value per object and view with ≥ 100 lit
+/// visible pixels): how many are multi-hued, and the quartiles.
+fn appearance(spreads: &[f64]) -> serde_json::Value {
+    let mut s = spreads.to_vec();
+    s.sort_by(f64::total_cmp);
+    let q = |p: f64| s.get(((s.len().max(1) - 1) as f64 * p).round() as usize).copied();
+    let multi = s.iter().filter(|&&x| x > MULTI_HUED_SPREAD).count();
+    json!({
+        "objects": s.len(),
+        "multi_hued": multi,
+        "fraction_multi_hued": if s.is_empty() { 0.0 } else { multi as f64 / s.len() as f64 },
+        "threshold": MULTI_HUED_SPREAD,
+        "chroma_spread_quartiles": [q(0.25), q(0.5), q(0.75)],
+    })
+}
+
 fn write_renders(
     renderer: &mut Renderer,
     scene: &Scene,
     catalog: &Catalog,
     depth_model: &DepthModel,
     arg: DepthChoice,
+    resolution: Resolution,
     dir: &std::path::Path,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<Vec<f64>> {
     let assets = SceneAssets::resolve(scene, catalog).map_err(anyhow::Error::msg)?;
-    let views = render_scene(renderer, scene, &assets, &RenderParams::default(), depth_model)?;
+    // Rendered without the colour sensor first, so that the appearance figures measure texture,
+    // not noise; the sensor is applied before anything is written.
+    let params = RenderParams { resolution, ..Default::default() };
+    let clean = RenderParams { rgb_camera: None, ..params.clone() };
+    let mut views = render_scene(renderer, scene, &assets, &clean, depth_model)?;
     let mut cameras = Vec::new();
-    for v in &views {
+    let mut spreads = Vec::new();
+    for (k, v) in views.iter_mut().enumerate() {
+        let mut spread = serde_json::Map::new();
+        for o in &scene.objects {
+            if let Some(s) = chroma_spread(&v.view.rgb_hxwx3, &v.view.instance_hxw, o.instance_id) {
+                spread.insert(o.instance_id.to_string(), json!(s));
+                spreads.push(s);
+            }
+        }
+        if let Some(c) = &params.rgb_camera {
+            apply_rgb_camera(c, scene, k, &mut v.view);
+        }
         let (w, h) = (v.view.width, v.view.height);
         let name = &v.camera.name;
         let path = |suffix: &str| dir.join(format!("{name}_{suffix}"));
@@ -151,11 +207,12 @@ fn write_renders(
             "intrinsics": v.camera.intrinsics,
             "world_from_camera": v.camera.world_from_camera,
             "visib_fract": v.view.visib_fract,
+            "chroma_spread": spread,
             "adapter": renderer.adapter_name(),
         }));
     }
     let file = dir.join("cameras.json");
     write_atomic(&file, &serde_json::to_vec_pretty(&cameras)?)
         .with_context(|| format!("{}: cannot write", file.display()))?;
-    Ok(())
+    Ok(spreads)
 }
