@@ -394,7 +394,7 @@ fn run_scene(
     for (vi, v) in views.iter().enumerate() {
         let t = Instant::now();
         let (w, h) = (v.view.width as usize, v.view.height as usize);
-        let seed = scene.seed ^ (spec.index << 20) ^ vi as u64;
+        let seed = view_seed(scene.seed, spec.index, vi);
         let observation = observe(scene, v, &options.segmenter, seed);
         add("segment", t);
         let gt = ground_truth(scene, v);
@@ -652,6 +652,12 @@ fn clutter_rounds(
         }
     }
     result
+}
+
+/// The seed of view `view` of the scene at suite index `scene_index`: the segmenter's and the
+/// predictor's for that view, in `run` and in `posebench sensors` alike.
+pub fn view_seed(scene_seed: u64, scene_index: u64, view: usize) -> u64 {
+    scene_seed ^ (scene_index << 20) ^ view as u64
 }
 
 /// The segmenter's masks of a rendered view and what the predictor is given.

@@ -108,7 +108,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                     fb_sum += k.fx_px * 0.05; // the D435's baseline, for its reference column
                 }
             }
-            let seed = scene.seed ^ ((index as u64) << 32);
+            // The segmenter sees what it sees in `posebench run` (the same seed per view).
+            let seed = posebench::pipeline::view_seed(scene.seed, spec.index, index);
             let (w, h) = (v.view.width as usize, v.view.height as usize);
             let found = segment(&v.view.instance_hxw, w, h, &v.view.visib_fract, &category, &segmenter, seed);
             masks.add_view(&v.view.instance_hxw, &v.view.visib_fract, &found);
