@@ -279,6 +279,52 @@ pub fn projection(k: &CameraIntrinsics, near: f32, far: f32) -> Matrix4<f64> {
     )
 }
 
+/// A colour target written whole, without blending.
+fn target(format: wgpu::TextureFormat) -> Option<wgpu::ColorTargetState> {
+    Some(wgpu::ColorTargetState { format, blend: None, write_mask: wgpu::ColorWrites::ALL })
+}
+
+/// A pipeline that draws surfaces from the camera (vertex `vs`, both faces, depth test `Less`)
+/// into `targets` with fragment entry `entry` and the shader's override `constants`: the main
+/// pipelines (one per pattern) and the amodal atlas's.
+fn surface_pipeline(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    shader: &wgpu::ShaderModule,
+    label: &str,
+    entry: &str,
+    targets: &[Option<wgpu::ColorTargetState>],
+    constants: &[(&str, f64)],
+) -> wgpu::RenderPipeline {
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(label),
+        layout: Some(layout),
+        vertex: wgpu::VertexState {
+            module: shader,
+            entry_point: Some("vs"),
+            compilation_options: Default::default(),
+            buffers: &[Some(VERTEX_LAYOUT)],
+        },
+        primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
+        depth_stencil: Some(wgpu::DepthStencilState {
+            format: DEPTH_FORMAT,
+            depth_write_enabled: Some(true),
+            depth_compare: Some(wgpu::CompareFunction::Less),
+            stencil: wgpu::StencilState::default(),
+            bias: wgpu::DepthBiasState::default(),
+        }),
+        multisample: wgpu::MultisampleState::default(),
+        fragment: Some(wgpu::FragmentState {
+            module: shader,
+            entry_point: Some(entry),
+            compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
+            targets,
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
 /// The key light's shadow frame: an orthographic light-clip-from-world matrix along `dir` (the
 /// direction the light travels) covering every item's bounding sphere sideways (except items
 /// larger than 3 m across, the floor, which only receive) and in depth, and the depth bias
@@ -507,40 +553,9 @@ impl Renderer {
             immediate_size: 0,
         });
         let vertex_layout = Some(VERTEX_LAYOUT);
-        let depth = Some(wgpu::DepthStencilState {
-            format: DEPTH_FORMAT,
-            depth_write_enabled: Some(true),
-            depth_compare: Some(wgpu::CompareFunction::Less),
-            stencil: wgpu::StencilState::default(),
-            bias: wgpu::DepthBiasState::default(),
-        });
         let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
-        let target =
-            |format| Some(wgpu::ColorTargetState { format, blend: None, write_mask: wgpu::ColorWrites::ALL });
-        let make_pipeline = |label: &str, entry: &str, targets: &[Option<wgpu::ColorTargetState>]| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(label),
-                layout: Some(&layout),
-                vertex: wgpu::VertexState {
-                    module: &shader,
-                    entry_point: Some("vs"),
-                    compilation_options: Default::default(),
-                    buffers: std::slice::from_ref(&vertex_layout),
-                },
-                primitive,
-                depth_stencil: depth.clone(),
-                multisample: wgpu::MultisampleState::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &shader,
-                    entry_point: Some(entry),
-                    compilation_options: Default::default(),
-                    targets,
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        };
-        let id_pipeline = make_pipeline("amodal", "fs_id", &[target(ID_FORMAT)]);
+        let id_pipeline =
+            surface_pipeline(&device, &layout, &shader, "amodal", "fs_id", &[target(ID_FORMAT)], &[]);
         let shadow_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("shadow layout"),
             bind_group_layouts: &[Some(&shadow_camera_layout), Some(&object_layout)],
@@ -629,37 +644,9 @@ impl Renderer {
     /// The main pipeline of `pattern` (colour, id, depth bits, NOCS), with the shader's `PATTERN`
     /// constant set.
     fn main_pipeline(&self, pattern: u32) -> wgpu::RenderPipeline {
-        let target =
-            |format| Some(wgpu::ColorTargetState { format, blend: None, write_mask: wgpu::ColorWrites::ALL });
+        let targets = [target(COLOR_FORMAT), target(ID_FORMAT), target(ID_FORMAT), target(COLOR_FORMAT)];
         let constants = [("PATTERN", f64::from(pattern))];
-        let options = wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() };
-        self.device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("main"),
-            layout: Some(&self.layout),
-            vertex: wgpu::VertexState {
-                module: &self.shader,
-                entry_point: Some("vs"),
-                compilation_options: Default::default(),
-                buffers: &[Some(VERTEX_LAYOUT)],
-            },
-            primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: DEPTH_FORMAT,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: wgpu::StencilState::default(),
-                bias: wgpu::DepthBiasState::default(),
-            }),
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &self.shader,
-                entry_point: Some("fs"),
-                compilation_options: options,
-                targets: &[target(COLOR_FORMAT), target(ID_FORMAT), target(ID_FORMAT), target(COLOR_FORMAT)],
-            }),
-            multiview_mask: None,
-            cache: None,
-        })
+        surface_pipeline(&self.device, &self.layout, &self.shader, "main", "fs", &targets, &constants)
     }
 
     /// Forgets the cached shadow map, so that the next render draws it again (a new scene does

@@ -291,6 +291,22 @@ impl Builder<'_> {
         }
     }
 
+    /// One item for a surface: a category of `prefer`, a model of it, its rest as `rest` chooses,
+    /// any heading; the rotation and its world half extents.
+    fn draw_at_rest(
+        &mut self,
+        prefer: &[Domain],
+        rest: &mut dyn FnMut(&mut Rng, &ObjectModel) -> Rest,
+    ) -> Option<(ObjectModel, Rotation3<f64>, [f64; 3], Rest)> {
+        let cat = self.pick_category(prefer);
+        let model = self.model(&cat)?;
+        let how = rest(&mut self.rng, &model);
+        let yaw = self.rng.range(-PI, PI);
+        let q = self.rest_rotation(how, yaw);
+        let ext = world_half_extent(&q, model.size_m);
+        Some((model, q, ext, how))
+    }
+
     /// Sets `n` objects on a surface `[lo, hi]` (x, y) at `top_z`, one per cell of a grid with
     /// jitter, each at rest as `rest` chooses for it (given the model); flat and elongated things
     /// lie in their canonical pose with any heading unless `rest` says they are dropped. A
@@ -316,12 +332,7 @@ impl Builder<'_> {
             }
             // Draw until something fits its cell (a few tries), so nothing starts interpenetrating.
             let fitting = (0..6).find_map(|_| {
-                let cat = self.pick_category(prefer);
-                let model = self.model(&cat)?;
-                let how = rest(&mut self.rng, &model);
-                let yaw = self.rng.range(-PI, PI);
-                let q = self.rest_rotation(how, yaw);
-                let ext = world_half_extent(&q, model.size_m);
+                let (model, q, ext, how) = self.draw_at_rest(prefer, rest)?;
                 let radius = (ext[0].powi(2) + ext[1].powi(2)).sqrt();
                 (radius <= 0.5 * cw.min(ch)).then_some((model, q, ext, radius, how))
             });
@@ -351,16 +362,7 @@ impl Builder<'_> {
     ) {
         const GAP: f64 = 0.005;
         let n = n.min(self.max_objects.saturating_sub(self.placements.len()));
-        let draw = |b: &mut Self, rest: &mut dyn FnMut(&mut Rng, &ObjectModel) -> Rest| {
-            let cat = b.pick_category(prefer);
-            let model = b.model(&cat)?;
-            let how = rest(&mut b.rng, &model);
-            let yaw = b.rng.range(-PI, PI);
-            let q = b.rest_rotation(how, yaw);
-            let ext = world_half_extent(&q, model.size_m);
-            Some((model, q, ext, how))
-        };
-        let mut items: Vec<_> = (0..n).filter_map(|_| draw(self, rest)).collect();
+        let mut items: Vec<_> = (0..n).filter_map(|_| self.draw_at_rest(prefer, rest)).collect();
         items.sort_by(|a, b| (b.2[0] * b.2[1]).total_cmp(&(a.2[0] * a.2[1])));
         let mut taken: Vec<([f64; 2], [f64; 2])> = Vec::new(); // centre, half extent
         let spot = |rng: &mut Rng, ext: &[f64; 3], taken: &[([f64; 2], [f64; 2])]| {
@@ -379,7 +381,9 @@ impl Builder<'_> {
         for item in items {
             let mut found = spot(&mut self.rng, &item.2, &taken).map(|s| (item.clone(), s));
             if found.is_none() {
-                found = draw(self, rest).and_then(|it| spot(&mut self.rng, &it.2, &taken).map(|s| (it, s)));
+                found = self
+                    .draw_at_rest(prefer, rest)
+                    .and_then(|it| spot(&mut self.rng, &it.2, &taken).map(|s| (it, s)));
             }
             let Some(((model, q, ext, how), (c, half))) = found else { continue };
             taken.push((c, half));
