@@ -189,6 +189,11 @@ pub fn views_for_at(scene: &Scene, k: CameraIntrinsics) -> Vec<CameraView> {
                 let z = aim(half(left));
                 add(name, Vector3::new(x, -1.1, z + 0.15), Vector3::new(x, 0.0, z), half(left));
             }
+            // The end cap beside the unit, from the front and above.
+            if let Some(t) = fixture_center(scene, "endcap/top") {
+                let region = region_of(scene, "endcap/top", 0.0, 0.4);
+                add("endcap", t + Vector3::new(0.0, -0.45, 0.8), t + Vector3::new(0.0, -0.03, 0.05), region);
+            }
             for (view, name, offset) in [
                 ("basket_top", "basket", Vector3::new(0.0, -0.35, 0.85)),
                 ("crate_top", "crate", Vector3::new(0.0, -0.35, 0.8)),
@@ -237,7 +242,8 @@ pub fn views_for_at(scene: &Scene, k: CameraIntrinsics) -> Vec<CameraView> {
             }
             if let Some(c) = fixture_center(scene, "conveyor/belt") {
                 let region = region_of(scene, "conveyor/belt", 0.0, 0.4);
-                add("conveyor", c + Vector3::new(0.0, -0.75, 0.65), c, region);
+                // Far and high enough that the belt's whole 1.6 m fits the image width.
+                add("conveyor", c + Vector3::new(0.0, -1.1, 1.05), c, region);
             }
         }
     }

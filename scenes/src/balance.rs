@@ -21,7 +21,7 @@ use crate::rng::Rng;
 
 /// The most a scene owes, as a share of its objects (the rest is the layout's own draws: the
 /// produce in the crate, the boxes on the pallet, what fits where nothing owed does).
-pub const SHARE: f64 = 0.7;
+pub const SHARE: f64 = 0.75;
 
 /// Fills each spec's `owed` list: `per_category` entries of every category of the pool (the first
 /// spec's `categories`), assigned as described in the module docs, in a seeded order per scene.
@@ -114,7 +114,7 @@ mod tests {
             assert_eq!(n, 5, "{c}");
         }
         for x in &s {
-            assert!(x.owed.len() <= 21, "{} owes {}", x.scene_id, x.owed.len());
+            assert!(x.owed.len() <= (30.0 * SHARE) as usize, "{} owes {}", x.scene_id, x.owed.len());
         }
         // Own domain first: a household category is owed by household scenes while they have room.
         let domains = catalog.category_names();
@@ -131,7 +131,7 @@ mod tests {
         let mut s = specs(&catalog, 3, 10);
         owe(&mut s, &catalog, 50);
         assert!(
-            s.iter().all(|x| x.owed.len() == 7),
+            s.iter().all(|x| x.owed.len() == (10.0 * SHARE) as usize),
             "{:?}",
             s.iter().map(|x| x.owed.len()).collect::<Vec<_>>()
         );

@@ -687,7 +687,7 @@ fn household(b: &mut Builder<'_>) {
     let wood = [b.rng.rangef(0.4, 0.7), b.rng.rangef(0.3, 0.5), b.rng.rangef(0.2, 0.35)];
     let cab_color = [b.rng.rangef(0.7, 0.95), b.rng.rangef(0.7, 0.95), b.rng.rangef(0.7, 0.95)];
     let n_drawer = if b.max_objects >= 10 { 3 + b.rng.below(2) } else { 0 };
-    let n_cabinet = if b.max_objects >= 20 { 3 + b.rng.below(2) } else { 0 };
+    let n_cabinet = if b.max_objects >= 20 { 4 + b.rng.below(2) } else { 0 };
     // Counter on a cabinet along the back (y > 0). Cabinet: top, sides, back, bottom, and a middle
     // divider; a drawer in the upper half of the left bay and a door on the right bay.
     let (cw, cd, ch) = (1.2, 0.6, 0.9);
@@ -833,7 +833,7 @@ fn logistics(b: &mut Builder<'_>) {
     // A tote with mixed items and a bin-picking pile in a larger bin, both filled by random drops.
     let (tx, ty) = (0.5, 0.5);
     b.open_box("tote", [tx, ty], 0.0, [0.6, 0.4, 0.25], 0.012, [0.1, 0.3, 0.7]);
-    let n_tote = (4 + b.rng.below(3)).min(b.max_objects / 3).max(3);
+    let n_tote = (5 + b.rng.below(3)).min(b.max_objects / 3).max(3);
     b.pile(n_tote, [tx - 0.288, ty - 0.188], [tx + 0.288, ty + 0.188], 0.012, &mut |b| {
         b.pick_category(&[Logistics, Supermarket])
     });
@@ -860,7 +860,7 @@ fn logistics(b: &mut Builder<'_>) {
             [0.6, 0.6, 0.62],
         );
     }
-    let n_conv = 3 + b.rng.below(3);
+    let n_conv = (5 + b.rng.below(3)).min(b.max_objects / 4).max(3);
     b.scatter_on(n_conv, [cx - 0.75, cy - 0.2], [cx + 0.75, cy + 0.2], cz, &[Logistics], &mut conveyor_rest);
     // Pallet (EUR size) with stacked shipping boxes in a grid, 1–3 layers, lying on their largest
     // face; a few parcels thrown on top at any orientation.

@@ -7,8 +7,10 @@
 //! `max_steps`. Sleep is not used as the stop rule (round objects rarely sleep); a small angular
 //! damping stands in for rolling resistance, which rapier lacks.
 //!
-//! Bodies that leave the workspace are removed as soon as they do; bodies still penetrating another
-//! by more than `max_penetration_m` at the end are removed too. Both are recorded with the reason.
+//! Bodies that leave the workspace are removed as soon as they do. At the end, of every contact
+//! deeper than `max_penetration_m` one side is removed: the object in an object–fixture contact,
+//! the later-placed object (the one that came down on the other) of two; a contact with a body
+//! already removed no longer counts. Both kinds of removal are recorded with the reason.
 //!
 //! Determinism: rapier's `enhanced-determinism`, no parallel solver, bodies and colliders inserted in
 //! a fixed order, and every input derived from the scene seed: the same seed gives bitwise-identical
@@ -335,14 +337,47 @@ pub fn settle(
         settled = all;
     }
 
-    // Deepest penetration per collider, from the narrow phase.
-    let mut depth = std::collections::HashMap::<ColliderHandle, f32>::new();
+    // Contacts deeper than the limit, by body: an object in a fixture loses the object; two
+    // objects lose the one placed later (it came down on the other), so that one bad contact costs
+    // one object, not both. Pairs are taken in a fixed order (deepest first, then by index).
+    let body_of = |c: ColliderHandle| {
+        let parent = world.colliders.get(c)?.parent()?;
+        handles.iter().position(|h| *h == Some(parent))
+    };
+    let mut pairs: Vec<(f32, Option<usize>, Option<usize>)> = Vec::new();
     for pair in world.narrow_phase.contact_pairs() {
         if let Some((_, contact)) = pair.find_deepest_contact() {
             let d = (-contact.dist).max(0.0);
-            for c in [pair.collider1, pair.collider2] {
-                let e = depth.entry(c).or_insert(0.0);
-                *e = e.max(d);
+            let sides = match (body_of(pair.collider1), body_of(pair.collider2)) {
+                (Some(a), Some(b)) => (Some(a.min(b)), Some(a.max(b))),
+                (Some(a), None) | (None, Some(a)) => (Some(a), None),
+                (None, None) => continue,
+            };
+            pairs.push((d, sides.0, sides.1));
+        }
+    }
+    pairs.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)).then(x.2.cmp(&y.2)));
+    let mut too_deep = vec![false; bodies.len()];
+    for &(d, first, second) in &pairs {
+        if d <= params.max_penetration_m {
+            break;
+        }
+        // `second` is the later-placed object of two; `first` alone is an object in a fixture.
+        match (first, second) {
+            (Some(a), Some(b)) if !too_deep[a] && !too_deep[b] => too_deep[b] = true,
+            (Some(a), None) => too_deep[a] = true,
+            _ => {}
+        }
+    }
+    // Each body's deepest contact with what stays (fixtures and the objects not removed).
+    let mut depth = vec![0.0f32; bodies.len()];
+    for &(d, first, second) in &pairs {
+        let kept = |k: Option<usize>| k.is_none_or(|k| !too_deep[k]);
+        for (me, other) in [(first, second), (second, first)] {
+            if let Some(i) = me
+                && (too_deep[i] || kept(other))
+            {
+                depth[i] = depth[i].max(d);
             }
         }
     }
@@ -353,11 +388,7 @@ pub fn settle(
         match handles[i].and_then(|h| world.bodies.get(h)) {
             Some(body) => {
                 let pose = from_rapier(body.position());
-                let penetration = body
-                    .colliders()
-                    .iter()
-                    .map(|c| depth.get(c).copied().unwrap_or(0.0))
-                    .fold(0.0f32, f32::max);
+                let penetration = depth[i];
                 let displacement = (pose.translation_m - placed.translation_m).norm();
                 let quality = SettleQuality {
                     at_rest: rest_count[i] >= params.rest_steps,
@@ -368,7 +399,7 @@ pub fn settle(
                     moved_far: displacement > f64::from(params.moved_far_m),
                 };
                 tracing::trace!(body = i, penetration, "final penetration");
-                let removed = (penetration > params.max_penetration_m).then(|| {
+                let removed = too_deep[i].then(|| {
                     (
                         "interpenetrating".to_owned(),
                         format!("penetration {penetration:.4} m > {} m", params.max_penetration_m),

@@ -130,8 +130,8 @@ fn same_seed_gives_bitwise_identical_poses() {
 /// saying why in the commit.
 const PINNED_DIGESTS: [(Domain, u64); 3] = [
     (Domain::Supermarket, 3637283852258069234),
-    (Domain::Household, 4928353352523920155),
-    (Domain::Logistics, 15592509132109447358),
+    (Domain::Household, 16697496575904057420),
+    (Domain::Logistics, 13327093670957999519),
 ];
 
 #[test]
