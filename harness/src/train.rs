@@ -123,8 +123,7 @@ pub fn generate(
             tracing::warn!("{w}");
         }
     }
-    let mut categories: Vec<String> =
-        catalog.category_names().into_iter().filter(|(_, _, s)| *s == Split::Train).map(|c| c.0).collect();
+    let mut categories = catalog.categories_of(Split::Train);
     for h in &file.data.holdout_categories {
         anyhow::ensure!(
             categories.contains(h),

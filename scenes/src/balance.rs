@@ -83,12 +83,7 @@ mod tests {
     use posebench_core::{Domain, Split};
 
     fn specs(catalog: &Catalog, n: usize, objects: usize) -> Vec<SceneSpec> {
-        let pool: Vec<String> = catalog
-            .category_names()
-            .into_iter()
-            .filter(|(_, _, s)| *s == Split::ZeroShot)
-            .map(|(n, _, _)| n)
-            .collect();
+        let pool = catalog.categories_of(Split::ZeroShot);
         let domains = [Domain::Supermarket, Domain::Household, Domain::Logistics];
         (0..n)
             .map(|i| SceneSpec {

@@ -344,41 +344,38 @@ pub fn settle(
         let parent = world.colliders.get(c)?.parent()?;
         handles.iter().position(|h| *h == Some(parent))
     };
-    let mut pairs: Vec<(f32, Option<usize>, Option<usize>)> = Vec::new();
+    // (depth, object, the later-placed other object or None for a fixture)
+    let mut pairs: Vec<(f32, usize, Option<usize>)> = Vec::new();
     for pair in world.narrow_phase.contact_pairs() {
         if let Some((_, contact)) = pair.find_deepest_contact() {
             let d = (-contact.dist).max(0.0);
-            let sides = match (body_of(pair.collider1), body_of(pair.collider2)) {
-                (Some(a), Some(b)) => (Some(a.min(b)), Some(a.max(b))),
-                (Some(a), None) | (None, Some(a)) => (Some(a), None),
+            pairs.push(match (body_of(pair.collider1), body_of(pair.collider2)) {
+                (Some(a), Some(b)) => (d, a.min(b), Some(a.max(b))),
+                (Some(a), None) | (None, Some(a)) => (d, a, None),
                 (None, None) => continue,
-            };
-            pairs.push((d, sides.0, sides.1));
+            });
         }
     }
     pairs.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)).then(x.2.cmp(&y.2)));
     let mut too_deep = vec![false; bodies.len()];
-    for &(d, first, second) in &pairs {
-        if d <= params.max_penetration_m {
-            break;
-        }
-        // `second` is the later-placed object of two; `first` alone is an object in a fixture.
-        match (first, second) {
-            (Some(a), Some(b)) if !too_deep[a] && !too_deep[b] => too_deep[b] = true,
-            (Some(a), None) => too_deep[a] = true,
-            _ => {}
+    for &(_, a, b) in pairs.iter().take_while(|p| p.0 > params.max_penetration_m) {
+        match b {
+            Some(b) if !too_deep[a] && !too_deep[b] => too_deep[b] = true,
+            Some(_) => {}
+            None => too_deep[a] = true,
         }
     }
-    // Each body's deepest contact with what stays (fixtures and the objects not removed).
+    // Each body's deepest contact with what stays (fixtures and the objects not removed); a removed
+    // body keeps its deepest contact of all, for the record.
     let mut depth = vec![0.0f32; bodies.len()];
-    for &(d, first, second) in &pairs {
-        let kept = |k: Option<usize>| k.is_none_or(|k| !too_deep[k]);
-        for (me, other) in [(first, second), (second, first)] {
-            if let Some(i) = me
-                && (too_deep[i] || kept(other))
-            {
-                depth[i] = depth[i].max(d);
-            }
+    for &(d, a, b) in &pairs {
+        if too_deep[a] || b.is_none_or(|b| !too_deep[b]) {
+            depth[a] = depth[a].max(d);
+        }
+        if let Some(b) = b
+            && (too_deep[b] || !too_deep[a])
+        {
+            depth[b] = depth[b].max(d);
         }
     }
 

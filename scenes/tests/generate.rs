@@ -172,12 +172,7 @@ fn results_do_not_depend_on_threads() {
 fn coverage(balanced: bool) -> (usize, usize, Vec<Scene>) {
     use posebench_core::Split;
     let catalog = Catalog::builtin();
-    let pool: Vec<String> = catalog
-        .category_names()
-        .into_iter()
-        .filter(|(_, _, s)| *s == Split::ZeroShot)
-        .map(|(n, _, _)| n)
-        .collect();
+    let pool = catalog.categories_of(Split::ZeroShot);
     let mut specs: Vec<SceneSpec> = (0..6)
         .map(|i| SceneSpec { categories: pool.clone(), ..spec(Domain::ALL[i % 3], i as u64, 11, 20) })
         .collect();

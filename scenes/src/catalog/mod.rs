@@ -1135,6 +1135,11 @@ impl Catalog {
         out
     }
 
+    /// The names of the categories of `split` (procedural and asset), sorted.
+    pub fn categories_of(&self, split: posebench_core::Split) -> Vec<String> {
+        self.category_names().into_iter().filter(|(_, _, s)| *s == split).map(|(n, _, _)| n).collect()
+    }
+
     /// Builds the model `category#variant` (procedural) or returns an asset model of that category
     /// (the variant picks among the category's assets). Where a category has both, one variant in
     /// four is a real asset.
