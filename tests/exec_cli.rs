@@ -26,9 +26,23 @@ fn the_numpy_reference_client_runs_the_smoke_benchmark() {
         "exec:python3 examples/python/posebench_client.py",
         "--out",
         out.to_str().unwrap(),
+        "--name",
+        "numpy-baseline",
+        "--progress",
+        "json",
     ]);
     assert_eq!(code, 0, "{stdout}{stderr}");
     let m = json(out.join("metrics.json"));
+    assert_eq!(m["predictor"]["id"], "numpy-baseline", "--name names the results");
+    assert!(stdout.contains("| numpy-baseline "), "{stdout}");
+    let scored: Vec<Value> = stderr
+        .lines()
+        .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+        .filter(|v| v["progress"] == "scored")
+        .collect();
+    assert_eq!(scored.len(), 3, "one progress line per scored scene: {stderr}");
+    assert_eq!(scored[2]["done"], 3);
+    assert_eq!(scored[2]["total"], 3);
     let auc = m["summary"]["AUC_IoU25"].as_f64().unwrap();
     assert!(auc > 0.1, "a real baseline: AUC@25 = {auc}");
     assert!(m["summary"]["n_objects"].as_u64().unwrap() > 20);

@@ -7,7 +7,7 @@
 //! or hung process is restarted up to `max_restarts` times, after which its objects fail without
 //! restarting; the program's stderr goes to a log file.
 
-use crate::files::{write_mask_png, write_npy_f32, write_rgb_png};
+use crate::files::{write_frame_mask_png, write_frame_rgb_png, write_npy_f32};
 use crate::{PosePredictor, PredictError, Prediction, validate};
 use nalgebra::{Matrix3, Vector3};
 use posebench_core::{Observation, Pose, PoseEstimate, check_rotation};
@@ -242,13 +242,13 @@ impl ExecPredictor {
         let (w, h) = (k.width_px, k.height_px);
         let io = |e: std::io::Error| format!("writing frame files in {}: {e}", dir.display());
         let rgb = dir.join("rgb.png");
-        write_rgb_png(&rgb, w, h, &obs.rgb_hxwx3).map_err(io)?;
+        write_frame_rgb_png(&rgb, w, h, &obs.rgb_hxwx3).map_err(io)?;
         let depth = dir.join("depth.npy");
         write_npy_f32(&depth, h as usize, w as usize, &obs.depth_hxw_m).map_err(io)?;
         let mut objects = Vec::new();
         for q in &obs.objects {
             let mask = dir.join(format!("mask_{}.png", q.instance_id));
-            write_mask_png(&mask, w, h, &q.mask_hxw).map_err(io)?;
+            write_frame_mask_png(&mask, w, h, &q.mask_hxw).map_err(io)?;
             objects.push(json!({ "instance_id": q.instance_id, "category": q.category, "bbox_xywh": q.bbox_xywh, "mask_png": mask }));
         }
         Ok(json!({
@@ -430,6 +430,16 @@ impl ExecPredictor {
                 Err((None, m)) => stray.push(m),
             }
         }
+        // Objects the predictor declined, each with its reason (optional `failures` of the reply).
+        let mut declined = std::collections::BTreeMap::new();
+        for f in reply["failures"].as_array().map(Vec::as_slice).unwrap_or(&[]) {
+            match (f["instance_id"].as_u64(), f["message"].as_str()) {
+                (Some(id), Some(m)) if !by_id.contains_key(&(id as u32)) => {
+                    declined.insert(id as u32, truncate(m));
+                }
+                _ => stray.push(format!("a malformed entry of failures: {}", truncate(&f.to_string()))),
+            }
+        }
         let unknown: Vec<String> = by_id
             .keys()
             .filter(|id| !obs.objects.iter().any(|q| q.instance_id == **id))
@@ -448,6 +458,10 @@ impl ExecPredictor {
             .map(|q| match by_id.remove(&q.instance_id) {
                 Some(Ok(e)) => Ok(e),
                 Some(Err(m)) => fail(q.instance_id, &m),
+                None if declined.contains_key(&q.instance_id) => Err(PredictError::Failed {
+                    instance_id: q.instance_id,
+                    message: format!("the predictor declined: {}", declined[&q.instance_id]),
+                }),
                 None => Err(PredictError::Failed {
                     instance_id: q.instance_id,
                     message: if stray.is_empty() {

@@ -33,12 +33,27 @@ fn png_bytes(
     depth: png::BitDepth,
     data: &[u8],
 ) -> std::io::Result<Vec<u8>> {
+    png_bytes_filtered(w, h, color, depth, data, None)
+}
+
+/// `filter`: `None` for the encoder's adaptive choice per row.
+fn png_bytes_filtered(
+    w: u32,
+    h: u32,
+    color: png::ColorType,
+    depth: png::BitDepth,
+    data: &[u8],
+    filter: Option<png::Filter>,
+) -> std::io::Result<Vec<u8>> {
     let mut out = Vec::new();
     {
         let mut e = png::Encoder::new(&mut out, w, h);
         e.set_color(color);
         e.set_depth(depth);
         e.set_compression(png::Compression::Fast);
+        if let Some(f) = filter {
+            e.set_filter(f);
+        }
         let mut writer = e.write_header().map_err(std::io::Error::other)?;
         writer.write_image_data(data).map_err(std::io::Error::other)?;
     }
@@ -65,6 +80,29 @@ pub fn write_u16_png(path: &Path, w: u32, h: u32, values: &[u16]) -> std::io::Re
 pub fn write_mask_png(path: &Path, w: u32, h: u32, mask: &[bool]) -> std::io::Result<()> {
     let bytes: Vec<u8> = mask.iter().map(|&m| if m { 255 } else { 0 }).collect();
     write_atomic(path, &png_bytes(w, h, png::ColorType::Grayscale, png::BitDepth::Eight, &bytes)?)
+}
+
+/// Writes the RGB8 PNG of a protocol frame: the `Up` filter on every row, so that a reader without
+/// a PNG library (the Python SDK's numpy decoder) undoes it with one vector addition per row.
+pub fn write_frame_rgb_png(path: &Path, w: u32, h: u32, rgb: &[u8]) -> std::io::Result<()> {
+    let bytes =
+        png_bytes_filtered(w, h, png::ColorType::Rgb, png::BitDepth::Eight, rgb, Some(png::Filter::Up))?;
+    write_atomic(path, &bytes)
+}
+
+/// Writes the 8-bit mask PNG of a protocol frame (255 inside), `Up`-filtered like
+/// [`write_frame_rgb_png`].
+pub fn write_frame_mask_png(path: &Path, w: u32, h: u32, mask: &[bool]) -> std::io::Result<()> {
+    let bytes: Vec<u8> = mask.iter().map(|&m| if m { 255 } else { 0 }).collect();
+    let png = png_bytes_filtered(
+        w,
+        h,
+        png::ColorType::Grayscale,
+        png::BitDepth::Eight,
+        &bytes,
+        Some(png::Filter::Up),
+    )?;
+    write_atomic(path, &png)
 }
 
 /// Depth in metres → BOP's 16-bit millimetres (0 = no data; saturates at 65.535 m).

@@ -29,6 +29,17 @@ pub enum MissingArg {
     Drop,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+pub enum ProgressArg {
+    /// Progress bars on a terminal (nothing when stderr is not one).
+    Bars,
+    /// One JSON object per line on stderr: `{"progress": "settled"|"scored", "scene": ID, "done": K,
+    /// "total": N}` (for programs that drive posebench, such as the Python SDK).
+    Json,
+    /// No progress output.
+    None,
+}
+
 #[derive(clap::Args)]
 pub struct Args {
     /// The suite file.
@@ -103,6 +114,14 @@ pub struct Args {
     /// Timeout of one call to an external predictor (`exec:` / `tcp:`), seconds.
     #[arg(long, default_value_t = 60.0)]
     predictor_timeout_s: f64,
+    /// The name the results carry (results table, report, `metrics.json` → `predictor.id`, the history
+    /// trend), default the predictor id; for external predictors whose command line is no name (the
+    /// Python SDK passes the predictor's class name). The id itself stays in `config.resolved.toml`.
+    #[arg(long)]
+    name: Option<String>,
+    /// How progress is shown on stderr.
+    #[arg(long, value_enum, default_value = "bars")]
+    progress: ProgressArg,
 }
 
 /// Progress bars per stage, with an ETA.
@@ -129,6 +148,25 @@ impl Bars {
     fn finish(&self) {
         self.settle.finish_and_clear();
         self.score.finish_and_clear();
+    }
+}
+
+/// Progress as JSON Lines on stderr.
+struct JsonProgress;
+
+impl JsonProgress {
+    fn line(stage: &str, id: &str, done: usize, total: usize) {
+        eprintln!("{}", json!({ "progress": stage, "scene": id, "done": done, "total": total }));
+    }
+}
+
+impl RunObserver for JsonProgress {
+    fn settled(&self, id: &str, done: usize, total: usize) {
+        JsonProgress::line("settled", id, done, total);
+    }
+
+    fn scored(&self, id: &str, done: usize, total: usize) {
+        JsonProgress::line("scored", id, done, total);
     }
 }
 
@@ -225,6 +263,12 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
             entry.build.map(|b| b()).ok_or_else(|| anyhow::anyhow!("{} cannot be built", args.predictor))?,
         )
     };
+    if let Some(name) = &args.name
+        && (name.trim().is_empty() || name.chars().any(char::is_control))
+    {
+        anyhow::bail!("--name {name:?}: must be non-empty, without control characters");
+    }
+    let shown = args.name.clone().unwrap_or_else(|| args.predictor.clone());
     let shard = match &args.shard {
         None => None,
         Some(s) => Some(parse_shard(s).map_err(anyhow::Error::msg)?),
@@ -265,20 +309,23 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
             .collect();
         options.recorder = Some((Recorder::create(&args.out.join("recording.mcap"))?, name));
     }
-    let label = if entry.oracle {
-        format!("{} (ORACLE: sees ground truth)", args.predictor)
-    } else {
-        args.predictor.clone()
-    };
+    let label = if entry.oracle { format!("{shown} (ORACLE: sees ground truth)") } else { shown.clone() };
     eprintln!(
         "posebench run: {} scenes, predictor {label}, {}, adapter {}",
         plan.scenes.len(),
         perception.describe(),
         renderer.adapter_name()
     );
-    let bars = Bars::new(plan.scenes.len() as u64);
-    let result = run(&plan, &mut renderer, &mut options, &args.out, &bars);
-    bars.finish();
+    let result = match args.progress {
+        ProgressArg::Bars => {
+            let bars = Bars::new(plan.scenes.len() as u64);
+            let result = run(&plan, &mut renderer, &mut options, &args.out, &bars);
+            bars.finish();
+            result
+        }
+        ProgressArg::Json => run(&plan, &mut renderer, &mut options, &args.out, &JsonProgress),
+        ProgressArg::None => run(&plan, &mut renderer, &mut options, &args.out, &()),
+    };
 
     if let Some((rec, _)) = options.recorder.take() {
         rec.finish()?;
@@ -300,7 +347,7 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
         suite: plan.config.name.clone(),
         suite_path: std::fs::canonicalize(&plan.path).unwrap_or_else(|_| plan.path.clone()),
         seed: plan.config.seed,
-        predictor: args.predictor.clone(),
+        predictor: shown,
         oracle: entry.oracle,
         resolved_toml,
         missing,
