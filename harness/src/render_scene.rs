@@ -25,6 +25,9 @@ fn load_model_texture(path: &std::path::Path) -> Result<RgbaImage, String> {
     }
 }
 
+/// The cache-key prefix of fixture boxes.
+const FIXTURE_MESHES: &str = "box/";
+
 /// One rendered camera of a scene.
 pub struct SceneView {
     /// The camera.
@@ -39,7 +42,9 @@ pub struct SceneView {
 pub struct SceneAssets {
     meshes: BTreeMap<String, TriMesh>,
     textures: BTreeMap<String, RgbaImage>,
-    fixtures: Vec<(TriMesh, Pose, [f32; 4], Surface)>,
+    /// Fixtures as boxes: mesh, its cache key (`box/` and its half-sides: forgotten by the renderer
+    /// at each new scene), pose, colour, surface.
+    fixtures: Vec<(TriMesh, String, Pose, [f32; 4], Surface)>,
 }
 
 impl SceneAssets {
@@ -75,8 +80,15 @@ impl SceneAssets {
                 let c = f.color_rgba;
                 let finish = if f.name.starts_with("conveyor/rail") { Finish::Metal } else { Finish::Matte };
                 let seed = scene.seed ^ fnv(&f.name) ^ fnv(&scene.scene_id);
+                let half = [h.x as f32, h.y as f32, h.z as f32];
                 (
-                    cuboid([h.x as f32, h.y as f32, h.z as f32], [0.0; 3]).mesh,
+                    cuboid(half, [0.0; 3]).mesh,
+                    format!(
+                        "{FIXTURE_MESHES}{:08x}{:08x}{:08x}",
+                        half[0].to_bits(),
+                        half[1].to_bits(),
+                        half[2].to_bits()
+                    ),
                     f.world_from_fixture,
                     c,
                     Surface::seeded(fixture_pattern(&f.name), finish, seed, [c[0], c[1], c[2]]),
@@ -90,8 +102,8 @@ impl SceneAssets {
         let mut items: Vec<RenderItem<'a>> = self
             .fixtures
             .iter()
-            .map(|(mesh, pose, color, surface)| RenderItem {
-                mesh_key: None,
+            .map(|(mesh, key, pose, color, surface)| RenderItem {
+                mesh_key: Some(key.as_str()),
                 mesh,
                 world_from_object: *pose,
                 color_rgba: *color,
@@ -182,9 +194,13 @@ pub fn apply_rgb_camera(camera: &RgbCamera, scene: &Scene, k: usize, view: &mut 
 
 /// The surface finish of every pixel of a view (fixtures and background: matte).
 pub fn finish_map(scene: &Scene, instance_hxw: &[u32]) -> Vec<Finish> {
-    let by_id: BTreeMap<u32, Finish> =
-        scene.objects.iter().map(|o| (o.instance_id, o.material.finish)).collect();
-    instance_hxw.iter().map(|id| by_id.get(id).copied().unwrap_or_default()).collect()
+    // By instance id through a table (ids are small: 1..=objects): one lookup per pixel.
+    let top = scene.objects.iter().map(|o| o.instance_id as usize).max().unwrap_or(0);
+    let mut by_id = vec![Finish::default(); top + 1];
+    for o in &scene.objects {
+        by_id[o.instance_id as usize] = o.material.finish;
+    }
+    instance_hxw.iter().map(|&id| by_id.get(id as usize).copied().unwrap_or_default()).collect()
 }
 
 /// Renders every camera of a scene, with the depth model's output.
@@ -196,8 +212,10 @@ pub fn render_scene(
     depth_model: &DepthModel,
 ) -> Result<Vec<SceneView>, RenderError> {
     let items = assets.items(scene);
-    // A scene's views share one shadow map; it is drawn afresh for every scene rendered.
+    // A scene's views share one shadow map and the fixtures' boxes; both are made afresh for every
+    // scene rendered (so that the mesh cache holds one scene's fixtures at a time).
     renderer.forget_shadow_map();
+    renderer.forget_meshes(FIXTURE_MESHES);
     let mut out = Vec::new();
     for (k, camera) in views_for_at(scene, params.resolution.intrinsics()).into_iter().enumerate() {
         let mut view =
@@ -232,6 +250,9 @@ pub fn sensor_depth(
     params: &RenderParams,
     depth_model: &DepthModel,
 ) -> Result<Option<Vec<f32>>, RenderError> {
+    if matches!(depth_model, DepthModel::Perfect) {
+        return Ok(None);
+    }
     let seed = scene.seed ^ ((index as u64) << 32);
     let finish = finish_map(scene, &view.instance_hxw);
     let left = sensor_view(camera, view, &finish);

@@ -131,18 +131,24 @@ impl RgbCamera {
         let row_seed = rng.next_u64();
         rgb.par_chunks_mut((width * 3).max(1)).enumerate().for_each(|(y, row)| {
             let mut r = Rng::new(row_seed ^ (y as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
-            let mut bits = 0u64;
-            for (i, px) in row.iter_mut().enumerate() {
-                if i % 5 == 0 {
-                    bits = r.next_u64();
+            for five in row.chunks_mut(5) {
+                let bits = r.next_u64();
+                for (j, px) in five.iter_mut().enumerate() {
+                    let g = table[((bits >> (12 * j)) & 0xfff) as usize];
+                    let v = usize::from(*px);
+                    *px = to_u8(mean[v] + g * sigma[v]);
                 }
-                let g = table[((bits >> (12 * (i % 5))) & 0xfff) as usize];
-                let v = usize::from(*px);
-                *px = (mean[v] + g * sigma[v]).round().clamp(0.0, 255.0) as u8;
             }
         });
         Exposure { ev, blur_sigma_px: blur }
     }
+}
+
+/// The nearest 8-bit value (halves up), saturating at 0 and 255; without a call to `roundf`.
+#[inline]
+fn to_u8(x: f32) -> u8 {
+    // `as` saturates, and NaN becomes 0.
+    (x.max(0.0) + 0.5) as u8
 }
 
 /// Standard normal quantiles at (i + ½) / 4 096 (Acklam's rational approximation, |error| < 1.2e-9
@@ -200,41 +206,44 @@ fn normal_quantile(p: f64) -> f64 {
     }
 }
 
-/// A separable Gaussian blur of σ px (kernel radius ⌈2.5σ⌉), edges clamped; rows in parallel.
+/// A separable Gaussian blur of σ px (kernel radius ⌈2.5σ⌉), edges clamped; rows in parallel. Each
+/// output is the taps' sum in kernel order (the same arithmetic whatever the thread count), and
+/// each pass adds one tap to a whole row at a time (vectorised).
 fn blur_rgb(rgb: &mut [u8], w: usize, h: usize, sigma: f64) {
     let r = (2.5 * sigma).ceil() as isize;
     let raw: Vec<f32> = (-r..=r).map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp() as f32).collect();
     let norm: f32 = raw.iter().sum();
     let kernel: Vec<f32> = raw.iter().map(|k| k / norm).collect();
     let clamp = |v: isize, n: usize| v.clamp(0, n as isize - 1) as usize;
-    // One tap sum along x or y of `src` (interleaved RGB) at pixel (x, y), channel c.
-    let taps = |src: &(dyn Fn(usize) -> f32 + Sync), x: usize, y: usize, c: usize, along_x: bool| -> f32 {
-        kernel
-            .iter()
-            .enumerate()
-            .map(|(k, wgt)| {
-                let o = k as isize - r;
-                let (sx, sy) =
-                    if along_x { (clamp(x as isize + o, w), y) } else { (x, clamp(y as isize + o, h)) };
-                wgt * src((sy * w + sx) * 3 + c)
-            })
-            .sum()
-    };
+    let stride = w * 3;
+    // Along x: tap k reads the row shifted by k − r pixels, its ends repeated.
     let mut tmp = vec![0f32; rgb.len()];
-    let input = |i: usize| f32::from(rgb[i]);
-    tmp.par_chunks_mut(w * 3).enumerate().for_each(|(y, row)| {
-        for (i, v) in row.iter_mut().enumerate() {
-            *v = taps(&input, i / 3, y, i % 3, true);
+    tmp.par_chunks_mut(stride).zip(rgb.par_chunks(stride)).for_each(|(acc, src)| {
+        let padded: Vec<f32> = (-r..w as isize + r)
+            .flat_map(|x| {
+                let at = clamp(x, w) * 3;
+                [f32::from(src[at]), f32::from(src[at + 1]), f32::from(src[at + 2])]
+            })
+            .collect();
+        for (k, wgt) in kernel.iter().enumerate() {
+            for (a, v) in acc.iter_mut().zip(&padded[k * 3..k * 3 + stride]) {
+                *a += wgt * v;
+            }
         }
     });
-    let across = |i: usize| tmp[i];
-    let mut out = vec![0u8; rgb.len()];
-    out.par_chunks_mut(w * 3).enumerate().for_each(|(y, row)| {
-        for (i, v) in row.iter_mut().enumerate() {
-            *v = taps(&across, i / 3, y, i % 3, false).round().clamp(0.0, 255.0) as u8;
+    // Along y: output row y from the clamped rows around it.
+    rgb.par_chunks_mut(stride).enumerate().for_each(|(y, row)| {
+        let mut acc = vec![0f32; stride];
+        for (k, wgt) in kernel.iter().enumerate() {
+            let src = &tmp[clamp(y as isize + k as isize - r, h) * stride..][..stride];
+            for (a, v) in acc.iter_mut().zip(src) {
+                *a += wgt * v;
+            }
+        }
+        for (out, a) in row.iter_mut().zip(&acc) {
+            *out = to_u8(*a);
         }
     });
-    rgb.copy_from_slice(&out);
 }
 
 #[cfg(test)]

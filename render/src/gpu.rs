@@ -1,8 +1,9 @@
-//! The wgpu renderer: one pass writes colour, instance id, linear depth and NOCS into four targets;
-//! on request a second pass gives every object's amodal mask at once: each object is drawn alone
+//! The wgpu renderer: a depth-only prepass, then one pass that shades each pixel once (depth test
+//! "equal") into a colour target, an instance id + linear depth target and, on request, NOCS; on
+//! request a second pass gives every object's amodal mask at once: each object is drawn alone
 //! into its own cell of an atlas, a cell the size of its image rectangle (its mesh box projected),
 //! through a clip-space crop that maps that rectangle onto the cell pixel for pixel. Everything is
-//! read back to the CPU.
+//! read back to the CPU; the main pass's targets and readback buffers are kept between views.
 
 use crate::material::Surface;
 use crate::texture::RgbaImage;
@@ -68,6 +69,9 @@ pub struct RenderParams {
     pub amodal: bool,
     /// Shadows from the key light (a shadow map, 4-tap bilinear PCF). Default true.
     pub shadows: bool,
+    /// Render the NOCS map (`RenderedView::nocs_hxwx3`; empty otherwise). Default false: a run
+    /// does not need it, `posebench scenes --render` does.
+    pub nocs: bool,
     /// Side of the square shadow map, px. Default 1024.
     pub shadow_map_px: u32,
     /// The RGB stream's resolution (the cameras' intrinsics). Default 640×480.
@@ -85,6 +89,7 @@ impl Default for RenderParams {
             background_rgb: [0.45, 0.47, 0.5],
             amodal: true,
             shadows: true,
+            nocs: false,
             shadow_map_px: 1024,
             resolution: Default::default(),
             rgb_camera: Some(Default::default()),
@@ -170,11 +175,13 @@ pub struct Renderer {
     device: wgpu::Device,
     queue: wgpu::Queue,
     info: wgpu::AdapterInfo,
-    /// Main pipelines by pattern (`Pattern as u32`), built on first use.
-    pipelines: BTreeMap<u32, wgpu::RenderPipeline>,
+    /// Main pipelines by pattern (`Pattern as u32`) and whether they write NOCS, built on first use.
+    pipelines: BTreeMap<(u32, bool), wgpu::RenderPipeline>,
     shader: wgpu::ShaderModule,
     layout: wgpu::PipelineLayout,
     id_pipeline: wgpu::RenderPipeline,
+    /// The main pass's depth prepass.
+    depth_pipeline: wgpu::RenderPipeline,
     shadow_pipeline: wgpu::RenderPipeline,
     camera_layout: wgpu::BindGroupLayout,
     shadow_camera_layout: wgpu::BindGroupLayout,
@@ -189,6 +196,22 @@ pub struct Renderer {
     textures: BTreeMap<String, wgpu::BindGroup>,
     /// The last shadow map and the key of the world and light it was drawn for.
     shadow_cache: Option<(u64, wgpu::Texture)>,
+    /// The main pass's targets of the last view size.
+    frame: Option<FrameTargets>,
+}
+
+/// The main pass's targets (colour, id + depth bits, NOCS, z-buffer) and their readback buffers,
+/// kept from one render to the next of the same size: allocating them per view cost more than
+/// drawing a small scene.
+struct FrameTargets {
+    size: (u32, u32),
+    color: wgpu::Texture,
+    id_depth: wgpu::Texture,
+    nocs: wgpu::Texture,
+    /// Views of colour, id + depth, NOCS and the z-buffer.
+    views: Vec<wgpu::TextureView>,
+    /// Readback buffers of colour, id + depth and NOCS.
+    readback: [wgpu::Buffer; 3],
 }
 
 /// FNV-1a, for cache keys.
@@ -214,6 +237,8 @@ impl Fnv {
 
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
+/// The main pass's instance id (x) and linear depth as f32 bits (y), one target and one readback.
+const ID_DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rg32Uint;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 const OBJECT_STRIDE: u64 = 256;
 /// Position, normal, UV.
@@ -287,14 +312,22 @@ fn target(format: wgpu::TextureFormat) -> Option<wgpu::ColorTargetState> {
 /// A pipeline that draws surfaces from the camera (vertex `vs`, both faces, depth test `Less`)
 /// into `targets` with fragment entry `entry` and the shader's override `constants`: the main
 /// pipelines (one per pattern) and the amodal atlas's.
+/// The fragment stage of a surface pipeline: entry point, colour targets, override constants.
+struct FragmentStage<'a> {
+    entry: &'a str,
+    targets: &'a [Option<wgpu::ColorTargetState>],
+    constants: &'a [(&'a str, f64)],
+}
+
+/// A pipeline through the surface vertex shader `vs`; `fragment: None` for depth only; `depth`:
+/// the depth test and whether it writes.
 fn surface_pipeline(
     device: &wgpu::Device,
     layout: &wgpu::PipelineLayout,
     shader: &wgpu::ShaderModule,
     label: &str,
-    entry: &str,
-    targets: &[Option<wgpu::ColorTargetState>],
-    constants: &[(&str, f64)],
+    fragment: Option<FragmentStage<'_>>,
+    depth: (wgpu::CompareFunction, bool),
 ) -> wgpu::RenderPipeline {
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(label),
@@ -308,17 +341,20 @@ fn surface_pipeline(
         primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
         depth_stencil: Some(wgpu::DepthStencilState {
             format: DEPTH_FORMAT,
-            depth_write_enabled: Some(true),
-            depth_compare: Some(wgpu::CompareFunction::Less),
+            depth_write_enabled: Some(depth.1),
+            depth_compare: Some(depth.0),
             stencil: wgpu::StencilState::default(),
             bias: wgpu::DepthBiasState::default(),
         }),
         multisample: wgpu::MultisampleState::default(),
-        fragment: Some(wgpu::FragmentState {
+        fragment: fragment.map(|f| wgpu::FragmentState {
             module: shader,
-            entry_point: Some(entry),
-            compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
-            targets,
+            entry_point: Some(f.entry),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants: f.constants,
+                ..Default::default()
+            },
+            targets: f.targets,
         }),
         multiview_mask: None,
         cache: None,
@@ -554,8 +590,25 @@ impl Renderer {
         });
         let vertex_layout = Some(VERTEX_LAYOUT);
         let primitive = wgpu::PrimitiveState { cull_mode: None, ..Default::default() };
-        let id_pipeline =
-            surface_pipeline(&device, &layout, &shader, "amodal", "fs_id", &[target(ID_FORMAT)], &[]);
+        let id_stage = FragmentStage { entry: "fs_id", targets: &[target(ID_FORMAT)], constants: &[] };
+        let id_pipeline = surface_pipeline(
+            &device,
+            &layout,
+            &shader,
+            "amodal",
+            Some(id_stage),
+            (wgpu::CompareFunction::Less, true),
+        );
+        // Depth only, through the same vertex shader as the main pass (its position is @invariant),
+        // so that the main pass shades each pixel once: where its depth equals the nearest.
+        let depth_pipeline = surface_pipeline(
+            &device,
+            &layout,
+            &shader,
+            "depth prepass",
+            None,
+            (wgpu::CompareFunction::Less, true),
+        );
         let shadow_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("shadow layout"),
             bind_group_layouts: &[Some(&shadow_camera_layout), Some(&object_layout)],
@@ -626,6 +679,7 @@ impl Renderer {
             shader,
             layout,
             id_pipeline,
+            depth_pipeline,
             shadow_pipeline,
             camera_layout,
             shadow_camera_layout,
@@ -638,21 +692,31 @@ impl Renderer {
             meshes: BTreeMap::new(),
             textures: BTreeMap::new(),
             shadow_cache: None,
+            frame: None,
         })
     }
 
-    /// The main pipeline of `pattern` (colour, id, depth bits, NOCS), with the shader's `PATTERN`
-    /// constant set.
-    fn main_pipeline(&self, pattern: u32) -> wgpu::RenderPipeline {
-        let targets = [target(COLOR_FORMAT), target(ID_FORMAT), target(ID_FORMAT), target(COLOR_FORMAT)];
+    /// The main pipeline of `pattern` (colour, id + depth bits, and NOCS when `nocs`), with the
+    /// shader's `PATTERN` constant set. It shades where the depth prepass left the nearest depth.
+    fn main_pipeline(&self, pattern: u32, nocs: bool) -> wgpu::RenderPipeline {
+        let targets = [target(COLOR_FORMAT), target(ID_DEPTH_FORMAT), target(COLOR_FORMAT)];
+        let (targets, entry) = if nocs { (&targets[..], "fs") } else { (&targets[..2], "fs_no_nocs") };
         let constants = [("PATTERN", f64::from(pattern))];
-        surface_pipeline(&self.device, &self.layout, &self.shader, "main", "fs", &targets, &constants)
+        let depth = (wgpu::CompareFunction::Equal, false);
+        let stage = FragmentStage { entry, targets, constants: &constants };
+        surface_pipeline(&self.device, &self.layout, &self.shader, "main", Some(stage), depth)
     }
 
     /// Forgets the cached shadow map, so that the next render draws it again (a new scene does
     /// anyway; benchmarks call this to time a scene's first view honestly).
     pub fn forget_shadow_map(&mut self) {
         self.shadow_cache = None;
+    }
+
+    /// Forgets the uploaded meshes whose cache key starts with `prefix` (per-scene geometry, so
+    /// that the cache does not grow over a long run).
+    pub fn forget_meshes(&mut self, prefix: &str) {
+        self.meshes.retain(|key, _| !key.starts_with(prefix));
     }
 
     /// The adapter's name and backend, e.g. `llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan)`.
@@ -684,6 +748,19 @@ impl Renderer {
             }
         }
         GpuMesh { vertices, indices, count: flat.len() as u32, aabb }
+    }
+
+    /// The main pass's targets and readback buffers for a `w` × `h` view.
+    fn frame_targets(&self, w: u32, h: u32) -> FrameTargets {
+        let color = self.target(w, h, COLOR_FORMAT);
+        let id_depth = self.target(w, h, ID_DEPTH_FORMAT);
+        let nocs = self.target(w, h, COLOR_FORMAT);
+        let zbuf = self.target(w, h, DEPTH_FORMAT);
+        let views =
+            [&color, &id_depth, &nocs, &zbuf].iter().map(|t| t.create_view(&Default::default())).collect();
+        let readback =
+            [self.readback_buffer(w, h, 4), self.readback_buffer(w, h, 8), self.readback_buffer(w, h, 4)];
+        FrameTargets { size: (w, h), color, id_depth, nocs, views, readback }
     }
 
     fn target(&self, w: u32, h: u32, format: wgpu::TextureFormat) -> wgpu::Texture {
@@ -727,10 +804,10 @@ impl Renderer {
             }
         }
         for item in items {
-            let pattern = item.surface.pattern as u32;
-            if !self.pipelines.contains_key(&pattern) {
-                let p = self.main_pipeline(pattern);
-                self.pipelines.insert(pattern, p);
+            let key = (item.surface.pattern as u32, params.nocs);
+            if !self.pipelines.contains_key(&key) {
+                let p = self.main_pipeline(key.0, key.1);
+                self.pipelines.insert(key, p);
             }
         }
         // Camera uniform: projection and lights in the camera frame.
@@ -841,15 +918,11 @@ impl Renderer {
             items.iter().map(|item| camera_from_world.compose(&item.world_from_object)).collect();
         let obj_bg = self.object_uniforms(items, &camera_from_object, &vec![IDENTITY_CROP; items.len()]);
 
-        let color = self.target(w, h, COLOR_FORMAT);
-        let ids = self.target(w, h, ID_FORMAT);
-        let depth_bits = self.target(w, h, ID_FORMAT);
-        let nocs = self.target(w, h, COLOR_FORMAT);
-        let zbuf = self.target(w, h, DEPTH_FORMAT);
-        let views: Vec<wgpu::TextureView> = [&color, &ids, &depth_bits, &nocs, &zbuf]
-            .iter()
-            .map(|t| t.create_view(&Default::default()))
-            .collect();
+        let frame = match self.frame.take() {
+            Some(f) if f.size == (w, h) => f,
+            _ => self.frame_targets(w, h),
+        };
+        let views = &frame.views;
         let bg = params.background_rgb;
         let mut encoder =
             self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("render") });
@@ -877,6 +950,37 @@ impl Renderer {
                 pass.draw_indexed(0..mesh.count, 0, 0..1);
             }
         }
+        // Front to back (large items such as the floor last), so that the depth test rejects
+        // hidden fragments early.
+        let mut order: Vec<usize> = (0..items.len()).collect();
+        let key = |k: usize| {
+            let big = meshes[k]
+                .is_some_and(|m| (0..3).map(|i| m.aabb[1][i] - m.aabb[0][i]).fold(0.0f32, f32::max) > 3.0);
+            camera_from_object[k].translation_m.z + if big { 1e3 } else { 0.0 }
+        };
+        order.sort_by(|&a, &b| key(a).total_cmp(&key(b)).then(a.cmp(&b)));
+        {
+            // The depth prepass: the nearest depth of every pixel, so that the main pass shades
+            // each pixel once (its depth test is "equal").
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("depth prepass"),
+                color_attachments: &[],
+                depth_stencil_attachment: Some(clear_depth(&views[3])),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.depth_pipeline);
+            pass.set_bind_group(0, &cam_bg, &[]);
+            pass.set_bind_group(2, &self.white, &[]);
+            for &k in &order {
+                let Some(mesh) = meshes[k] else { continue };
+                pass.set_bind_group(1, &obj_bg, &[(k as u64 * OBJECT_STRIDE) as u32]);
+                pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+                pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..mesh.count, 0, 0..1);
+            }
+        }
         {
             let clear = |c: wgpu::Color| wgpu::Operations {
                 load: wgpu::LoadOp::Clear(c),
@@ -890,39 +994,38 @@ impl Renderer {
                     ops: clear(c),
                 })
             };
+            let background =
+                wgpu::Color { r: f64::from(bg[0]), g: f64::from(bg[1]), b: f64::from(bg[2]), a: 1.0 };
+            let mut color_attachments =
+                vec![attach(&views[0], background), attach(&views[1], wgpu::Color::TRANSPARENT)];
+            if params.nocs {
+                color_attachments.push(attach(&views[2], wgpu::Color::TRANSPARENT));
+            }
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("main"),
-                color_attachments: &[
-                    attach(
-                        &views[0],
-                        wgpu::Color { r: f64::from(bg[0]), g: f64::from(bg[1]), b: f64::from(bg[2]), a: 1.0 },
-                    ),
-                    attach(&views[1], wgpu::Color::TRANSPARENT),
-                    attach(&views[2], wgpu::Color::TRANSPARENT),
-                    attach(&views[3], wgpu::Color::TRANSPARENT),
-                ],
-                depth_stencil_attachment: Some(clear_depth(&views[4])),
+                color_attachments: &color_attachments,
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &views[3],
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Load,
+                        store: wgpu::StoreOp::Discard,
+                    }),
+                    stencil_ops: None,
+                }),
                 timestamp_writes: None,
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
             pass.set_bind_group(0, &cam_bg, &[]);
-            // Front to back (large items such as the floor last), so that the depth test rejects
-            // hidden fragments before the shader runs.
-            let mut order: Vec<usize> = (0..items.len()).collect();
-            let key = |k: usize| {
-                let big = meshes[k].is_some_and(|m| {
-                    (0..3).map(|i| m.aabb[1][i] - m.aabb[0][i]).fold(0.0f32, f32::max) > 3.0
-                });
-                camera_from_object[k].translation_m.z + if big { 1e3 } else { 0.0 }
-            };
-            order.sort_by(|&a, &b| key(a).total_cmp(&key(b)).then(a.cmp(&b)));
+            // Back to front: where two surfaces have the same depth, the one drawn last passes the
+            // "equal" test last and stays, so reversing the prepass's order keeps the surface that
+            // a front-to-back "less" pass would have kept.
             let mut bound = None;
-            for k in order {
+            for k in order.into_iter().rev() {
                 let (item, Some(mesh)) = (&items[k], meshes[k]) else { continue };
                 let pattern = item.surface.pattern as u32;
                 if bound != Some(pattern) {
-                    pass.set_pipeline(&self.pipelines[&pattern]);
+                    pass.set_pipeline(&self.pipelines[&(pattern, params.nocs)]);
                     bound = Some(pattern);
                 }
                 let tex = item.texture.map_or(&self.white, |(key, _)| &self.textures[key]);
@@ -933,25 +1036,41 @@ impl Renderer {
                 pass.draw_indexed(0..mesh.count, 0, 0..1);
             }
         }
-        let readback = [&color, &ids, &depth_bits, &nocs].map(|t| self.copy_out(&mut encoder, t, w, h));
+        self.copy_into(&mut encoder, &frame.color, &frame.readback[0], w, h, 4);
+        self.copy_into(&mut encoder, &frame.id_depth, &frame.readback[1], w, h, 8);
+        if params.nocs {
+            self.copy_into(&mut encoder, &frame.nocs, &frame.readback[2], w, h, 4);
+        }
         self.queue.submit([encoder.finish()]);
-        let [rgba, id_raw, depth_raw, nocs_raw] = readback.map(|b| self.map(&b, w, h));
-        let (rgba, id_raw, depth_raw, nocs_raw) = (rgba?, id_raw?, depth_raw?, nocs_raw?);
+        let rgba = self.map_bpp(&frame.readback[0], w, h, 4)?;
+        let id_depth = self.map_bpp(&frame.readback[1], w, h, 8)?;
+        let nocs_raw = if params.nocs { self.map_bpp(&frame.readback[2], w, h, 4)? } else { Vec::new() };
+        self.frame = Some(frame);
         let n = (w * h) as usize;
+        let mut rgb_hxwx3 = Vec::with_capacity(n * 3);
+        for p in rgba.chunks_exact(4) {
+            rgb_hxwx3.extend_from_slice(&p[..3]);
+        }
+        let mut instance_hxw = Vec::with_capacity(n);
+        let mut depth_hxw_m = Vec::with_capacity(n);
+        for b in id_depth.chunks_exact(8) {
+            instance_hxw.push(u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+            depth_hxw_m.push(f32::from_le_bytes([b[4], b[5], b[6], b[7]]));
+        }
+        let mut nocs_hxwx3 = Vec::with_capacity(if params.nocs { n * 3 } else { 0 });
+        for (p, id) in nocs_raw.chunks_exact(4).zip(&instance_hxw) {
+            nocs_hxwx3.extend(if *id != 0 { [p[0], p[1], p[2]] } else { [0, 0, 0] });
+        }
         let mut view = RenderedView {
             width: w,
             height: h,
-            rgb_hxwx3: rgba.chunks(4).flat_map(|p| [p[0], p[1], p[2]]).collect(),
-            depth_hxw_m: depth_raw.chunks(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect(),
-            instance_hxw: id_raw.chunks(4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect(),
-            nocs_hxwx3: Vec::with_capacity(n * 3),
+            rgb_hxwx3,
+            depth_hxw_m,
+            instance_hxw,
+            nocs_hxwx3,
             amodal: BTreeMap::new(),
             visib_fract: BTreeMap::new(),
         };
-        for (i, p) in nocs_raw.chunks(4).enumerate() {
-            let inside = view.instance_hxw[i] != 0;
-            view.nocs_hxwx3.extend(if inside { [p[0], p[1], p[2]] } else { [0, 0, 0] });
-        }
         if params.amodal {
             self.amodal(items, &meshes, &camera_from_object, intrinsics, params.near_m, &cam_bg, &mut view)?;
         }
@@ -1167,13 +1286,32 @@ impl Renderer {
         w: u32,
         h: u32,
     ) -> wgpu::Buffer {
-        let row = (w * 4).div_ceil(256) * 256;
-        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
+        let buffer = self.readback_buffer(w, h, 4);
+        self.copy_into(encoder, texture, &buffer, w, h, 4);
+        buffer
+    }
+
+    /// A buffer that holds a `w` × `h` image of `bpp` bytes per pixel with rows padded to 256 bytes.
+    fn readback_buffer(&self, w: u32, h: u32, bpp: u32) -> wgpu::Buffer {
+        let row = (w * bpp).div_ceil(256) * 256;
+        self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
             size: u64::from(row * h),
             usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
             mapped_at_creation: false,
-        });
+        })
+    }
+
+    fn copy_into(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        texture: &wgpu::Texture,
+        buffer: &wgpu::Buffer,
+        w: u32,
+        h: u32,
+        bpp: u32,
+    ) {
+        let row = (w * bpp).div_ceil(256) * 256;
         encoder.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
                 texture,
@@ -1182,7 +1320,7 @@ impl Renderer {
                 aspect: wgpu::TextureAspect::All,
             },
             wgpu::TexelCopyBufferInfo {
-                buffer: &buffer,
+                buffer,
                 layout: wgpu::TexelCopyBufferLayout {
                     offset: 0,
                     bytes_per_row: Some(row),
@@ -1191,13 +1329,18 @@ impl Renderer {
             },
             wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
         );
-        buffer
     }
 
-    /// Maps a readback buffer and strips the row padding: W×H×4 bytes. A failed map or poll is
-    /// an error, never an empty image.
+    /// Maps a readback buffer of 4 bytes per pixel and strips the row padding: W×H×4 bytes.
     fn map(&self, buffer: &wgpu::Buffer, w: u32, h: u32) -> Result<Vec<u8>, RenderError> {
-        let row = ((w * 4).div_ceil(256) * 256) as usize;
+        self.map_bpp(buffer, w, h, 4)
+    }
+
+    /// Maps a readback buffer of `bpp` bytes per pixel and strips the row padding: W×H×bpp bytes
+    /// (the buffer is unmapped again, ready for reuse). A failed map or poll is an error, never an
+    /// empty image.
+    fn map_bpp(&self, buffer: &wgpu::Buffer, w: u32, h: u32, bpp: u32) -> Result<Vec<u8>, RenderError> {
+        let row = ((w * bpp).div_ceil(256) * 256) as usize;
         let slice = buffer.slice(..);
         let (tx, rx) = std::sync::mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
@@ -1209,12 +1352,12 @@ impl Renderer {
         rx.recv()
             .map_err(|e| RenderError::Device(format!("readback never mapped: {e}")))?
             .map_err(|e| RenderError::Device(format!("readback map: {e}")))?;
-        let mut out = Vec::with_capacity((w * h * 4) as usize);
+        let mut out = Vec::with_capacity((w * h * bpp) as usize);
         {
             let data =
                 slice.get_mapped_range().map_err(|e| RenderError::Device(format!("readback range: {e}")))?;
             for y in 0..h as usize {
-                out.extend_from_slice(&data[y * row..y * row + (w * 4) as usize]);
+                out.extend_from_slice(&data[y * row..y * row + (w * bpp) as usize]);
             }
         }
         buffer.unmap();

@@ -1,5 +1,7 @@
-// posebench renderer. Camera frame: OpenCV (x right, y down, z forward). Outputs: shaded colour,
-// instance id, linear z-depth as f32 bits (portable: R32Float is not renderable on GL), NOCS.
+// posebench renderer. Camera frame: OpenCV (x right, y down, z forward). Outputs: shaded colour;
+// instance id and linear z-depth as f32 bits in one Rg32Uint target (portable: R32Float is not
+// renderable on GL); NOCS when asked for (`fs`; `fs_no_nocs` without it). A depth prepass through
+// the same vertex shader lets the main pass shade each pixel once (depth test "equal").
 // Surfaces: a procedural pattern per item from object coordinates (render/src/material.rs), a
 // finish (Blinn-Phong specular), and the key light's shadow map sampled with 4-tap bilinear PCF.
 
@@ -45,7 +47,8 @@ struct VIn {
 };
 
 struct VOut {
-    @builtin(position) clip: vec4<f32>,
+    // Invariant: the depth prepass and the main pass must compute bit-identical depths.
+    @builtin(position) @invariant clip: vec4<f32>,
     @location(0) p_cam: vec3<f32>,
     @location(1) n_cam: vec3<f32>,
     @location(2) uv: vec2<f32>,
@@ -341,13 +344,29 @@ fn key_visibility(p_cam: vec3<f32>) -> f32 {
 
 struct FOut {
     @location(0) color: vec4<f32>,
-    @location(1) id: u32,
-    @location(2) depth_bits: u32,
-    @location(3) nocs: vec4<f32>,
+    // x: instance id, y: linear z-depth as f32 bits.
+    @location(1) id_depth: vec2<u32>,
+    @location(2) nocs: vec4<f32>,
+};
+
+// The main pass without the NOCS target (what a run renders).
+struct FOutNoNocs {
+    @location(0) color: vec4<f32>,
+    @location(1) id_depth: vec2<u32>,
 };
 
 @fragment
 fn fs(i: VOut) -> FOut {
+    return shade(i);
+}
+
+@fragment
+fn fs_no_nocs(i: VOut) -> FOutNoNocs {
+    let o = shade(i);
+    return FOutNoNocs(o.color, o.id_depth);
+}
+
+fn shade(i: VOut) -> FOut {
     var n = normalize(i.n_cam);
     // Shade both sides (thin shells, open meshes): face the normal towards the camera.
     if (dot(n, i.p_cam) > 0.0) {
@@ -389,8 +408,7 @@ fn fs(i: VOut) -> FOut {
     }
     var o: FOut;
     o.color = vec4<f32>(clamp(albedo * diffuse + spec_rgb, vec3<f32>(0.0), vec3<f32>(1.0)), 1.0);
-    o.id = obj.ids.x;
-    o.depth_bits = bitcast<u32>(i.p_cam.z);
+    o.id_depth = vec2<u32>(obj.ids.x, bitcast<u32>(i.p_cam.z));
     o.nocs = vec4<f32>(clamp(i.nocs, vec3<f32>(0.0), vec3<f32>(1.0)), 1.0);
     return o;
 }

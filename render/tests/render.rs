@@ -299,7 +299,15 @@ fn goldens_match_within_tolerance() {
         },
         Light { role: "ambient".into(), direction_world: Vector3::zeros(), intensity_rgb: [0.15; 3] },
     ];
-    let view = r.render(&[ball, q, back], &k, &identity_camera(), &lights, &RenderParams::default()).unwrap();
+    let view = r
+        .render(
+            &[ball, q, back],
+            &k,
+            &identity_camera(),
+            &lights,
+            &RenderParams { nocs: true, ..Default::default() },
+        )
+        .unwrap();
     let depth: Vec<u16> =
         view.depth_hxw_m.iter().map(|d| (d * 1e4).round().clamp(0.0, 65535.0) as u16).collect();
     let ids: Vec<u16> = view.instance_hxw.iter().map(|&i| i as u16).collect();

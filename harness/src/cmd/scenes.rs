@@ -168,7 +168,7 @@ fn write_renders(
     let assets = SceneAssets::resolve(scene, catalog).map_err(anyhow::Error::msg)?;
     // Rendered without the colour sensor first, so that the appearance figures measure texture,
     // not noise; the sensor is applied before anything is written.
-    let params = RenderParams { resolution, ..Default::default() };
+    let params = RenderParams { resolution, nocs: true, ..Default::default() };
     let clean = RenderParams { rgb_camera: None, ..params.clone() };
     let mut views = render_scene(renderer, scene, &assets, &clean, depth_model)?;
     let mut cameras = Vec::new();
