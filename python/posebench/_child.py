@@ -3,6 +3,7 @@ and serves it over stdin/stdout. Run by posebench as `python -m posebench._child
 
 from __future__ import annotations
 
+import os
 import pickle
 import runpy
 import sys
@@ -10,6 +11,7 @@ import types
 from typing import Any, Dict
 
 from .protocol import Predictor, serve
+from .runs import CHILD_ENV
 
 
 def main(argv: list[str]) -> None:
@@ -22,6 +24,9 @@ def main(argv: list[str]) -> None:
         if entry not in sys.path:
             sys.path.insert(0, entry)
     main_file = payload.get("main_file")
+    # posebench.run() refuses to start while this is set: a script that calls it at top level
+    # (outside `if __name__ == "__main__":`) would otherwise start runs without end.
+    os.environ[CHILD_ENV] = "1"
     if main_file:
         # The user's script, imported as multiprocessing's spawn does: as `__mp_main__`, aliased to
         # `__main__` so that the pickle's `__main__.Class` references resolve.

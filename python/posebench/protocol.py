@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import json
+import numbers
 import socket
 import struct
 import sys
@@ -104,7 +105,7 @@ class Session:
                 entry = est.to_message(asked)
             except EstimateError as err:
                 print(f"posebench SDK: frame {request_id}: {err}", file=self.log)
-                if isinstance(est.instance_id, int) and est.instance_id in asked:
+                if isinstance(est.instance_id, numbers.Integral) and int(est.instance_id) in asked:
                     failures.append({"instance_id": int(est.instance_id), "message": f"invalid estimate: {err}"})
                     seen.add(int(est.instance_id))
                 continue

@@ -18,6 +18,9 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Union
 
 from .protocol import Predictor, TcpServer
 
+#: Set in the child interpreter of transport="exec" (see `_child.py`).
+CHILD_ENV = "POSEBENCH_SDK_CHILD"
+
 #: A progress callback: (stage "settled" or "scored", scene id, done, total).
 ProgressFn = Callable[[str, str, int, int], None]
 
@@ -218,6 +221,11 @@ def run(
     Raises RunError when posebench exits with status 2 (nothing ran); status 1 (finished with
     failures, all recorded) returns the run with `exit_code` 1.
     """
+    if os.environ.get(CHILD_ENV):
+        raise RunError(
+            "posebench.run() was called while posebench's child interpreter imported your script: "
+            "put the call under `if __name__ == \"__main__\":`"
+        )
     exe = find_binary(binary)
     suite = suite_path(suite)
     out = Path(out)

@@ -354,6 +354,25 @@ class RunTests(unittest.TestCase):
         self.assertEqual(name, "Mine")
         self.assertIn("posebench._child", (self.dir / "script" / "config.resolved.toml").read_text())
 
+    def test_a_script_that_runs_at_top_level_is_stopped_in_the_child(self) -> None:
+        script = self.dir / "unguarded.py"
+        script.write_text(
+            "import posebench, sys\n"
+            "class Mine(posebench.Predictor):\n"
+            "    def predict(self, frame):\n"
+            "        return []\n"
+            "run = posebench.run('smoke', Mine(), out=sys.argv[1], transport='exec', progress=False, echo=False)\n"
+            "print(len(run.failures), len(run.objects))\n"
+        )
+        p = subprocess.run(
+            [sys.executable, str(script), str(self.dir / "unguarded")], capture_output=True, text=True, timeout=600, cwd=self.dir
+        )
+        self.assertEqual(p.returncode, 0, p.stderr)
+        failed, total = map(int, p.stdout.split())
+        self.assertEqual(failed, total, "the child never served: every object failed")
+        log = (self.dir / "unguarded" / "predictor_io" / "predictor.stderr.log").read_text()
+        self.assertIn('put the call under `if __name__ == "__main__":`', log)
+
     def test_the_shipped_suites_are_in_the_installed_package(self) -> None:
         shipped = posebench.suites()
         self.assertIn("smoke", shipped)
