@@ -120,13 +120,35 @@ fn an_unruly_predictor_is_recorded_restarted_and_the_run_goes_on() {
 #[test]
 fn a_predictor_that_never_starts_gives_up_after_bounded_restarts() {
     let out = tempdir("dead");
-    let t = std::time::Instant::now();
-    let (code, stdout, stderr) =
-        run(&["run", "suites/smoke.toml", "--predictor", "exec:exit 7", "--out", out.to_str().unwrap()]);
+    // A timeout far above the run's own length: a start that waited for it instead of seeing the
+    // process exit would show as a timeout event (and a run of minutes), whatever the machine's speed.
+    let (code, stdout, stderr) = run(&[
+        "run",
+        "suites/smoke.toml",
+        "--predictor",
+        "exec:exit 7",
+        "--predictor-timeout-s",
+        "600",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(code, 1, "{stdout}{stderr}");
-    assert!(t.elapsed().as_secs() < 30, "bounded restarts, no hang");
     let objects = json(out.join("objects.json"));
-    assert!(objects.as_array().unwrap().iter().all(|o| o["failure"].is_string()));
+    let objects = objects.as_array().unwrap();
+    assert!(!objects.is_empty());
+    assert!(objects.iter().all(|o| o["failure"].is_string()));
+    assert!(
+        objects.iter().any(|o| o["failure"].as_str().unwrap().contains("gave up after 3 restarts")),
+        "{objects:?}"
+    );
     let manifest = json(out.join("manifest.json"));
-    assert!(manifest["predictor_events"].as_array().unwrap().len() <= 8, "restarts are bounded");
+    let events = manifest["predictor_events"].as_array().unwrap();
+    assert!(!events.is_empty() && events.len() <= 8, "restarts are bounded: {events:?}");
+    assert!(
+        events.iter().all(|e| !e.as_str().unwrap().contains("no reply within")),
+        "the exit is seen, not waited out: {events:?}"
+    );
+    // Frames are written only for calls while restarts remain (at most 4), then the log.
+    let files = std::fs::read_dir(out.join("predictor_io")).unwrap().count();
+    assert!(files <= 5, "{files} files in predictor_io: the calls after giving up wrote frames");
 }

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{fresh_dir as tempdir, posebench as run, root};
+use common::{fresh_dir as tempdir, posebench as run, root, strip_timing};
 use serde_json::Value;
 use std::path::PathBuf;
 use std::process::Command;
@@ -265,21 +265,6 @@ fn a_run_exports_as_a_consistent_bop_dataset() {
             .values()
             .any(|m| m.get("symmetries_continuous").is_some() || m.get("symmetries_discrete").is_some())
     );
-}
-
-fn strip_timing(mut m: Value) -> Value {
-    fn walk(v: &mut Value) {
-        match v {
-            Value::Object(o) => {
-                o.remove("time_ms_per_object");
-                o.values_mut().for_each(walk);
-            }
-            Value::Array(a) => a.iter_mut().for_each(walk),
-            _ => {}
-        }
-    }
-    walk(&mut m);
-    m
 }
 
 #[test]

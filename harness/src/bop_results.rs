@@ -245,6 +245,7 @@ pub fn score_bop_results(
         error: None,
         grasps: Vec::new(),
         clutter: None,
+        warnings: Vec::new(),
     };
     let mut result = combine(vec![per_scene], "none (scored from files)".into());
     result.scene_ids = scenes.iter().map(|s| s.scene_id.clone()).collect();

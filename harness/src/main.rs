@@ -10,6 +10,13 @@ use std::process::ExitCode;
 #[derive(Parser)]
 #[command(name = "posebench", version, about)]
 struct Cli {
+    /// Print errors only (no warnings).
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    quiet: bool,
+    /// More log output: -v for progress notes, -vv for debugging. `RUST_LOG` (tracing's filter
+    /// syntax, e.g. `posebench=debug,wgpu=warn`) overrides both.
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    verbose: u8,
     #[command(subcommand)]
     command: Command,
 }
@@ -40,17 +47,65 @@ enum Command {
     Train(cmd::train::Args),
 }
 
+/// Mesa's drivers print `error: XDG_RUNTIME_DIR is invalid or not set in the environment` when the
+/// variable is missing (a fresh container, a cron job, a Slurm task), which reads as a failure on a
+/// healthy run. Then the binary makes itself a private runtime folder (`$TMPDIR/posebench-runtime-UID`,
+/// mode 0700) and starts again with the variable set (an `exec`, before any thread or file exists:
+/// the variable cannot be set in place without `unsafe`). When that fails it goes on as it is.
+fn ensure_runtime_dir() {
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    use std::os::unix::process::CommandExt;
+    let usable = |d: &std::path::Path| std::fs::metadata(d).is_ok_and(|m| m.is_dir());
+    if std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| usable(d.as_ref())) {
+        return;
+    }
+    let Ok(uid) = std::fs::metadata("/proc/self").map(|m| m.uid()) else { return };
+    let dir = std::env::temp_dir().join(format!("posebench-runtime-{uid}"));
+    let _ = std::fs::create_dir(&dir);
+    // Ours and private, or not used.
+    let Ok(meta) = std::fs::symlink_metadata(&dir) else { return };
+    if !meta.is_dir() || meta.uid() != uid {
+        return;
+    }
+    if meta.mode() & 0o777 != 0o700
+        && std::fs::set_permissions(&dir, PermissionsExt::from_mode(0o700)).is_err()
+    {
+        return;
+    }
+    let Ok(exe) = std::env::current_exe() else { return };
+    let mut args = std::env::args_os();
+    let arg0 = args.next().unwrap_or_else(|| exe.clone().into_os_string());
+    // `exec` returns only when it failed.
+    let _ = std::process::Command::new(&exe).arg0(arg0).args(args).env("XDG_RUNTIME_DIR", &dir).exec();
+}
+
 fn main() -> ExitCode {
+    ensure_runtime_dir();
+    let cli = Cli::parse();
+    // Warnings by default; the libraries' own chatter (wgpu, naga) only from -vv on.
+    let level = match (cli.quiet, cli.verbose) {
+        (true, _) => "error",
+        (false, 0) => "warn",
+        (false, 1) => {
+            "warn,posebench=info,posebench_predictor=info,posebench_scenes=info,posebench_render=info"
+        }
+        (false, _) => "debug",
+    };
+    // One line a message: `WARN …` without a timestamp (the module path from -vv on), in
+    // colour only on a terminal.
+    let detailed = cli.verbose >= 2;
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(level)),
         )
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .with_target(detailed)
+        .without_time()
         .init();
-    let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run(args) => cmd::run::run_cmd(args),
+        Command::Run(args) => cmd::run::run_cmd(args, cli.quiet),
         Command::Predictors => cmd::predictors::run(),
         Command::Compare(args) => cmd::compare::run(args),
         Command::Export(args) => cmd::export::run(args),

@@ -130,6 +130,13 @@ pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::
         "invalid_predictions": result.invalid_predictions,
         "predictor_events": result.predictor_events,
     });
+    let mut manifest = manifest;
+    if !result.warnings.is_empty() {
+        manifest["warnings"] = json!(result.warnings);
+    }
+    if let Some(stop) = &result.interrupted {
+        manifest["interrupted"] = json!(stop);
+    }
     write("manifest.json", serde_json::to_vec_pretty(&manifest)?)?;
     write("config.resolved.toml", info.resolved_toml.clone().into_bytes())?;
 
@@ -354,5 +361,9 @@ fn grasp_markdown(g: &Value) -> String {
 /// Whether the run had no failure worth exit code 1 (a predictor's own "cannot estimate this object"
 /// is a result, counted in `n_missing`, not a failure of the run).
 pub fn clean(result: &RunResult) -> bool {
-    result.failed_scenes.is_empty() && result.invalid_predictions == 0 && result.predictor_events.is_empty()
+    result.failed_scenes.is_empty()
+        && result.invalid_predictions == 0
+        && result.predictor_events.is_empty()
+        && result.warnings.is_empty()
+        && result.interrupted.is_none()
 }

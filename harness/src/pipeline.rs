@@ -55,6 +55,8 @@ pub struct RunOptions {
     pub recorder: Option<(crate::recording::Recorder, String)>,
     /// Grasp trials, when enabled (`--grasp` or the suite's `[grasp]` table).
     pub grasp: Option<GraspSettings>,
+    /// Set to stop after the scene in flight (Ctrl-C, `SIGTERM`): the run returns what finished.
+    pub stop: crate::interrupt::StopFlag,
 }
 
 /// How grasp trials run.
@@ -164,6 +166,9 @@ pub struct SceneResult {
     /// Clutter rounds, when they ran.
     #[serde(default)]
     pub clutter: Option<ClutterResult>,
+    /// Files of this scene that could not be written (thumbnails), one line each.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
 /// One evaluated object in one view.
@@ -219,6 +224,21 @@ pub struct RunResult {
     pub grasps: Vec<GraspTrial>,
     /// Clutter rounds per scene, in suite order (when they ran).
     pub clutter: Vec<(String, ClutterResult)>,
+    /// Files that could not be written (a scene's result, scene or thumbnails), one line each.
+    pub warnings: Vec<String>,
+    /// Why the run stopped before its last scene (`SIGINT`, `SIGTERM`), with the scenes it had.
+    pub interrupted: Option<Interruption>,
+}
+
+/// A run stopped early: what stopped it and how far it got.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Interruption {
+    /// `SIGINT`, `SIGTERM` or `stop requested`.
+    pub cause: String,
+    /// Scenes finished (resumed ones included).
+    pub scenes_done: usize,
+    /// Scenes of the run (its shard).
+    pub scenes_total: usize,
 }
 
 /// Progress of a run, reported by stage. Every method defaults to nothing (`&()` observes nothing); the
@@ -248,46 +268,66 @@ pub fn run(
         plan.scenes.iter().filter(|s| options.shard.is_none_or(|(i, n)| s.index % n == i)).collect();
     let result_path = |id: &str| out.join("scenes").join(id).join("result.json");
     let scene_path = |id: &str| out.join("scenes").join(id).join("scene.json");
-    let load = |id: &str| -> Option<(SceneResult, Scene)> {
+    // A finished scene has its result and its scene file (the scene file read to be sure it is whole).
+    let load = |id: &str| -> Option<SceneResult> {
         let r = serde_json::from_slice(&std::fs::read(result_path(id)).ok()?).ok()?;
-        let s = serde_json::from_slice(&std::fs::read(scene_path(id)).ok()?).ok()?;
-        Some((r, s))
+        serde_json::from_slice::<Scene>(&std::fs::read(scene_path(id)).ok()?).ok()?;
+        Some(r)
     };
-    let mut done: BTreeMap<u64, (SceneResult, Option<Scene>)> = BTreeMap::new();
+    let mut done: BTreeMap<u64, SceneResult> = BTreeMap::new();
     if options.resume {
         for spec in &specs {
-            if let Some((r, s)) = load(&spec.scene_id).filter(|(r, _)| r.error.is_none()) {
-                done.insert(spec.index, (r, Some(s)));
+            if let Some(r) = load(&spec.scene_id).filter(|r| r.error.is_none()) {
+                done.insert(spec.index, r);
             }
         }
     }
     let resumed = done.len();
     let todo: Vec<&&posebench_scenes::SceneSpec> =
         specs.iter().filter(|s| !done.contains_key(&s.index)).collect();
-    let t = Instant::now();
     let settled = std::sync::atomic::AtomicUsize::new(resumed);
-    let generated: Vec<Result<Scene, String>> = todo
-        .par_iter()
-        .map(|spec| {
-            let r = generate_scene(spec, &plan.catalog, &SettleParams::default()).map_err(|e| e.to_string());
-            let k = settled.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            observer.settled(&spec.scene_id, k, specs.len());
-            r
-        })
-        .collect();
-    *stage_ms.entry("scenes+settle").or_default() += t.elapsed().as_secs_f64() * 1e3;
-    for (k, (spec, scene)) in todo.iter().zip(generated).enumerate() {
-        let result = match scene {
-            Ok(scene) => {
-                let r = run_scene(plan, renderer, options, spec, &scene, out, &mut stage_ms);
-                let _ = crate::fsutil::write_atomic(
-                    &scene_path(&scene.scene_id),
-                    &serde_json::to_vec_pretty(&scene).unwrap_or_default(),
-                );
-                (r, Some(scene))
+    let mut warnings = Vec::new();
+    let write = |path: &Path, bytes: Vec<u8>, warnings: &mut Vec<String>| {
+        if let Err(e) = crate::fsutil::write_atomic(path, &bytes) {
+            tracing::error!("{}: cannot write: {e}", path.display());
+            warnings.push(format!("{}: cannot write: {e}", path.display()));
+        }
+    };
+    // Scenes are generated and settled a batch at a time (two per worker thread), so that memory
+    // stays flat however long the suite is, and a stop request waits for one batch at most.
+    let batch = 2 * rayon::current_num_threads().max(1);
+    let mut finished = resumed;
+    'batches: for chunk in todo.chunks(batch) {
+        if options.stop.is_set() {
+            break;
+        }
+        let t = Instant::now();
+        let generated: Vec<Result<Scene, String>> = chunk
+            .par_iter()
+            .map(|spec| {
+                let r =
+                    generate_scene(spec, &plan.catalog, &SettleParams::default()).map_err(|e| e.to_string());
+                let k = settled.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                observer.settled(&spec.scene_id, k, specs.len());
+                r
+            })
+            .collect();
+        *stage_ms.entry("scenes+settle").or_default() += t.elapsed().as_secs_f64() * 1e3;
+        for (spec, scene) in chunk.iter().zip(generated) {
+            if options.stop.is_set() {
+                break 'batches;
             }
-            Err(e) => (
-                SceneResult {
+            let result = match scene {
+                Ok(scene) => {
+                    let r = run_scene(plan, renderer, options, spec, &scene, out, &mut stage_ms);
+                    write(
+                        &scene_path(&scene.scene_id),
+                        serde_json::to_vec_pretty(&scene).unwrap_or_default(),
+                        &mut warnings,
+                    );
+                    r
+                }
+                Err(e) => SceneResult {
                     scene_id: spec.scene_id.clone(),
                     scene_index: spec.index,
                     objects: Vec::new(),
@@ -297,25 +337,42 @@ pub fn run(
                     error: Some(e),
                     grasps: Vec::new(),
                     clutter: None,
+                    warnings: Vec::new(),
                 },
-                None,
-            ),
-        };
-        let _ = crate::fsutil::write_atomic(
-            &result_path(&spec.scene_id),
-            &serde_json::to_vec_pretty(&result.0).unwrap_or_default(),
-        );
-        observer.scored(&spec.scene_id, resumed + k + 1, specs.len());
-        done.insert(spec.index, result);
+            };
+            write(
+                &result_path(&spec.scene_id),
+                serde_json::to_vec_pretty(&result).unwrap_or_default(),
+                &mut warnings,
+            );
+            finished += 1;
+            tracing::info!(
+                scene_id = %spec.scene_id,
+                objects = result.objects.len(),
+                error = result.error.as_deref().unwrap_or(""),
+                "scene {finished} of {} done",
+                specs.len()
+            );
+            observer.scored(&spec.scene_id, finished, specs.len());
+            done.insert(spec.index, result);
+        }
     }
     let predictor_events = match &options.predictor {
         PredictorChoice::Registry(p) => p.events(),
         PredictorChoice::Oracle(_) => Vec::new(),
     };
-    let mut result = combine(done.into_values().map(|(r, _)| r).collect(), renderer.adapter_name());
+    let mut result = combine(done.into_values().collect(), renderer.adapter_name());
     result.stage_ms.extend(stage_ms);
     result.predictor_events = predictor_events;
     result.resumed_scenes = resumed;
+    result.warnings.extend(warnings);
+    if finished < specs.len() {
+        result.interrupted = Some(Interruption {
+            cause: options.stop.cause(),
+            scenes_done: finished,
+            scenes_total: specs.len(),
+        });
+    }
     result
 }
 
@@ -343,6 +400,8 @@ pub fn combine(mut scenes: Vec<SceneResult>, adapter: String) -> RunResult {
         resumed_scenes: 0,
         grasps: scenes.iter().flat_map(|s| s.grasps.iter().cloned()).collect(),
         clutter: scenes.iter().filter_map(|s| s.clutter.clone().map(|c| (s.scene_id.clone(), c))).collect(),
+        warnings: scenes.iter().flat_map(|s| s.warnings.iter().cloned()).collect(),
+        interrupted: None,
     }
 }
 
@@ -368,6 +427,7 @@ fn run_scene(
         error: None,
         grasps: Vec::new(),
         clutter: None,
+        warnings: Vec::new(),
     };
     let t = Instant::now();
     let views = SceneAssets::resolve(scene, &plan.catalog).and_then(|assets| {
@@ -478,7 +538,10 @@ fn run_scene(
                     .join("scenes")
                     .join(&scene.scene_id)
                     .join(format!("{}_{suffix}.png", v.camera.name));
-                let _ = crate::fsutil::write_atomic(&file, &bytes);
+                if let Err(e) = crate::fsutil::write_atomic(&file, &bytes) {
+                    tracing::warn!("{}: cannot write: {e}", file.display());
+                    out.warnings.push(format!("{}: cannot write: {e}", file.display()));
+                }
             }
         }
         // Evaluate every sufficiently visible object; a missed one is a missing prediction.

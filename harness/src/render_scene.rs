@@ -212,10 +212,14 @@ pub fn render_scene(
     depth_model: &DepthModel,
 ) -> Result<Vec<SceneView>, RenderError> {
     let items = assets.items(scene);
-    // A scene's views share one shadow map and the fixtures' boxes; both are made afresh for every
-    // scene rendered (so that the mesh cache holds one scene's fixtures at a time).
+    // A scene's views share one shadow map, made afresh for every scene rendered. The mesh cache
+    // keeps this scene's meshes and the real assets' (a bounded set) and forgets the rest:
+    // procedural objects (`category#variant`, nearly every one drawn anew) and fixture boxes of
+    // earlier scenes, so that a long run's memory stays flat.
     renderer.forget_shadow_map();
-    renderer.forget_meshes(FIXTURE_MESHES);
+    let used: std::collections::BTreeSet<&str> = items.iter().filter_map(|i| i.mesh_key).collect();
+    renderer
+        .retain_meshes(|key| used.contains(key) || !(key.starts_with(FIXTURE_MESHES) || key.contains('#')));
     let mut out = Vec::new();
     for (k, camera) in views_for_at(scene, params.resolution.intrinsics()).into_iter().enumerate() {
         let mut view =
@@ -239,6 +243,51 @@ fn sensor_view<'a>(camera: &'a CameraView, view: &'a RenderedView, finish: &'a [
     }
 }
 
+/// The right camera of a stereo pair, rendered (`None` for every other depth model).
+fn right_view(
+    renderer: &mut Renderer,
+    scene: &Scene,
+    assets: &SceneAssets,
+    camera: &CameraView,
+    params: &RenderParams,
+    depth_model: &DepthModel,
+) -> Result<Option<RenderedView>, RenderError> {
+    let DepthModel::Stereo(p) = depth_model else { return Ok(None) };
+    let left_from_right =
+        Pose::new(nalgebra::Rotation3::identity(), nalgebra::Vector3::new(p.baseline_m, 0.0, 0.0));
+    let world_from_right = camera.world_from_camera.compose(&left_from_right);
+    let params = RenderParams { amodal: false, ..params.clone() };
+    let items = assets.items(scene);
+    renderer.render(&items, &camera.intrinsics, &world_from_right, &scene.lights, &params).map(Some)
+}
+
+/// What a depth model makes of camera `index` of a scene from its render (and, for stereo, the
+/// right camera's): `None` for perfect depth.
+fn depth_reading(
+    scene: &Scene,
+    (camera, index): (&CameraView, usize),
+    view: &RenderedView,
+    right: Option<&RenderedView>,
+    depth_model: &DepthModel,
+) -> Option<Vec<f32>> {
+    if matches!(depth_model, DepthModel::Perfect) {
+        return None;
+    }
+    let seed = scene.seed ^ ((index as u64) << 32);
+    let finish = finish_map(scene, &view.instance_hxw);
+    let left = sensor_view(camera, view, &finish);
+    match (depth_model, right) {
+        (DepthModel::Perfect, _) => None,
+        (DepthModel::Kinect(p), _) => Some(kinect(&left, p, seed)),
+        (DepthModel::LearnedStereo(p), _) => Some(learned_stereo(&left, &view.instance_hxw, p, seed)),
+        (DepthModel::Stereo(p), Some(right)) => {
+            let right_finish = finish_map(scene, &right.instance_hxw);
+            Some(stereo(&left, &sensor_view(camera, right, &right_finish), p, seed))
+        }
+        (DepthModel::Stereo(_), None) => None,
+    }
+}
+
 /// What a depth model makes of camera `index` of a scene, given its perfect render (`None` for
 /// perfect depth). Stereo renders the right camera of the pair too.
 pub fn sensor_depth(
@@ -250,26 +299,6 @@ pub fn sensor_depth(
     params: &RenderParams,
     depth_model: &DepthModel,
 ) -> Result<Option<Vec<f32>>, RenderError> {
-    if matches!(depth_model, DepthModel::Perfect) {
-        return Ok(None);
-    }
-    let seed = scene.seed ^ ((index as u64) << 32);
-    let finish = finish_map(scene, &view.instance_hxw);
-    let left = sensor_view(camera, view, &finish);
-    Ok(match depth_model {
-        DepthModel::Perfect => None,
-        DepthModel::Kinect(p) => Some(kinect(&left, p, seed)),
-        DepthModel::LearnedStereo(p) => Some(learned_stereo(&left, &view.instance_hxw, p, seed)),
-        DepthModel::Stereo(p) => {
-            let left_from_right =
-                Pose::new(nalgebra::Rotation3::identity(), nalgebra::Vector3::new(p.baseline_m, 0.0, 0.0));
-            let world_from_right = camera.world_from_camera.compose(&left_from_right);
-            let params = RenderParams { amodal: false, ..params.clone() };
-            let items = assets.items(scene);
-            let right =
-                renderer.render(&items, &camera.intrinsics, &world_from_right, &scene.lights, &params)?;
-            let right_finish = finish_map(scene, &right.instance_hxw);
-            Some(stereo(&left, &sensor_view(camera, &right, &right_finish), p, seed))
-        }
-    })
+    let right = right_view(renderer, scene, assets, camera, params, depth_model)?;
+    Ok(depth_reading(scene, (camera, index), view, right.as_ref(), depth_model))
 }

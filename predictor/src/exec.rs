@@ -70,6 +70,8 @@ pub struct ExecPredictor {
     options: ExecOptions,
     link: Option<Link>,
     restarts: u32,
+    /// Why the last start or call failed (given with the objects once the restarts are used up).
+    last_error: String,
     calls: u64,
     /// Human-readable problems (restarts, protocol errors) for the run log.
     pub events: Vec<String>,
@@ -97,6 +99,7 @@ impl ExecPredictor {
             options,
             link: None,
             restarts: 0,
+            last_error: String::new(),
             calls: 0,
             events: Vec::new(),
         }
@@ -180,15 +183,7 @@ impl ExecPredictor {
     /// Sends one message and waits for one reply (within the timeout).
     fn call(&mut self, msg: &Value) -> Result<Value, CallError> {
         let line = self.exchange(msg).map_err(CallError::Transport)?;
-        let text = line.trim();
-        serde_json::from_str(text).map_err(|e| {
-            let hint = if text.contains("NaN") || text.contains("Infinity") {
-                "the reply contains NaN or Infinity, which are not JSON numbers (a non-finite prediction)"
-            } else {
-                "garbage reply"
-            };
-            CallError::Garbage(format!("{hint} ({e}): {}", truncate(text)))
-        })
+        parse_line(&line).map_err(CallError::Garbage)
     }
 
     fn exchange(&mut self, msg: &Value) -> Result<String, String> {
@@ -275,9 +270,15 @@ fn truncate(s: &str) -> String {
 
 /// Parses one object of a `prediction` reply.
 pub fn parse_object(v: &Value) -> Result<PoseEstimate, (Option<u32>, String)> {
-    let id = v["instance_id"].as_u64().map(|x| x as u32);
+    // An id past u32 is no instance (never wrapped onto one that is).
+    let id = v["instance_id"].as_u64().and_then(|x| u32::try_from(x).ok());
     let fail = |m: String| (id, m);
-    let instance_id = id.ok_or_else(|| fail("missing instance_id".into()))?;
+    let instance_id = id.ok_or_else(|| {
+        fail(format!(
+            "instance_id {} is not an instance id (0 to 2^32 - 1)",
+            truncate(&v["instance_id"].to_string())
+        ))
+    })?;
     let num = |x: &Value, what: &str| {
         x.as_f64()
             .filter(|f| f.is_finite())
@@ -334,18 +335,24 @@ impl PosePredictor for ExecPredictor {
         if obs.objects.is_empty() {
             return Vec::new();
         }
+        // A predictor that has used up its restarts gets no more frames (nor their files written).
+        if self.link.is_none() && self.restarts > self.options.max_restarts {
+            return fail_all(format!(
+                "predictor gave up after {} restarts: {}",
+                self.options.max_restarts, self.last_error
+            ));
+        }
         let request = match self.write_frame(obs) {
             Ok(r) => r,
             Err(e) => return fail_all(e),
         };
         // Up to one retry after a restart when the link breaks.
-        let mut last_error = String::new();
         for _attempt in 0..2 {
             if self.link.is_none() {
                 if self.restarts > self.options.max_restarts {
                     return fail_all(format!(
-                        "predictor gave up after {} restarts: {last_error}",
-                        self.options.max_restarts
+                        "predictor gave up after {} restarts: {}",
+                        self.options.max_restarts, self.last_error
                     ));
                 }
                 if let Err(e) = self.connect() {
@@ -353,7 +360,7 @@ impl PosePredictor for ExecPredictor {
                     tracing::warn!(predictor = %self.id, "start failed: {e}");
                     self.disconnect();
                     self.restarts += 1;
-                    last_error = e;
+                    self.last_error = e;
                     continue;
                 }
             }
@@ -374,105 +381,125 @@ impl PosePredictor for ExecPredictor {
                     tracing::warn!(predictor = %self.id, "call failed: {e}; restarting");
                     self.disconnect();
                     self.restarts += 1;
-                    last_error = e;
+                    self.last_error = e;
                 }
             }
         }
-        fail_all(last_error)
+        fail_all(self.last_error.clone())
     }
 }
 
 impl ExecPredictor {
     fn interpret(&mut self, obs: &Observation, reply: &Value) -> Vec<Prediction> {
-        let fail = |id: u32, m: &str| Err(PredictError::Invalid { instance_id: id, problem: m.to_owned() });
-        match reply["type"].as_str() {
-            Some("prediction") => {}
-            Some("error") => {
-                let m = reply["message"].as_str().unwrap_or("error").to_owned();
-                return obs
-                    .objects
-                    .iter()
-                    .map(|q| Err(PredictError::Failed { instance_id: q.instance_id, message: m.clone() }))
-                    .collect();
-            }
-            _ => {
-                return obs
-                    .objects
-                    .iter()
-                    .map(|q| {
-                        fail(q.instance_id, &format!("unexpected reply: {}", truncate(&reply.to_string())))
-                    })
-                    .collect();
-            }
-        }
-        if reply["id"].as_u64() != Some(self.calls) {
-            return obs
-                .objects
-                .iter()
-                .map(|q| {
-                    fail(
-                        q.instance_id,
-                        &format!("reply id {} does not match request {}", reply["id"], self.calls),
-                    )
-                })
-                .collect();
-        }
-        let mut by_id = std::collections::BTreeMap::new();
-        let mut stray = Vec::new();
-        for o in reply["objects"].as_array().map(Vec::as_slice).unwrap_or(&[]) {
-            match parse_object(o) {
-                Ok(e) => {
-                    by_id.insert(e.instance_id, Ok(e));
-                }
-                Err((Some(id), m)) => {
-                    by_id.insert(id, Err(m));
-                }
-                Err((None, m)) => stray.push(m),
-            }
-        }
-        // Objects the predictor declined, each with its reason (optional `failures` of the reply).
-        let mut declined = std::collections::BTreeMap::new();
-        for f in reply["failures"].as_array().map(Vec::as_slice).unwrap_or(&[]) {
-            match (f["instance_id"].as_u64(), f["message"].as_str()) {
-                (Some(id), Some(m)) if !by_id.contains_key(&(id as u32)) => {
-                    declined.insert(id as u32, truncate(m));
-                }
-                _ => stray.push(format!("a malformed entry of failures: {}", truncate(&f.to_string()))),
-            }
-        }
-        let unknown: Vec<String> = by_id
-            .keys()
-            .filter(|id| !obs.objects.iter().any(|q| q.instance_id == **id))
-            .map(u32::to_string)
-            .collect();
-        if !unknown.is_empty() {
-            self.events.push(format!(
-                "call {}: predictions for {} unknown instance ids ignored ({})",
-                self.calls,
-                unknown.len(),
-                unknown.join(", ")
-            ));
-        }
-        obs.objects
-            .iter()
-            .map(|q| match by_id.remove(&q.instance_id) {
-                Some(Ok(e)) => Ok(e),
-                Some(Err(m)) => fail(q.instance_id, &m),
-                None if declined.contains_key(&q.instance_id) => Err(PredictError::Failed {
-                    instance_id: q.instance_id,
-                    message: format!("the predictor declined: {}", declined[&q.instance_id]),
-                }),
-                None => Err(PredictError::Failed {
-                    instance_id: q.instance_id,
-                    message: if stray.is_empty() {
-                        "no prediction for this instance".into()
-                    } else {
-                        format!("no prediction ({})", stray.join("; "))
-                    },
-                }),
-            })
-            .collect()
+        let asked: Vec<u32> = obs.objects.iter().map(|q| q.instance_id).collect();
+        let (predictions, events) = interpret_reply(reply, &asked, self.calls);
+        self.events.extend(events);
+        predictions
     }
+}
+
+/// One reply line as JSON, or why it is not (naming NaN and Infinity, which JSON has no numbers for).
+fn parse_line(line: &str) -> Result<Value, String> {
+    let text = line.trim();
+    serde_json::from_str(text).map_err(|e| {
+        let hint = if text.contains("NaN") || text.contains("Infinity") {
+            "the reply contains NaN or Infinity, which are not JSON numbers (a non-finite prediction)"
+        } else {
+            "garbage reply"
+        };
+        format!("{hint} ({e}): {}", truncate(text))
+    })
+}
+
+/// What a reply line to request `call` says of the objects `asked` for: one prediction or failure
+/// per asked id, in order, and the events worth recording (predictions for ids not asked for).
+/// A line that is not JSON makes every object invalid. (The exec predictor's reading of a reply,
+/// public for the fuzz tests.)
+pub fn reply_predictions(line: &str, asked: &[u32], call: u64) -> (Vec<Prediction>, Vec<String>) {
+    match parse_line(line) {
+        Ok(reply) => interpret_reply(&reply, asked, call),
+        Err(problem) => (
+            asked
+                .iter()
+                .map(|&id| Err(PredictError::Invalid { instance_id: id, problem: problem.clone() }))
+                .collect(),
+            Vec::new(),
+        ),
+    }
+}
+
+fn interpret_reply(reply: &Value, asked: &[u32], call: u64) -> (Vec<Prediction>, Vec<String>) {
+    let fail = |id: u32, m: &str| Err(PredictError::Invalid { instance_id: id, problem: m.to_owned() });
+    let all = |f: &dyn Fn(u32) -> Prediction| -> (Vec<Prediction>, Vec<String>) {
+        (asked.iter().map(|&id| f(id)).collect(), Vec::new())
+    };
+    match reply["type"].as_str() {
+        Some("prediction") => {}
+        Some("error") => {
+            let m = reply["message"].as_str().unwrap_or("error").to_owned();
+            return all(&|id| Err(PredictError::Failed { instance_id: id, message: m.clone() }));
+        }
+        _ => {
+            let m = format!("unexpected reply: {}", truncate(&reply.to_string()));
+            return all(&|id| fail(id, &m));
+        }
+    }
+    if reply["id"].as_u64() != Some(call) {
+        let m = format!("reply id {} does not match request {call}", reply["id"]);
+        return all(&|id| fail(id, &m));
+    }
+    let mut by_id = std::collections::BTreeMap::new();
+    let mut stray = Vec::new();
+    for o in reply["objects"].as_array().map(Vec::as_slice).unwrap_or(&[]) {
+        match parse_object(o) {
+            Ok(e) => {
+                by_id.insert(e.instance_id, Ok(e));
+            }
+            Err((Some(id), m)) => {
+                by_id.insert(id, Err(m));
+            }
+            Err((None, m)) => stray.push(m),
+        }
+    }
+    // Objects the predictor declined, each with its reason (optional `failures` of the reply).
+    let mut declined = std::collections::BTreeMap::new();
+    for f in reply["failures"].as_array().map(Vec::as_slice).unwrap_or(&[]) {
+        match (f["instance_id"].as_u64().and_then(|x| u32::try_from(x).ok()), f["message"].as_str()) {
+            (Some(id), Some(m)) if !by_id.contains_key(&id) => {
+                declined.insert(id, truncate(m));
+            }
+            _ => stray.push(format!("a malformed entry of failures: {}", truncate(&f.to_string()))),
+        }
+    }
+    let unknown: Vec<String> = by_id.keys().filter(|id| !asked.contains(id)).map(u32::to_string).collect();
+    let mut events = Vec::new();
+    if !unknown.is_empty() {
+        events.push(format!(
+            "call {call}: predictions for {} unknown instance ids ignored ({})",
+            unknown.len(),
+            unknown.join(", ")
+        ));
+    }
+    let predictions = asked
+        .iter()
+        .map(|&id| match by_id.remove(&id) {
+            Some(Ok(e)) => Ok(e),
+            Some(Err(m)) => fail(id, &m),
+            None if declined.contains_key(&id) => Err(PredictError::Failed {
+                instance_id: id,
+                message: format!("the predictor declined: {}", declined[&id]),
+            }),
+            None => Err(PredictError::Failed {
+                instance_id: id,
+                message: if stray.is_empty() {
+                    "no prediction for this instance".into()
+                } else {
+                    format!("no prediction ({})", stray.join("; "))
+                },
+            }),
+        })
+        .collect();
+    (predictions, events)
 }
 
 impl Drop for ExecPredictor {

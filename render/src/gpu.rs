@@ -713,10 +713,15 @@ impl Renderer {
         self.shadow_cache = None;
     }
 
-    /// Forgets the uploaded meshes whose cache key starts with `prefix` (per-scene geometry, so
-    /// that the cache does not grow over a long run).
-    pub fn forget_meshes(&mut self, prefix: &str) {
-        self.meshes.retain(|key, _| !key.starts_with(prefix));
+    /// Keeps the uploaded meshes whose cache key passes `keep` and forgets the rest (per-scene
+    /// geometry, so that the cache does not grow over a long run).
+    pub fn retain_meshes(&mut self, keep: impl Fn(&str) -> bool) {
+        self.meshes.retain(|key, _| keep(key));
+    }
+
+    /// How many meshes are uploaded and kept.
+    pub fn cached_meshes(&self) -> usize {
+        self.meshes.len()
     }
 
     /// The adapter's name and backend, e.g. `llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan)`.

@@ -136,8 +136,12 @@ fn check_size(path: &Path, mesh: &TriMesh, scale: f64) -> Result<(), AssetError>
 /// Loads a glTF or GLB file, scaled by `scale_to_m`, in file axes.
 pub fn load_gltf(path: &Path, scale_to_m: f64) -> Result<LoadedMesh, AssetError> {
     let bytes = std::fs::read(path).map_err(io(path))?;
-    let gltf = gltf::Gltf::from_slice(&bytes)
-        .map_err(|e| AssetError::Gltf { path: path.to_owned(), message: e.to_string() })?;
+    let invalid = |message: String| AssetError::Gltf { path: path.to_owned(), message };
+    check_primitive_accessors(&bytes).map_err(invalid)?;
+    // A panic inside the reader (a case it does not handle) is this file's error, not the run's end.
+    let gltf = std::panic::catch_unwind(|| gltf::Gltf::from_slice(&bytes))
+        .map_err(|_| invalid("the glTF reader failed on this file".into()))?
+        .map_err(|e| invalid(e.to_string()))?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut buffers: Vec<Vec<u8>> = Vec::new();
     for buffer in gltf.buffers() {
@@ -318,6 +322,53 @@ fn resolve_texture(dir: &Path, raw: &str) -> Option<PathBuf> {
     p.is_file().then_some(p)
 }
 
+/// Checks what the gltf crate's validation assumes before it checks it (gltf-json 1.4.1 indexes
+/// `accessors` with a primitive's attribute index unchecked, and panics when it is out of range):
+/// every primitive's attribute and index accessors exist. The problem names the field.
+fn check_primitive_accessors(bytes: &[u8]) -> Result<(), String> {
+    let json: std::borrow::Cow<'_, [u8]> = if bytes.starts_with(b"glTF") {
+        match gltf::Glb::from_slice(bytes) {
+            Ok(glb) => glb.json,
+            Err(_) => return Ok(()), // the reader names what is wrong with the container
+        }
+    } else {
+        bytes.into()
+    };
+    let Ok(root) = serde_json::from_slice::<serde_json::Value>(&json) else { return Ok(()) };
+    let accessors = root["accessors"].as_array().map_or(0, Vec::len) as u64;
+    for (m, mesh) in root["meshes"].as_array().into_iter().flatten().enumerate() {
+        for (p, primitive) in mesh["primitives"].as_array().into_iter().flatten().enumerate() {
+            let attributes = primitive["attributes"].as_object().into_iter().flatten();
+            let named = attributes
+                .map(|(k, v)| (format!("attributes.{k}"), v))
+                .chain(primitive.get("indices").map(|v| ("indices".to_owned(), v)));
+            for (field, v) in named {
+                if let Some(i) = v.as_u64().filter(|&i| i >= accessors) {
+                    return Err(format!(
+                        "meshes[{m}].primitives[{p}].{field}: accessor {i} does not exist ({accessors} accessors)"
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Checks what tobj's MTL reader assumes: every colour line (`Ka`, `Kd`, `Ks`, `Ke`) has three
+/// numbers. The problem names the line.
+fn check_mtl(text: &[u8]) -> Result<(), String> {
+    for (k, line) in String::from_utf8_lossy(text).lines().enumerate() {
+        let mut words = line.split_whitespace();
+        if let Some(key @ ("Ka" | "Kd" | "Ks" | "Ke")) = words.next() {
+            let numbers = words.take(3).take_while(|w| w.parse::<f32>().is_ok()).count();
+            if numbers < 3 {
+                return Err(format!("line {}: `{key}` needs three numbers, found {numbers}", k + 1));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Loads an OBJ (and its MTL), scaled by `scale_to_m`, in file axes; all objects merged.
 pub fn load_obj(path: &Path, scale_to_m: f64) -> Result<LoadedMesh, AssetError> {
     let bytes = std::fs::read(path).map_err(io(path))?;
@@ -326,13 +377,35 @@ pub fn load_obj(path: &Path, scale_to_m: f64) -> Result<LoadedMesh, AssetError> 
     }
     let options =
         tobj::LoadOptions { single_index: true, triangulate: true, ignore_points: true, ignore_lines: true };
-    let (models, materials) = tobj::load_obj(path, &options)
-        .map_err(|e| AssetError::Obj { path: path.to_owned(), message: e.to_string() })?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    // The material library is checked before tobj reads it (tobj 4.0.5 panics on a colour line of
+    // fewer than three numbers); what is wrong with it is kept for the warning.
+    let mtl_problem = std::cell::RefCell::new(None::<String>);
+    let load_mtl = |name: &Path| -> tobj::MTLLoadResult {
+        let mtl = dir.join(name);
+        let text = std::fs::read(&mtl).map_err(|_| tobj::LoadError::OpenFileFailed)?;
+        if let Err(problem) = check_mtl(&text) {
+            *mtl_problem.borrow_mut() = Some(format!("{}: {problem}", mtl.display()));
+            return Err(tobj::LoadError::MaterialParseError);
+        }
+        tobj::load_mtl_buf(&mut std::io::BufReader::new(&text[..]))
+    };
+    // A panic inside the parser (a case it does not handle) is this file's error, not the run's end.
+    let parsed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        tobj::load_obj_buf(&mut std::io::BufReader::new(&bytes[..]), &options, load_mtl)
+    }))
+    .map_err(|_| AssetError::Obj {
+        path: path.to_owned(),
+        message: "the OBJ parser failed on this file".into(),
+    })?;
+    let (models, materials) =
+        parsed.map_err(|e| AssetError::Obj { path: path.to_owned(), message: e.to_string() })?;
     let mut warnings = Vec::new();
     let materials = match materials {
         Ok(m) => m,
         Err(e) => {
-            warnings.push(format!("material library not loaded ({e}): using the default colour"));
+            let why = mtl_problem.borrow_mut().take().unwrap_or_else(|| e.to_string());
+            warnings.push(format!("material library not loaded ({why}): using the default colour"));
             Vec::new()
         }
     };

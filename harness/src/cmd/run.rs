@@ -3,6 +3,7 @@
 use anyhow::Context;
 use clap::ValueEnum;
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use posebench::interrupt::StopFlag;
 use posebench::outputs::{RunInfo, clean, write_outputs};
 use posebench::pipeline::{PredictorChoice, RunObserver, RunOptions, parse_noise, parse_shard, run};
 use posebench::recording::Recorder;
@@ -184,7 +185,8 @@ impl RunObserver for Bars {
     }
 }
 
-pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
+/// `quiet` (`-q`): no header line and no progress bars (the table and errors still print).
+pub fn run_cmd(args: Args, quiet: bool) -> anyhow::Result<ExitCode> {
     let started = Instant::now();
     // Everything that can be wrong with the arguments is checked before anything runs (exit 2).
     let reg = registry();
@@ -279,6 +281,10 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
         segmenter: args.segmenter.unwrap_or(plan.config.perception.segmenter),
         resolution: args.resolution.unwrap_or(plan.config.perception.resolution),
     };
+    // The output folder: writable and not in use by another run, before anything runs.
+    posebench::runlock::check_writable(&args.out)?;
+    let _lock = posebench::runlock::RunLock::acquire(&args.out)?;
+    let stop = StopFlag::on_signals().context("installing the Ctrl-C handler")?;
     let mut renderer = Renderer::new(BackendChoice::from_env()?)?;
     let missing = match args.missing {
         MissingArg::Fail => MissingPolicy::Fail,
@@ -298,10 +304,9 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
                 clutter: args.grasp_clutter || plan.config.grasp.as_ref().is_some_and(|g| g.clutter),
                 ..Default::default()
             }),
+        stop,
     };
     if args.record {
-        std::fs::create_dir_all(&args.out)
-            .with_context(|| format!("{}: cannot create", args.out.display()))?;
         let name: String = args
             .predictor
             .chars()
@@ -310,13 +315,17 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
         options.recorder = Some((Recorder::create(&args.out.join("recording.mcap"))?, name));
     }
     let label = if entry.oracle { format!("{shown} (ORACLE: sees ground truth)") } else { shown.clone() };
-    eprintln!(
-        "posebench run: {} scenes, predictor {label}, {}, adapter {}",
-        plan.scenes.len(),
-        perception.describe(),
-        renderer.adapter_name()
-    );
-    let result = match args.progress {
+    if !quiet {
+        eprintln!(
+            "posebench run: {} scenes, predictor {label}, {}, adapter {}",
+            plan.scenes.len(),
+            perception.describe(),
+            renderer.adapter_name()
+        );
+    }
+    let progress =
+        if quiet && matches!(args.progress, ProgressArg::Bars) { ProgressArg::None } else { args.progress };
+    let result = match progress {
         ProgressArg::Bars => {
             let bars = Bars::new(plan.scenes.len() as u64);
             let result = run(&plan, &mut renderer, &mut options, &args.out, &bars);
@@ -357,9 +366,26 @@ pub fn run_cmd(args: Args) -> anyhow::Result<ExitCode> {
         perception,
         bootstrap: args.bootstrap,
     };
-    let (_, table) = write_outputs(&args.out, &info, &result)?;
+    let (_, table) = write_outputs(&args.out, &info, &result).with_context(|| {
+        format!(
+            "writing the run's files (every finished scene's result is kept under {}: make room and \
+             run the same command with --resume)",
+            args.out.join("scenes").display()
+        )
+    })?;
     print!("{table}");
     println!("\nwrote {}", args.out.display());
+    for w in &result.warnings {
+        eprintln!("warning: {w}");
+    }
+    if let Some(stop) = &result.interrupted {
+        eprintln!(
+            "interrupted ({}): {} of {} scenes done, the figures above are of those only; the same \
+             command with --resume completes the run",
+            stop.cause, stop.scenes_done, stop.scenes_total
+        );
+        return Ok(ExitCode::from(options.stop.exit_code()));
+    }
     Ok(if clean(&result) { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
