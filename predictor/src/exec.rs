@@ -113,6 +113,13 @@ impl ExecPredictor {
         id.strip_prefix("tcp:").filter(|a| a.contains(':')).map(|a| Endpoint::Tcp(a.to_owned()))
     }
 
+    /// Why no more calls are made, once the process is down and its restarts are used up.
+    fn given_up(&self) -> Option<String> {
+        (self.link.is_none() && self.restarts > self.options.max_restarts).then(|| {
+            format!("predictor gave up after {} restarts: {}", self.options.max_restarts, self.last_error)
+        })
+    }
+
     fn log_path(&self) -> PathBuf {
         self.options.work_dir.join("predictor.stderr.log")
     }
@@ -336,11 +343,8 @@ impl PosePredictor for ExecPredictor {
             return Vec::new();
         }
         // A predictor that has used up its restarts gets no more frames (nor their files written).
-        if self.link.is_none() && self.restarts > self.options.max_restarts {
-            return fail_all(format!(
-                "predictor gave up after {} restarts: {}",
-                self.options.max_restarts, self.last_error
-            ));
+        if let Some(m) = self.given_up() {
+            return fail_all(m);
         }
         let request = match self.write_frame(obs) {
             Ok(r) => r,
@@ -349,11 +353,8 @@ impl PosePredictor for ExecPredictor {
         // Up to one retry after a restart when the link breaks.
         for _attempt in 0..2 {
             if self.link.is_none() {
-                if self.restarts > self.options.max_restarts {
-                    return fail_all(format!(
-                        "predictor gave up after {} restarts: {}",
-                        self.options.max_restarts, self.last_error
-                    ));
+                if let Some(m) = self.given_up() {
+                    return fail_all(m);
                 }
                 if let Err(e) = self.connect() {
                     self.events.push(format!("start failed: {e}"));
