@@ -10,7 +10,7 @@
 #   BIN=/path/to/posebench scripts/flow-ablation.sh   # a given binary, no build
 #   REPORT_ONLY=1 BIN=target/release/posebench scripts/flow-ablation.sh   # the table only
 #   TRAIN_ONLY_MISSING=1 scripts/flow-ablation.sh   # reuse the variants already trained in $OUT
-#   BASE=configs/flow-v3.toml scripts/flow-ablation.sh   # another recipe (the committed table's)
+#   BASE=reports/archive/configs/flow-v3.toml scripts/flow-ablation.sh   # another recipe (the committed table's)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 STEPS=${STEPS:-1500}

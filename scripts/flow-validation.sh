@@ -18,9 +18,9 @@
 #   REPORT_ONLY=1 BIN=target/release/posebench scripts/flow-validation.sh   # tables only
 #   MODEL=runs/flow-train OUT=runs/flow-validation-new scripts/flow-validation.sh   # a retrained model
 #   MODEL=runs/flow-train HOLDOUT=runs/flow-holdout HOLDOUT_B=runs/flow-holdout-b \
-#       HOLDOUT_C=runs/flow-holdout-c HOLDOUT_D=runs/flow-holdout-d HOLDOUT_CONFIG=configs/flow-v3-holdout \
-#       OUT=runs/flow-validation-v3 REPORT=reports/flow-validation-v3.md scripts/flow-validation.sh
-#       # another recipe with its own fold models: flow-v3's (configs/flow-v3*.toml); GRID=relabel
+#       HOLDOUT_C=runs/flow-holdout-c HOLDOUT_D=runs/flow-holdout-d HOLDOUT_CONFIG=reports/archive/configs/flow-v3-holdout \
+#       OUT=runs/flow-validation-v3 REPORT=reports/archive/flow-validation-v3.md scripts/flow-validation.sh
+#       # another recipe with its own fold models: flow-v3's (reports/archive/configs/flow-v3*.toml); GRID=relabel
 #       # runs the relabelling grid only (what the rule chooses among)
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -294,9 +294,9 @@ fn fuzz_suite_toml() {
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
         .collect();
     seeds.sort();
-    fuzz("suite TOML", seeds, |p| match posebench::suite::read_suite(p) {
+    fuzz("suite TOML", seeds, |p| match posebench::plan::suite::read_suite(p) {
         // Resolved too (the scene specs) when it names no asset manifest (that loads every mesh).
-        Ok(s) if s.asset_manifests.is_empty() => match posebench::suite::resolve_suite(p) {
+        Ok(s) if s.asset_manifests.is_empty() => match posebench::plan::suite::resolve_suite(p) {
             Ok(_) => Ok(()),
             Err(e) => named(&e.to_string(), p),
         },
@@ -308,27 +308,27 @@ fn fuzz_suite_toml() {
 #[test]
 fn fuzz_score_cases_and_nocs_results() {
     let vectors = common::shared().join("metrics/vectors/public");
-    fuzz(
-        "score cases",
-        vec![vectors.join("omni6dpose_cases.json")],
-        |p| match posebench::score::load_cases(p) {
+    fuzz("score cases", vec![vectors.join("omni6dpose_cases.json")], |p| {
+        match posebench::formats::score::load_cases(p) {
             Ok(cases) => {
-                posebench::score::score_cases(&cases, &Default::default());
-                Ok(())
-            }
-            Err(e) => named(&e.to_string(), p),
-        },
-    );
-    fuzz("NOCS results", vec![vectors.join("nocs_map.json")], |p| {
-        match posebench::score::load_nocs(p, posebench_metrics::nocs::NocsIou::OriginalAxis0) {
-            Ok((images, config)) => {
-                let r = posebench::score::score_nocs(&images, &config);
-                posebench::score::nocs_summary(&r, &config);
+                posebench::formats::score::score_cases(&cases, &Default::default());
                 Ok(())
             }
             Err(e) => named(&e.to_string(), p),
         }
     });
+    fuzz(
+        "NOCS results",
+        vec![vectors.join("nocs_map.json")],
+        |p| match posebench::formats::score::load_nocs(p, posebench_metrics::nocs::NocsIou::OriginalAxis0) {
+            Ok((images, config)) => {
+                let r = posebench::formats::score::score_nocs(&images, &config);
+                posebench::formats::score::nocs_summary(&r, &config);
+                Ok(())
+            }
+            Err(e) => named(&e.to_string(), p),
+        },
+    );
 }
 
 /// A BOP results file and its sizes sidecar, written for the corpus (no such file is committed).
@@ -348,17 +348,17 @@ fn bop_seeds() -> (PathBuf, PathBuf) {
 #[test]
 fn fuzz_bop_results_and_sizes() {
     let (csv, sizes) = bop_seeds();
-    assert!(posebench::bop_results::load_bop_results(&csv, &sizes).is_ok(), "the seeds are valid");
+    assert!(posebench::formats::bop_results::load_bop_results(&csv, &sizes).is_ok(), "the seeds are valid");
     fuzz("BOP results CSV", vec![csv.clone()], |p| {
         let sizes = p.parent().unwrap().join("sizes.json");
-        match posebench::bop_results::load_bop_results(p, &sizes) {
+        match posebench::formats::bop_results::load_bop_results(p, &sizes) {
             Ok(_) => Ok(()),
             Err(e) => named(&e.to_string(), p),
         }
     });
     fuzz("BOP sizes JSON", vec![sizes], |p| {
         let csv = p.parent().unwrap().join("results.csv");
-        match posebench::bop_results::load_bop_results(&csv, p) {
+        match posebench::formats::bop_results::load_bop_results(&csv, p) {
             Ok(_) => Ok(()),
             Err(e) => named(&e.to_string(), p),
         }

@@ -44,11 +44,14 @@ fn oracle_grasps_succeed_and_more_noise_grasps_worse() {
     let tier = |t: &str| g["tiers"][t]["n_success"].as_u64().unwrap();
     assert!(tier("lifted") >= tier("held") && tier("held") >= tier("survived_tug"));
     // Every ungraspable object says why; every trial links its pose error to its outcome.
-    assert!(g["ungraspable"].as_array().unwrap().iter().all(|u| !u["reason"].as_str().unwrap().is_empty()));
+    let ungraspable = g["ungraspable"].as_array().unwrap();
+    assert!(!ungraspable.is_empty(), "zero-shot scenes hold objects too wide or flat for the hand");
+    assert!(ungraspable.iter().all(|u| !u["reason"].as_str().unwrap().is_empty()));
     let trials = read_json(&dir.join("grasps.json"));
     let counted: Vec<&Value> =
         trials.as_array().unwrap().iter().filter(|t| t["ungraspable"].is_null()).collect();
     assert_eq!(counted.len() as u64, n);
+    assert!(n > 0, "no counted trials");
     assert!(
         counted
             .iter()

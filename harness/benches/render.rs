@@ -12,7 +12,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use posebench::render_scene::{SceneAssets, render_scene, sensor_depth};
+use posebench::run::render::{SceneAssets, render_scene, sensor_depth};
 use posebench_core::Domain;
 use posebench_render::segmenter::{SegmenterModel, segment};
 use posebench_render::sensor::DepthModel;

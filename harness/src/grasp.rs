@@ -279,6 +279,7 @@ mod tests {
         let plan =
             plan(&upright(0.0, Vector3::new(0.0, 0.0, 0.1)), &Vector3::new(0.2, 0.2, 0.15), &[], &g, 0.1);
         assert!(plan.grasps.is_empty());
+        assert!(!plan.rejected.is_empty(), "a rejected plan says why");
         assert!(plan.rejected.iter().all(|r| r.contains("wide")), "{:?}", plan.rejected);
     }
 
@@ -295,6 +296,8 @@ mod tests {
         let cloud: Vec<Vector3<f64>> =
             (0..10).map(|k| finger + Vector3::new(0.0, 0.0, 0.002 * f64::from(k))).collect();
         let blocked = plan(&pose, &size, &cloud, &g, 0.1);
+        // The blocked candidate is gone, the others stay.
+        assert!(!blocked.grasps.is_empty() && blocked.grasps.len() < free.grasps.len());
         assert!(blocked.grasps.iter().all(|x| x.world_from_tcp != best.world_from_tcp));
         assert!(blocked.rejected.iter().any(|r| r.contains("collide")), "{:?}", blocked.rejected);
     }

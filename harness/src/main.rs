@@ -1,7 +1,7 @@
 //! The `posebench` binary: sets up logging, parses the command line, calls the library, and maps the
 //! outcome to an exit code (0 ok, 1 finished with failures, 2 fatal: bad input, nothing run).
 
-mod cmd;
+mod cli;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -24,27 +24,27 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run the whole benchmark: scenes, settle, render, segment, predict, metrics, report.
-    Run(cmd::run::Args),
+    Run(cli::run::Args),
     /// List predictor ids.
     Predictors,
     /// Compare two metrics.json files (CI tracking); exit 1 on a regression.
-    Compare(cmd::compare::Args),
+    Compare(cli::compare::Args),
     /// Export a run's scenes as a dataset (BOP or Omni6DPose layout).
-    Export(cmd::export::Args),
+    Export(cli::export::Args),
     /// Join the run folders of a suite's shards into one.
-    Merge(cmd::merge::Args),
+    Merge(cli::merge::Args),
     /// Score pose predictions against ground truth (metrics only).
-    Score(cmd::score::Args),
+    Score(cli::score::Args),
     /// Generate and settle a suite's scenes.
-    Scenes(cmd::scenes::Args),
+    Scenes(cli::scenes::Args),
     /// Measure the depth-sensor and segmenter models on a suite's views: fill, error, mask IoU.
-    Sensors(cmd::sensors::Args),
+    Sensors(cli::sensors::Args),
     /// How the objects of a scenes or run folder rest: pose distribution, objects per view.
-    Poses(cmd::poses::Args),
+    Poses(cli::poses::Args),
     /// Load every object of an asset manifest and report triangles and size.
-    Assets(cmd::assets::Args),
+    Assets(cli::assets::Args),
     /// Train the flow-matching predictor on generated data (train-split categories only).
-    Train(cmd::train::Args),
+    Train(cli::train::Args),
 }
 
 /// Mesa's drivers print `error: XDG_RUNTIME_DIR is invalid or not set in the environment` when the
@@ -105,17 +105,17 @@ fn main() -> ExitCode {
         .without_time()
         .init();
     let result = match cli.command {
-        Command::Run(args) => cmd::run::run_cmd(args, cli.quiet),
-        Command::Predictors => cmd::predictors::run(),
-        Command::Compare(args) => cmd::compare::run(args),
-        Command::Export(args) => cmd::export::run(args),
-        Command::Merge(args) => cmd::merge::run(args),
-        Command::Score(args) => cmd::score::run(args),
-        Command::Scenes(args) => cmd::scenes::run(args),
-        Command::Poses(args) => cmd::poses::run(args),
-        Command::Sensors(args) => cmd::sensors::run(args),
-        Command::Assets(args) => cmd::assets::run(args),
-        Command::Train(args) => cmd::train::run(args),
+        Command::Run(args) => cli::run::run_cmd(args, cli.quiet),
+        Command::Predictors => cli::predictors::run(),
+        Command::Compare(args) => cli::compare::run(args),
+        Command::Export(args) => cli::export::run(args),
+        Command::Merge(args) => cli::merge::run(args),
+        Command::Score(args) => cli::score::run(args),
+        Command::Scenes(args) => cli::scenes::run(args),
+        Command::Poses(args) => cli::poses::run(args),
+        Command::Sensors(args) => cli::sensors::run(args),
+        Command::Assets(args) => cli::assets::run(args),
+        Command::Train(args) => cli::train::run(args),
     };
     match result {
         Ok(code) => code,

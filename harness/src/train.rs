@@ -20,7 +20,7 @@
 //! [train]                  # posebench_predictor::flow::train::TrainConfig
 //! ```
 
-use crate::render_scene::{SceneAssets, render_scene};
+use crate::run::render::{SceneAssets, render_scene};
 use nalgebra::Vector3;
 use posebench_core::{Domain, Split};
 use posebench_predictor::flow::train::{TrainConfig, TrainSample};
@@ -162,8 +162,12 @@ pub fn generate(
         let assets = SceneAssets::resolve(&scene, &catalog).map_err(anyhow::Error::msg)?;
         let views = render_scene(renderer, &scene, &assets, &RenderParams::default(), &depth)?;
         for (vi, v) in views.iter().enumerate() {
-            let obs =
-                crate::pipeline::observe(&scene, v, &seg, file.data.seed ^ ((k as u64) << 20) ^ vi as u64);
+            let obs = crate::run::observe::observe(
+                &scene,
+                v,
+                &seg,
+                file.data.seed ^ ((k as u64) << 20) ^ vi as u64,
+            );
             let camera_from_world = v.camera.world_from_camera.inverse();
             for q in &obs.objects {
                 let Some(o) = scene.objects.iter().find(|o| o.instance_id == q.instance_id) else { continue };

@@ -88,7 +88,7 @@ fn observation() -> Observation {
 
 fn bench(c: &mut Criterion) {
     let p = FlowPredictor::committed().expect("committed weights load");
-    let cfg = FlowConfig::default();
+    let cfg = FlowConfig::plain();
     let one = object(1, &cfg);
     let many: Vec<ObjectInput> = (0..16).map(|s| object(s, &cfg)).collect();
     let mut g = c.benchmark_group("flow_inference");

@@ -2,7 +2,7 @@
 
 use crate::catalog::Catalog;
 use crate::layout::plan;
-use crate::physics::{BodyInput, FixtureInput, SettleParams, settle, shape_from_parts};
+use crate::physics::{BodyInput, FixtureInput, SettleParams, settle};
 use crate::rng::Rng;
 use nalgebra::Vector3;
 use posebench_core::{Domain, Fixture, FixtureJoint, ObjectInstance, RemovedObject, Scene};
@@ -47,19 +47,6 @@ pub enum GenerateError {
         /// Model.
         model_id: String,
     },
-}
-
-/// The collider of a model: its convex pieces, a convex decomposition (concave assets), or its hull.
-pub fn collider_for(model: &crate::ObjectModel) -> Option<SharedShape> {
-    if !model.parts.is_empty() {
-        return shape_from_parts(&model.parts);
-    }
-    let verts: Vec<rapier3d::math::Vector> =
-        model.mesh.positions_m.iter().map(|p| rapier3d::math::Vector::new(p[0], p[1], p[2])).collect();
-    if model.decompose {
-        return Some(SharedShape::convex_decomposition(&verts, &model.mesh.triangles));
-    }
-    SharedShape::convex_hull(&verts)
 }
 
 /// Generates and settles one scene.

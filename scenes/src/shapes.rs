@@ -311,3 +311,15 @@ pub fn rot_z(p: [f32; 3], angle: f32) -> [f32; 3] {
     let (s, c) = angle.sin_cos();
     [c * p[0] - s * p[1], s * p[0] + c * p[1], p[2]]
 }
+
+/// An open-top box with thin walls (tote).
+pub fn open_box(l: f32, h: f32, w: f32, t: f32) -> Shape {
+    let mut s = cuboid([l, t, w], [0.0, -h + t, 0.0]);
+    for zs in [-1.0f32, 1.0] {
+        s.add(cuboid([l, h, t], [0.0, 0.0, zs * (w - t)]));
+    }
+    for xs in [-1.0f32, 1.0] {
+        s.add(cuboid([t, h, w - 2.0 * t], [xs * (l - t), 0.0, 0.0]));
+    }
+    s
+}

@@ -121,9 +121,12 @@ fn a_weak_gripper_drops_what_a_strong_one_holds() {
     let scene = lone_object(&catalog, "can");
     let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
     let weak = GripperSpec { max_force_n: 2.0, ..Default::default() };
-    let out =
-        world.execute(1, &top_down(&scene, Vector3::zeros(), 0.02), &weak, &GraspParams::default()).unwrap();
+    let grasp = top_down(&scene, Vector3::zeros(), 0.02);
+    let out = world.execute(1, &grasp, &weak, &GraspParams::default()).unwrap();
     assert!(!out.survived_tug, "{out:?}");
+    // The same grasp with the default hand's force holds the can through the tug.
+    let strong = world.execute(1, &grasp, &GripperSpec::default(), &GraspParams::default()).unwrap();
+    assert!(strong.lifted && strong.held && strong.survived_tug, "{strong:?}");
 }
 
 #[test]

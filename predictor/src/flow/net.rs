@@ -1,9 +1,9 @@
 //! The network, in candle: a PointNet++ geometry stream (one set-abstraction level over ball-query
-//! groups, then a global level), a semantic stream behind [`SemanticEncoder`](super::SemanticEncoder)
+//! groups, then a global level), a semantic stream behind [`SemanticEncoder`](super::input::SemanticEncoder)
 //! features, FiLM (or concat / geometry-only / semantic-only) fusion, translation and size heads, and
 //! the SO(3) flow head (or a 6-D rotation regression head for the `regression6d` ablation).
 
-use super::{FlowConfig, Fusion, RotationHead};
+use super::config::{FlowConfig, Fusion, RotationHead};
 use candle_core::{D, DType, Device, Module, Result, Tensor};
 use candle_nn::{Linear, VarBuilder, linear};
 

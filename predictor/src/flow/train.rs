@@ -3,9 +3,10 @@
 //! on the body-frame velocity, plus translation and log-size regression. Deterministic given the seed
 //! (weights are initialised from `posebench_core::rng`, batches and draws too).
 
+use super::config::{FlowConfig, RotationHead};
+use super::input::{ObjectInput, batch, flatten};
 use super::net::{FlowNet, mse, rows};
 use super::so3::{self, PathKind};
-use super::{FlowConfig, ObjectInput, RotationHead, batch, flatten};
 use candle_core::{DType, Device, Result, Tensor};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
 use nalgebra::{Rotation3, Vector3};
@@ -135,7 +136,7 @@ pub fn train(
             // One draw per object, in batch order; the batch's rows are the objects' semantic features.
             for row in encoder_batch.semantic.chunks_mut(cfg.semantic_dim()) {
                 if text_rng.chance(tc.text_dropout) {
-                    super::drop_text(row);
+                    super::input::drop_text(row);
                 }
             }
         }
@@ -151,8 +152,8 @@ pub fn train(
         let ls_target: Vec<f32> = chosen
             .iter()
             .flat_map(|s| {
-                super::size_target(&s.input, &s.rotation_f, &s.size_m)
-                    .component_div(&super::size_reference(&s.input))
+                super::refine::size_target(&s.input, &s.rotation_f, &s.size_m)
+                    .component_div(&super::refine::size_reference(&s.input))
                     .map(|x| x.max(1e-3).ln() as f32)
                     .iter()
                     .copied()
@@ -191,7 +192,11 @@ pub fn train(
                     .iter()
                     .zip(&values)
                     .flat_map(|(s, v)| {
-                        six(&so3::symmetric_target(&s.symmetry, &super::rotation_from_6d(v), &s.rotation_f))
+                        six(&so3::symmetric_target(
+                            &s.symmetry,
+                            &super::input::rotation_from_6d(v),
+                            &s.rotation_f,
+                        ))
                     })
                     .collect();
                 mse(&pred, &Tensor::from_vec(target, (n, 6), &dev)?)?
@@ -229,7 +234,7 @@ pub fn train(
 
 /// Mean symmetry-aware rotation error (degrees) of a predictor's estimates on samples.
 pub fn rotation_error_deg(
-    predictor: &super::FlowPredictor,
+    predictor: &super::predictor::FlowPredictor,
     samples: &[TrainSample],
     seed: u64,
 ) -> Result<f64> {

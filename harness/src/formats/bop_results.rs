@@ -15,8 +15,9 @@
 //! the run (`objects.json`) are scored, and one left without an estimate is a missing prediction.
 //! Then the run's own metrics.
 
-use crate::input::{InputError, read_json};
-use crate::pipeline::{ObjectResult, RunResult, combine};
+use crate::formats::input::{InputError, read_json};
+use crate::run::combine;
+use crate::run::result::{ObjectResult, RunResult};
 use nalgebra::{Matrix3, Vector3};
 use posebench_core::{OrientedBox, Pose, Scene, check_rotation};
 use posebench_metrics::{RotErrorKind, instance_errors};
@@ -154,7 +155,7 @@ pub fn score_bop_results(
     scenes: &[Scene],
     evaluated: &[ObjectResult],
 ) -> Result<RunResult, InputError> {
-    let obj_ids = crate::export::bop_obj_ids(scenes);
+    let obj_ids = crate::formats::export::bop_obj_ids(scenes);
     let model_of: BTreeMap<u32, &str> = obj_ids.iter().map(|(m, id)| (*id, m.as_str())).collect();
     let views: Vec<Vec<posebench_render::views::CameraView>> =
         scenes.iter().map(posebench_render::views::views_for).collect();
@@ -235,7 +236,7 @@ pub fn score_bop_results(
         }
     }
     let n = rows.len();
-    let per_scene = crate::pipeline::SceneResult {
+    let per_scene = crate::run::result::SceneResult {
         scene_id: "bop-results".into(),
         scene_index: 0,
         n_queries: n,

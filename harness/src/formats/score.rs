@@ -8,7 +8,7 @@
 //!
 //! Either file is read and validated completely before anything is computed or written.
 
-use crate::input::{InputError, Record, read_json};
+use crate::formats::input::{InputError, Record, read_json};
 use nalgebra::Vector3;
 use posebench_core::{OrientedBox, Pose, SymLabel};
 use posebench_metrics::add::{ModelPoints, box_surface_lattice};

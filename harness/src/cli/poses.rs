@@ -4,8 +4,8 @@
 //! (the cameras are rebuilt from each scene, so a view that evaluated nothing is counted as zero).
 
 use anyhow::Context;
-use posebench::pipeline::ObjectResult;
-use posebench::poses::{PoseDistribution, ViewCounts, distribution, markdown, view_counts};
+use posebench::analysis::poses::{PoseDistribution, ViewCounts, distribution, markdown, view_counts};
+use posebench::run::result::ObjectResult;
 use posebench_core::Scene;
 use serde::Serialize;
 use std::collections::BTreeSet;

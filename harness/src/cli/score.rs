@@ -3,9 +3,9 @@
 
 use anyhow::Context;
 use clap::ValueEnum;
+use posebench::formats::score::{ScoreOptions, load_cases, load_nocs, nocs_summary, score_cases, score_nocs};
 use posebench::fsutil::write_atomic;
-use posebench::score::{ScoreOptions, load_cases, load_nocs, nocs_summary, score_cases, score_nocs};
-use posebench::table::{headline_table, render};
+use posebench::report::table::{headline_table, render};
 use posebench_metrics::nocs::NocsIou;
 use posebench_metrics::{MissingPolicy, RotErrorKind};
 use std::path::PathBuf;
@@ -117,11 +117,11 @@ fn run_bop(
     run_dir: &std::path::Path,
     args: &Args,
 ) -> anyhow::Result<ExitCode> {
-    use posebench::bop_results::{load_bop_results, score_bop_results};
+    use posebench::formats::bop_results::{load_bop_results, score_bop_results};
     let estimates = load_bop_results(csv, sizes)?;
-    let (_, scenes) = posebench::export::load_run_scenes(run_dir)?;
+    let (_, scenes) = posebench::formats::export::load_run_scenes(run_dir)?;
     let objects_path = run_dir.join("objects.json");
-    let evaluated: Vec<posebench::pipeline::ObjectResult> = serde_json::from_slice(
+    let evaluated: Vec<posebench::run::result::ObjectResult> = serde_json::from_slice(
         &std::fs::read(&objects_path).with_context(|| format!("{}: cannot read", objects_path.display()))?,
     )
     .with_context(|| format!("{}: not an objects.json of a run", objects_path.display()))?;
@@ -130,11 +130,14 @@ fn run_bop(
         Missing::Fail => MissingPolicy::Fail,
         Missing::Drop => MissingPolicy::Drop,
     };
-    let metrics = posebench::pipeline::metrics_json(&result, missing, args.bootstrap);
+    let metrics = posebench::report::metrics::metrics_json(&result, missing, args.bootstrap);
     let label = format!("BOP results {}", csv.display());
     print!(
         "{}",
-        render(&[posebench::outputs::header(""), posebench::outputs::row(&label, &metrics["summary"])])
+        render(&[
+            posebench::report::markdown::header(""),
+            posebench::report::markdown::row(&label, &metrics["summary"])
+        ])
     );
     let n_missing = metrics["summary"]["n_missing"].as_u64().unwrap_or(0);
     println!(

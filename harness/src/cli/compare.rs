@@ -3,8 +3,8 @@
 //! regresses past its tolerance and its interval excludes zero (see `posebench::compare`).
 
 use anyhow::Context;
-use posebench::compare::{Pairing, Tolerances, compare, load_side};
-use posebench::table::render;
+use posebench::report::compare::{Pairing, Tolerances, compare, load_side};
+use posebench::report::table::render;
 use serde_json::json;
 use std::path::PathBuf;
 use std::process::ExitCode;

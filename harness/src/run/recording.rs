@@ -207,3 +207,68 @@ impl Recorder {
         Ok(())
     }
 }
+
+/// The recorder as a per-view sink of a run: each view's images, calibration, transform, and the
+/// true boxes of the objects visible in it beside the predicted ones (on the predictor's channel).
+pub struct RecordingSink {
+    recorder: Recorder,
+    predictor: String,
+}
+
+impl RecordingSink {
+    /// Records into `path`; `predictor` names the channel of the predicted boxes (characters other
+    /// than ASCII letters, digits and `-` become `_`).
+    pub fn create(path: &Path, predictor: &str) -> Result<Self, RecordError> {
+        let predictor =
+            predictor.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect();
+        Ok(RecordingSink { recorder: Recorder::create(path)?, predictor })
+    }
+}
+
+impl crate::run::sink::ViewSink for RecordingSink {
+    fn view(&mut self, f: &crate::run::sink::ViewFrame<'_>) -> Result<(), String> {
+        let v = f.view;
+        let truth: Vec<BoxMarker<'_>> = f
+            .scene
+            .objects
+            .iter()
+            .filter(|o| {
+                v.view.visib_fract.get(&o.instance_id).copied().unwrap_or(0.0)
+                    >= crate::run::observe::MIN_VISIB_FRACT
+            })
+            .filter_map(|o| {
+                f.truth.get(&o.instance_id).map(|(p, s)| BoxMarker {
+                    camera_from_object: p,
+                    size_m: s,
+                    id: format!("{}", o.instance_id),
+                })
+            })
+            .collect();
+        let predicted: Vec<BoxMarker<'_>> = f
+            .predictions
+            .iter()
+            .map(|e| BoxMarker {
+                camera_from_object: &e.camera_from_object,
+                size_m: &e.size_m,
+                id: format!("{}", e.instance_id),
+            })
+            .collect();
+        self.recorder
+            .frame(
+                &f.scene.scene_id,
+                &v.camera.name,
+                &v.camera.intrinsics,
+                &v.camera.world_from_camera,
+                &v.view.rgb_hxwx3,
+                &f.observation.depth_hxw_m,
+                &truth,
+                &self.predictor,
+                &predicted,
+            )
+            .map_err(|e| e.to_string())
+    }
+
+    fn finish(self: Box<Self>) -> anyhow::Result<()> {
+        Ok(self.recorder.finish()?)
+    }
+}

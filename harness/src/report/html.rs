@@ -2,9 +2,10 @@
 //! curves (IoU, rotation, translation), per-category bars, thumbnails of every view with ground-truth
 //! (green) and predicted (red) boxes, and the trend of recorded runs when a history file exists.
 
-use crate::pipeline::ObjectResult;
+use crate::report::markdown::{SMALL_N, grasp_line};
+use crate::run::result::ObjectResult;
+use crate::run::thumbnails::Thumbnail;
 use base64::Engine;
-use posebench_core::{CameraIntrinsics, Pose};
 use serde_json::Value;
 use std::fmt::Write as _;
 
@@ -149,9 +150,6 @@ fn bars_svg(what: &str, rows_of: &serde_json::Map<String, Value>) -> String {
     s
 }
 
-/// Categories with fewer evaluated objects than this are flagged in the reports.
-pub const SMALL_N: u64 = 10;
-
 /// Grasp success (tier 1) per pose-error bin, with the 95 % Wilson interval as a whisker.
 fn grasp_bins_svg(title: &str, unit: &str, bins: &[Value]) -> String {
     let (w, h, l, b) = (420.0, 220.0, 40.0, 40.0);
@@ -214,101 +212,6 @@ fn grasp_bins_svg(title: &str, unit: &str, bins: &[Value]) -> String {
     );
     s
 }
-
-/// Draws the 12 edges of a box into an RGB8 image.
-pub fn draw_box(
-    rgb: &mut [u8],
-    k: &CameraIntrinsics,
-    camera_from_object: &Pose,
-    size_m: &nalgebra::Vector3<f64>,
-    color: [u8; 3],
-) {
-    let (w, h) = (k.width_px as i64, k.height_px as i64);
-    let h2 = size_m / 2.0;
-    let corner = |i: usize| {
-        let s = |b: usize| if i & b != 0 { 1.0 } else { -1.0 };
-        let p = nalgebra::Point3::new(s(1) * h2.x, s(2) * h2.y, s(4) * h2.z);
-        k.project(&camera_from_object.transform_point(&p))
-    };
-    let corners: Vec<Option<nalgebra::Point2<f64>>> = (0..8).map(corner).collect();
-    for a in 0..8usize {
-        for bit in [1usize, 2, 4] {
-            let b = a | bit;
-            if b == a {
-                continue;
-            }
-            let (Some(p), Some(q)) = (corners[a], corners[b]) else { continue };
-            let steps = ((q - p).norm().ceil() as usize).clamp(1, 4000);
-            for t in 0..=steps {
-                let x = p + (q - p) * (t as f64 / steps as f64);
-                for (dx, dy) in [(0, 0), (1, 0), (0, 1)] {
-                    let (u, v) = (x.x.round() as i64 + dx, x.y.round() as i64 + dy);
-                    if u >= 0 && v >= 0 && u < w && v < h {
-                        let i = 3 * (v * w + u) as usize;
-                        rgb[i..i + 3].copy_from_slice(&color);
-                    }
-                }
-            }
-        }
-    }
-}
-
-/// Depth as a grey picture: near bright, far dark, no data black (range from the 2nd to the 98th
-/// percentile of the valid depths).
-pub fn depth_picture(depth_m: &[f32]) -> Vec<u8> {
-    let mut valid: Vec<f32> = depth_m.iter().copied().filter(|d| *d > 0.0).collect();
-    valid.sort_by(f32::total_cmp);
-    let (lo, hi) =
-        if valid.is_empty() { (0.0, 1.0) } else { (valid[valid.len() / 50], valid[valid.len() * 49 / 50]) };
-    depth_m
-        .iter()
-        .flat_map(|&d| {
-            let g = if d > 0.0 {
-                (255.0 * (1.0 - ((d - lo) / (hi - lo).max(1e-6)).clamp(0.0, 1.0)) * 0.85 + 30.0) as u8
-            } else {
-                0
-            };
-            [g, g, g]
-        })
-        .collect()
-}
-
-/// Instance ids as colours (0 black), a fixed colour per id.
-pub fn mask_picture(ids: &[u32]) -> Vec<u8> {
-    ids.iter()
-        .flat_map(|&i| {
-            if i == 0 {
-                [0, 0, 0]
-            } else {
-                let h = i.wrapping_mul(2_654_435_761);
-                [(h >> 24) as u8 | 0x40, (h >> 16) as u8 | 0x40, (h >> 8) as u8 | 0x40]
-            }
-        })
-        .collect()
-}
-
-/// Downscales an RGB8 image by an integer factor (box filter).
-pub fn downscale(rgb: &[u8], w: usize, h: usize, f: usize) -> (Vec<u8>, usize, usize) {
-    let (ow, oh) = (w / f, h / f);
-    let mut out = vec![0u8; ow * oh * 3];
-    for y in 0..oh {
-        for x in 0..ow {
-            for c in 0..3 {
-                let mut sum = 0u32;
-                for dy in 0..f {
-                    for dx in 0..f {
-                        sum += u32::from(rgb[3 * ((y * f + dy) * w + x * f + dx) + c]);
-                    }
-                }
-                out[3 * (y * ow + x) + c] = (sum / (f * f) as u32) as u8;
-            }
-        }
-    }
-    (out, ow, oh)
-}
-
-/// One view's thumbnails: scene, camera, and PNGs of RGB (with boxes), depth and mask.
-pub type Thumbnail = (String, String, Vec<Vec<u8>>);
 
 /// The report. `history`: recorded summaries, oldest first.
 pub fn report_html(
@@ -382,7 +285,7 @@ pub fn report_html(
         let _ = write!(
             s,
             "<p>Grasps planned from the prediction, executed in the true scene. {}</p><div>",
-            esc(crate::outputs::grasp_line(g).trim())
+            esc(grasp_line(g).trim())
         );
         let bins = |k: &str| g[k].as_array().cloned().unwrap_or_default();
         s.push_str(&grasp_bins_svg(

@@ -10,7 +10,7 @@
 //! (deterministic), so a run folder need not keep images.
 
 use crate::images::{depth_to_mm, write_atomic, write_exr_f32, write_mask_png, write_rgb_png, write_u16_png};
-use crate::render_scene::{SceneAssets, render_scene};
+use crate::run::render::{SceneAssets, render_scene};
 use nalgebra::{Matrix3, Vector3};
 use posebench_core::{Pose, Scene, SymmetryGroup, TriMesh};
 use posebench_metrics::add::ModelPoints;
@@ -397,7 +397,7 @@ pub fn export_omni6dpose(
                         },
                         "quaternion_wxyz": quaternion_wxyz(&c.rotation),
                         "translation": [t.x, t.y, t.z],
-                        "is_valid": vf >= crate::pipeline::MIN_VISIB_FRACT && px >= crate::pipeline::MIN_VISIBLE_PIXELS,
+                        "is_valid": vf >= crate::run::observe::MIN_VISIB_FRACT && px >= crate::run::observe::MIN_VISIBLE_PIXELS,
                         "id": k + 1,
                         "material": [],
                         "world_quaternion_wxyz": quaternion_wxyz(&o.world_from_object.rotation),
@@ -438,7 +438,7 @@ pub fn export_omni6dpose(
 
 /// A run folder's suite (re-resolved from `manifest.json`) and its settled scenes, in suite order
 /// (failed scenes have no file and are skipped).
-pub fn load_run_scenes(run_dir: &Path) -> anyhow::Result<(crate::suite::SuitePlan, Vec<Scene>)> {
+pub fn load_run_scenes(run_dir: &Path) -> anyhow::Result<(crate::plan::suite::SuitePlan, Vec<Scene>)> {
     use anyhow::Context;
     let manifest_path = run_dir.join("manifest.json");
     let manifest: serde_json::Value = serde_json::from_slice(
@@ -450,7 +450,7 @@ pub fn load_run_scenes(run_dir: &Path) -> anyhow::Result<(crate::suite::SuitePla
         .as_str()
         .map(std::path::PathBuf::from)
         .ok_or_else(|| anyhow::anyhow!("{}: field `suite_path` missing", manifest_path.display()))?;
-    let plan = crate::suite::resolve_suite(&suite)?;
+    let plan = crate::plan::suite::resolve_suite(&suite)?;
     let mut scenes = Vec::new();
     for spec in &plan.scenes {
         let p = run_dir.join("scenes").join(&spec.scene_id).join("scene.json");

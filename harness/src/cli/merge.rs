@@ -4,8 +4,9 @@
 
 use anyhow::Context;
 use posebench::fsutil::write_atomic;
-use posebench::outputs::{RunInfo, clean, write_outputs};
-use posebench::pipeline::{SceneResult, combine};
+use posebench::report::{RunInfo, clean, write_outputs};
+use posebench::run::combine;
+use posebench::run::result::SceneResult;
 use serde_json::Value;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -28,6 +29,25 @@ fn read(path: &std::path::Path) -> anyhow::Result<Value> {
     let bytes = std::fs::read(path)
         .with_context(|| format!("{}: cannot read (is this a run folder?)", path.display()))?;
     serde_json::from_slice(&bytes).with_context(|| format!("{}: malformed JSON", path.display()))
+}
+
+/// Copies the files of one scene's folder (not its subfolders) into `to`.
+fn copy_scene_folder(from: &std::path::Path, to: &std::path::Path) -> anyhow::Result<()> {
+    let entries = std::fs::read_dir(from).with_context(|| format!("{}: cannot read", from.display()))?;
+    let mut files = Vec::new();
+    for e in entries {
+        let e = e.with_context(|| format!("{}: cannot read", from.display()))?;
+        if e.file_type().is_ok_and(|t| t.is_file()) {
+            files.push(e.path());
+        }
+    }
+    files.sort();
+    for f in files {
+        let bytes = std::fs::read(&f).with_context(|| format!("{}: cannot read", f.display()))?;
+        let target = to.join(f.file_name().unwrap_or_default());
+        write_atomic(&target, &bytes).with_context(|| format!("{}: cannot write", target.display()))?;
+    }
+    Ok(())
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
@@ -61,20 +81,17 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             if scenes.iter().any(|s| s.scene_index == r.scene_index) {
                 anyhow::bail!("{}: scene {id} appears in two folders", p.display());
             }
-            let scene_file = dir.join("scenes").join(id).join("scene.json");
-            if let Ok(bytes) = std::fs::read(&scene_file) {
-                let target = args.out.join("scenes").join(id).join("scene.json");
-                write_atomic(&target, &bytes)
-                    .with_context(|| format!("{}: cannot write", target.display()))?;
-            }
+            // The scene's folder whole (scene, result, thumbnails), so that the merged folder is a
+            // run folder like any other: its report shows every view, and it can be merged again
+            // or resumed.
+            copy_scene_folder(&dir.join("scenes").join(id), &args.out.join("scenes").join(id))?;
             scenes.push(r);
         }
     }
     let first = first.ok_or_else(|| anyhow::anyhow!("no run folders given"))?;
     let mut result = combine(scenes, first["render_adapter"].as_str().unwrap_or_default().to_owned());
     result.predictor_events = events;
-    let resolved = std::fs::read_to_string(args.dirs[0].join("config.resolved.toml")).unwrap_or_default();
-    let missing = posebench::pipeline::missing_policy_in(&resolved);
+    let (resolved, missing) = posebench::report::metrics::resolved_config(&args.dirs[0])?;
     // Shards of one run saw the same sensors; a folder written before the field existed has the
     // suite's.
     let perception = match first.get("perception") {
@@ -82,8 +99,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             format!("{}: field `perception`: {p}", args.dirs[0].join("manifest.json").display())
         })?,
         None => {
-            posebench::suite::read_suite(&PathBuf::from(first["suite_path"].as_str().unwrap_or_default()))?
-                .perception
+            posebench::plan::suite::read_suite(&PathBuf::from(
+                first["suite_path"].as_str().unwrap_or_default(),
+            ))?
+            .perception
         }
     };
     let info = RunInfo {

@@ -1,7 +1,7 @@
 //! `posebench export RUN_DIR --format bop|omni6dpose --out DIR`: a run's scenes as a BOP or an
 //! Omni6DPose dataset.
 
-use posebench::export::{export_bop, export_omni6dpose};
+use posebench::formats::export::{export_bop, export_omni6dpose};
 use posebench_render::{BackendChoice, Renderer};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -27,7 +27,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let (plan, scenes) = posebench::export::load_run_scenes(&args.run_dir)?;
+    let (plan, scenes) = posebench::formats::export::load_run_scenes(&args.run_dir)?;
     let mut renderer = Renderer::new(BackendChoice::from_env()?)?;
     match args.format {
         Format::Bop => {

@@ -1,9 +1,21 @@
 //! The files of a run folder, written from a [`RunResult`] by `posebench run` and `posebench merge`:
-//! `metrics.json`, `objects.json`, `manifest.json`, `config.resolved.toml`, `report.md`.
+//! `metrics.json`, `objects.json`, `grasps.json`, `manifest.json`, `config.resolved.toml`,
+//! `report.md` and `report.html`.
+//!
+//! Files: [`metrics`] (`metrics.json` from the results), [`markdown`] (headline rows and the grasp
+//! section), [`html`], [`table`] (Markdown tables), [`compare`] (`posebench compare`).
+
+pub mod compare;
+pub mod html;
+pub mod markdown;
+pub mod metrics;
+pub mod table;
 
 use crate::fsutil::write_atomic;
-use crate::pipeline::{ObjectResult, RunResult, metrics_json};
-use crate::table::render;
+use crate::report::markdown::{SMALL_N, grasp_line, grasp_markdown, header, row};
+use crate::report::metrics::metrics_json;
+use crate::report::table::render;
+use crate::run::result::{ObjectResult, RunResult};
 use anyhow::Context;
 use posebench_metrics::MissingPolicy;
 use serde_json::{Value, json};
@@ -32,7 +44,7 @@ pub struct RunInfo {
     /// A history file (JSON Lines) to append this run's summary to; the HTML plots its trend.
     pub history: Option<PathBuf>,
     /// The depth sensor and segmenter the predictor saw.
-    pub perception: crate::suite::PerceptionConfig,
+    pub perception: crate::plan::suite::PerceptionConfig,
     /// Bootstrap resamples for the intervals in `metrics.json` (0: none).
     pub bootstrap: usize,
 }
@@ -46,53 +58,6 @@ impl RunInfo {
             self.predictor.clone()
         }
     }
-}
-
-/// A number, with its interval from `intervals_95` when there is one: `36.30 [33.10, 39.40]`.
-fn cell(v: &Value, key: &str, times_100: bool) -> String {
-    let scale = if times_100 { 100.0 } else { 1.0 };
-    let Some(x) = v[key].as_f64() else { return "—".into() };
-    let iv = &v["intervals_95"][key];
-    match (iv[0].as_f64(), iv[1].as_f64()) {
-        (Some(lo), Some(hi)) => format!("{:.2} [{:.2}, {:.2}]", x * scale, lo * scale, hi * scale),
-        _ => format!("{:.2}", x * scale),
-    }
-}
-
-/// A headline row: the paper's columns, then time and counts.
-pub fn row(label: &str, s: &Value) -> Vec<String> {
-    vec![
-        label.to_owned(),
-        cell(s, "AUC_IoU25", true),
-        cell(s, "AUC_IoU50", true),
-        cell(s, "AUC_IoU75", true),
-        cell(s, "VUS_5d2cm", true),
-        cell(s, "VUS_5d5cm", true),
-        cell(s, "deg_mean", false),
-        cell(s, "sht_mean", false),
-        cell(s, "time_ms_per_object", false),
-        format!("{}", s["n_objects"].as_u64().unwrap_or(0)),
-        format!("{}", s["n_missing"].as_u64().unwrap_or(0)),
-    ]
-}
-
-/// The header of [`row`].
-pub fn header(first: &str) -> Vec<String> {
-    [
-        first,
-        "AUC@25",
-        "AUC@50",
-        "AUC@75",
-        "VUS@5°2cm",
-        "VUS@5°5cm",
-        "Deg",
-        "Sht (cm)",
-        "Time (ms)",
-        "n",
-        "missing",
-    ]
-    .map(String::from)
-    .to_vec()
 }
 
 /// Writes every output file; returns the metrics and the headline table.
@@ -157,7 +122,7 @@ pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::
     let mut rows = vec![header("category")];
     let mut small = 0;
     for (c, s) in metrics["per_category"].as_object().into_iter().flatten() {
-        let flagged = s["n_objects"].as_u64().unwrap_or(0) < crate::html::SMALL_N;
+        let flagged = s["n_objects"].as_u64().unwrap_or(0) < SMALL_N;
         small += usize::from(flagged);
         rows.push(row(&if flagged { format!("{c} †") } else { c.clone() }, s));
     }
@@ -165,7 +130,7 @@ pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::
     if small > 0 {
         report.push_str(&format!(
             "\n† fewer than {} evaluated objects ({small} categories): one object moves these numbers by several points.\n",
-            crate::html::SMALL_N
+            SMALL_N
         ));
     }
     if let Some(b) = metrics.get("bootstrap").filter(|b| b.is_object()) {
@@ -238,34 +203,9 @@ pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::
             .filter(|v| v["suite"] == json!(info.suite) && v["predictor"] == json!(info.predictor))
             .collect();
     }
-    let mut thumbnails = Vec::new();
-    for id in &result.scene_ids {
-        let dir = out.join("scenes").join(id);
-        let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-            .map(|d| {
-                d.filter_map(|e| e.ok().map(|e| e.path()))
-                    .filter(|p| p.to_string_lossy().ends_with("_thumb.png"))
-                    .collect()
-            })
-            .unwrap_or_default();
-        files.sort();
-        for f in files.iter().filter(|f| {
-            let n = f.to_string_lossy();
-            !n.ends_with("depth_thumb.png") && !n.ends_with("mask_thumb.png")
-        }) {
-            let view = f
-                .file_name()
-                .map(|n| n.to_string_lossy().trim_end_matches("_thumb.png").to_owned())
-                .unwrap_or_default();
-            let pngs: Vec<Vec<u8>> = ["thumb", "depth_thumb", "mask_thumb"]
-                .iter()
-                .filter_map(|suffix| std::fs::read(dir.join(format!("{view}_{suffix}.png"))).ok())
-                .collect();
-            thumbnails.push((id.clone(), view, pngs));
-        }
-    }
+    let thumbnails = crate::run::thumbnails::read(out, &result.scene_ids);
     let headline = render(&[header(""), row("all (macro mean over categories)", &metrics["summary"])]);
-    let html = crate::html::report_html(
+    let html = crate::report::html::report_html(
         &format!("posebench — suite {}, predictor {label}", info.suite),
         &headline,
         &metrics,
@@ -279,83 +219,6 @@ pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::
         table.push_str(&grasp_line(g));
     }
     Ok((metrics, table))
-}
-
-fn pct(v: &Value) -> String {
-    v.as_f64().map_or("—".to_owned(), |x| format!("{:.1}", x * 100.0))
-}
-
-/// One line: grasp success with its interval, and percent cleared.
-pub fn grasp_line(g: &Value) -> String {
-    format!(
-        "\nGrasp success (lifted) {} % [95 % CI {}, {}] over {} trials; held {} %; survived the tug {} %; {} ungraspable objects listed; percent cleared {}.\n",
-        pct(&g["success_rate"]),
-        pct(&g["success_rate_ci95"][0]),
-        pct(&g["success_rate_ci95"][1]),
-        g["n_trials"],
-        pct(&g["tiers"]["held"]["rate"]),
-        pct(&g["tiers"]["survived_tug"]["rate"]),
-        g["ungraspable"].as_array().map_or(0, Vec::len),
-        g["percent_cleared"]
-            .as_f64()
-            .map_or("— (clutter rounds off: --grasp-clutter)".to_owned(), |x| format!("{x:.1} %")),
-    )
-}
-
-/// The report's grasp section: tiers, success against pose error, failures, ungraspable objects.
-fn grasp_markdown(g: &Value) -> String {
-    let mut s = String::from("\n## Grasps\n");
-    s.push_str(&grasp_line(g));
-    let mut rows = vec![["tier", "successes", "rate (%)", "95 % CI (%)"].map(String::from).to_vec()];
-    for t in ["lifted", "held", "survived_tug"] {
-        let x = &g["tiers"][t];
-        rows.push(vec![
-            t.to_owned(),
-            format!("{}", x["n_success"]),
-            pct(&x["rate"]),
-            format!("{}–{}", pct(&x["ci95"][0]), pct(&x["ci95"][1])),
-        ]);
-    }
-    s.push('\n');
-    s.push_str(&render(&rows));
-    for (key, unit) in
-        [("by_rot_err_deg", "rotation error (°)"), ("by_trans_err_cm", "translation error (cm)")]
-    {
-        let mut rows = vec![vec![unit.to_owned(), "trials".into(), "lifted".into(), "rate (%)".into()]];
-        for b in g[key].as_array().into_iter().flatten() {
-            let range = match b["to"].as_f64() {
-                Some(to) => format!("{}–{to}", b["from"]),
-                None => format!("≥ {}", b["from"]),
-            };
-            rows.push(vec![range, format!("{}", b["n_trials"]), format!("{}", b["lifted"]), pct(&b["rate"])]);
-        }
-        s.push('\n');
-        s.push_str(&render(&rows));
-    }
-    if let Some(f) = g["failures"].as_object().filter(|f| !f.is_empty()) {
-        s.push_str("\nFailed trials: ");
-        s.push_str(&f.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", "));
-        s.push_str(".\n");
-    }
-    if let Some(u) = g["ungraspable"].as_array().filter(|u| !u.is_empty()) {
-        s.push_str(&format!(
-            "\n{} objects no grasp of this gripper can take (not counted as trials):\n",
-            u.len()
-        ));
-        for x in u.iter().take(30) {
-            s.push_str(&format!(
-                "- `{}` / instance {} ({}): {}\n",
-                x["scene_id"].as_str().unwrap_or(""),
-                x["instance_id"],
-                x["category"].as_str().unwrap_or(""),
-                x["reason"].as_str().unwrap_or("")
-            ));
-        }
-        if u.len() > 30 {
-            s.push_str(&format!("- … and {} more (metrics.json lists them all)\n", u.len() - 30));
-        }
-    }
-    s
 }
 
 /// Whether the run had no failure worth exit code 1 (a predictor's own "cannot estimate this object"

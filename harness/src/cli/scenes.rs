@@ -5,8 +5,8 @@
 use anyhow::Context;
 use posebench::fsutil::write_atomic;
 use posebench::images::{depth_to_mm, write_npy_f32, write_rgb_png, write_u16_png};
-use posebench::render_scene::{SceneAssets, apply_rgb_camera, render_scene};
-use posebench::suite::{DepthChoice, parse_resolution, resolve_suite};
+use posebench::plan::suite::{DepthChoice, parse_resolution, resolve_suite};
+use posebench::run::render::{SceneAssets, apply_rgb_camera, render_scene};
 use posebench_core::Scene;
 use posebench_render::camera::Resolution;
 use posebench_render::material::{MULTI_HUED_SPREAD, chroma_spread};

@@ -3,11 +3,15 @@
 use anyhow::Context;
 use clap::ValueEnum;
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
-use posebench::interrupt::StopFlag;
-use posebench::outputs::{RunInfo, clean, write_outputs};
-use posebench::pipeline::{PredictorChoice, RunObserver, RunOptions, parse_noise, parse_shard, run};
-use posebench::recording::Recorder;
-use posebench::suite::{DepthChoice, PerceptionConfig, SegmenterChoice, parse_resolution, resolve_suite};
+use posebench::plan::args::{parse_noise, parse_shard};
+use posebench::plan::suite::{
+    DepthChoice, PerceptionConfig, SegmenterChoice, parse_resolution, resolve_suite,
+};
+use posebench::report::{RunInfo, clean, write_outputs};
+use posebench::run::interrupt::StopFlag;
+use posebench::run::options::{PredictorChoice, RunObserver, RunOptions};
+use posebench::run::recording::RecordingSink;
+use posebench::run::run;
 use posebench_metrics::MissingPolicy;
 use posebench_predictor::exec::{ExecOptions, ExecPredictor};
 use posebench_predictor::{Entry, registry};
@@ -282,8 +286,8 @@ pub fn run_cmd(args: Args, quiet: bool) -> anyhow::Result<ExitCode> {
         resolution: args.resolution.unwrap_or(plan.config.perception.resolution),
     };
     // The output folder: writable and not in use by another run, before anything runs.
-    posebench::runlock::check_writable(&args.out)?;
-    let _lock = posebench::runlock::RunLock::acquire(&args.out)?;
+    posebench::run::runlock::check_writable(&args.out)?;
+    let _lock = posebench::run::runlock::RunLock::acquire(&args.out)?;
     let stop = StopFlag::on_signals().context("installing the Ctrl-C handler")?;
     let mut renderer = Renderer::new(BackendChoice::from_env()?)?;
     let missing = match args.missing {
@@ -298,21 +302,18 @@ pub fn run_cmd(args: Args, quiet: bool) -> anyhow::Result<ExitCode> {
         missing,
         shard,
         resume: args.resume,
-        recorder: None,
+        sinks: Vec::new(),
         grasp: (args.grasp || args.grasp_clutter || plan.config.grasp.as_ref().is_some_and(|g| g.enabled))
-            .then(|| posebench::pipeline::GraspSettings {
+            .then(|| posebench::run::options::GraspSettings {
                 clutter: args.grasp_clutter || plan.config.grasp.as_ref().is_some_and(|g| g.clutter),
                 ..Default::default()
             }),
         stop,
     };
     if args.record {
-        let name: String = args
-            .predictor
-            .chars()
-            .map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' })
-            .collect();
-        options.recorder = Some((Recorder::create(&args.out.join("recording.mcap"))?, name));
+        options
+            .sinks
+            .push(Box::new(RecordingSink::create(&args.out.join("recording.mcap"), &args.predictor)?));
     }
     let label = if entry.oracle { format!("{shown} (ORACLE: sees ground truth)") } else { shown.clone() };
     if !quiet {
@@ -336,8 +337,8 @@ pub fn run_cmd(args: Args, quiet: bool) -> anyhow::Result<ExitCode> {
         ProgressArg::None => run(&plan, &mut renderer, &mut options, &args.out, &()),
     };
 
-    if let Some((rec, _)) = options.recorder.take() {
-        rec.finish()?;
+    for sink in options.sinks.drain(..) {
+        sink.finish()?;
     }
     let resolved_toml = toml::to_string_pretty(&json!({
         "suite": plan.config,
@@ -445,7 +446,7 @@ mod tests {
 
     #[test]
     fn flow_set_changes_inference_fields_and_names_what_is_wrong() {
-        let mut cfg = FlowConfig::default();
+        let mut cfg = FlowConfig::plain();
         for kv in [
             "refine=snap",
             "box=completed",

@@ -4,10 +4,10 @@
 //! Prints markdown tables; `--json FILE` writes the figures.
 
 use anyhow::Context;
+use posebench::analysis::sensor_stats::{DISTANCE_BINS_M, DepthStats, MaskStats, TARGET_RANGE_M, TruthView};
 use posebench::fsutil::write_atomic;
-use posebench::render_scene::{SceneAssets, finish_map, render_scene, sensor_depth};
-use posebench::sensor_stats::{DISTANCE_BINS_M, DepthStats, MaskStats, TARGET_RANGE_M, TruthView};
-use posebench::suite::{DepthChoice, SegmenterChoice, resolve_suite};
+use posebench::plan::suite::{DepthChoice, SegmenterChoice, resolve_suite};
+use posebench::run::render::{SceneAssets, finish_map, render_scene, sensor_depth};
 use posebench_render::segmenter::segment;
 use posebench_render::sensor::DepthModel;
 use posebench_render::{BackendChoice, RenderParams, Renderer};
@@ -109,7 +109,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 }
             }
             // The segmenter sees what it sees in `posebench run` (the same seed per view).
-            let seed = posebench::pipeline::view_seed(scene.seed, spec.index, index);
+            let seed = posebench::run::observe::view_seed(scene.seed, spec.index, index);
             let (w, h) = (v.view.width as usize, v.view.height as usize);
             let found = segment(&v.view.instance_hxw, w, h, &v.view.visib_fract, &category, &segmenter, seed);
             masks.add_view(&v.view.instance_hxw, &v.view.visib_fract, &found);

@@ -12,8 +12,8 @@
 //! intervals, `Δ ± √(h_base² + h_new²)` from the half-widths of each file's `intervals_95`; without
 //! those the tolerance alone decides.
 
-use crate::input::{InputError, Record, read_json};
-use crate::pipeline::ObjectResult;
+use crate::formats::input::{InputError, Record, read_json};
+use crate::run::result::ObjectResult;
 use posebench_core::Domain;
 use posebench_metrics::aggregate::{AggregateOptions, InstanceRecord, MissingPolicy};
 use posebench_metrics::bootstrap::{BootstrapOptions, paired_differences};
@@ -125,8 +125,7 @@ pub fn load_side(path: &Path) -> anyhow::Result<RunSide> {
     } else {
         None
     };
-    let resolved = std::fs::read_to_string(dir.join("config.resolved.toml")).unwrap_or_default();
-    let missing = crate::pipeline::missing_policy_in(&resolved);
+    let (_, missing) = crate::report::metrics::resolved_config(&dir)?;
     Ok(RunSide { path: path.to_owned(), metrics, manifest, objects, missing })
 }
 
@@ -159,7 +158,7 @@ pub fn pairing(base: &RunSide, new: &RunSide) -> Pairing {
         let only: Vec<_> = sb.symmetric_difference(&sn).take(3).cloned().collect();
         return Pairing::Unpaired(format!("different scenes (e.g. {})", only.join(", ")));
     }
-    Pairing::Paired(if crate::pipeline::resample_by_scene(ob) { "scene" } else { "object" })
+    Pairing::Paired(if crate::report::metrics::resample_by_scene(ob) { "scene" } else { "object" })
 }
 
 /// Paired differences of one section (all objects, or one domain's) by the pairing unit.
@@ -193,7 +192,10 @@ fn paired_section(
         stratum_of[*c] = domains.iter().position(|x| x == d).unwrap_or(0);
     }
     let side = |objs: &[&ObjectResult]| -> (Vec<InstanceRecord<String>>, Vec<usize>) {
-        (crate::pipeline::records(objs.iter().copied()), objs.iter().map(|o| index[&key(o)].0).collect())
+        (
+            crate::report::metrics::records(objs.iter().copied()),
+            objs.iter().map(|o| index[&key(o)].0).collect(),
+        )
     };
     let (rb, cb) = side(base);
     let (rn, cn) = side(new);

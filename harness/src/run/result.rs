@@ -1,0 +1,176 @@
+//! What a run produced: per object and view ([`ObjectResult`]), per scene ([`SceneResult`], saved
+//! as `scenes/<id>/result.json`), per grasp trial, and for the whole run ([`RunResult`]).
+
+use posebench_core::Domain;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// One clutter round.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ClutterRound {
+    /// The object grasped (`None` when no feasible grasp was found, which ends the rounds).
+    pub instance_id: Option<u32>,
+    /// Its category.
+    pub category: Option<String>,
+    /// Whether it was lifted (and so taken out).
+    pub lifted: bool,
+    /// Why the round failed.
+    pub failure: Option<String>,
+}
+
+/// The clutter rounds of one scene.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ClutterResult {
+    /// Graspable objects at the start (not too wide, thin or flat for the hand).
+    pub n_graspable: usize,
+    /// Graspable objects lifted out.
+    pub cleared: usize,
+    /// The rounds, in order.
+    pub rounds: Vec<ClutterRound>,
+}
+
+/// One object's grasp trial: planned from its prediction in one view, executed in the true scene.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct GraspTrial {
+    /// Suite index of the scene.
+    pub scene_index: u64,
+    /// Scene.
+    pub scene_id: String,
+    /// Domain.
+    pub domain: Domain,
+    /// Instance.
+    pub instance_id: u32,
+    /// Category.
+    pub category: String,
+    /// The view whose prediction was used (the one where the object is most visible).
+    pub view: Option<String>,
+    /// That prediction's errors.
+    pub rot_err_deg: Option<f64>,
+    /// Translation error, cm.
+    pub trans_err_cm: Option<f64>,
+    /// IoU.
+    pub iou: Option<f64>,
+    /// Set when no grasp of this gripper can take the object (judged from the true box): the object
+    /// is listed, not counted as a trial.
+    pub ungraspable: Option<String>,
+    /// The executed grasp.
+    pub grasp: Option<posebench_core::Grasp>,
+    /// What it did; `None` when no grasp was executed (see `failure`).
+    pub outcome: Option<posebench_core::GraspOutcome>,
+    /// Why the trial failed before or during execution (no prediction, no feasible grasp, …).
+    pub failure: Option<String>,
+}
+
+impl GraspTrial {
+    /// Tier 1 success.
+    pub fn lifted(&self) -> bool {
+        self.outcome.as_ref().is_some_and(|o| o.lifted)
+    }
+    /// Tier 2 success.
+    pub fn held(&self) -> bool {
+        self.outcome.as_ref().is_some_and(|o| o.held)
+    }
+    /// Tier 3 success.
+    pub fn survived_tug(&self) -> bool {
+        self.outcome.as_ref().is_some_and(|o| o.survived_tug)
+    }
+}
+
+/// What one scene produced, saved as `scenes/<id>/result.json` as soon as the scene is done, so that
+/// an interrupted run resumes and shards merge.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SceneResult {
+    /// Scene id.
+    pub scene_id: String,
+    /// Suite index.
+    pub scene_index: u64,
+    /// Evaluated objects.
+    pub objects: Vec<ObjectResult>,
+    /// Objects sent to the predictor.
+    pub n_queries: usize,
+    /// Predictor time, ms.
+    pub predict_ms: f64,
+    /// Invalid predictions.
+    pub invalid_predictions: usize,
+    /// The error, when the scene failed.
+    pub error: Option<String>,
+    /// Grasp trials (empty when grasps did not run).
+    #[serde(default)]
+    pub grasps: Vec<GraspTrial>,
+    /// Clutter rounds, when they ran.
+    #[serde(default)]
+    pub clutter: Option<ClutterResult>,
+    /// Files of this scene that could not be written (thumbnails), one line each.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
+}
+
+/// One evaluated object in one view.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ObjectResult {
+    /// The scene's index in the suite (orders results deterministically across shards).
+    pub scene_index: u64,
+    /// The view's index in the scene.
+    pub view_index: usize,
+    /// Scene.
+    pub scene_id: String,
+    /// Domain.
+    pub domain: Domain,
+    /// Camera.
+    pub view: String,
+    /// Instance.
+    pub instance_id: u32,
+    /// Category.
+    pub category: String,
+    /// Visible fraction.
+    pub visib_fract: f64,
+    /// Errors, or `None` when the prediction is missing.
+    pub rot_err_deg: Option<f64>,
+    /// Translation error, cm.
+    pub trans_err_cm: Option<f64>,
+    /// IoU.
+    pub iou: Option<f64>,
+    /// Why the prediction is missing.
+    pub failure: Option<String>,
+}
+
+/// Everything a run produced, before it is written.
+pub struct RunResult {
+    /// Per object and view.
+    pub objects: Vec<ObjectResult>,
+    /// Scenes that failed, with the error.
+    pub failed_scenes: Vec<(String, String)>,
+    /// Predictions the predictor returned but that were not poses (NaN, not a rotation…).
+    pub invalid_predictions: usize,
+    /// Stage timings, ms.
+    pub stage_ms: BTreeMap<&'static str, f64>,
+    /// Predictor time per object, ms.
+    pub time_ms_per_object: f64,
+    /// The render adapter.
+    pub adapter: String,
+    /// The scenes in this result, in suite order.
+    pub scene_ids: Vec<String>,
+    /// What the predictor recovered from (restarts, protocol errors).
+    pub predictor_events: Vec<String>,
+    /// Scenes taken from an earlier, interrupted run (`--resume`).
+    pub resumed_scenes: usize,
+    /// Grasp trials of every scene, in suite order (empty when grasps did not run).
+    pub grasps: Vec<GraspTrial>,
+    /// Clutter rounds per scene, in suite order (when they ran).
+    pub clutter: Vec<(String, ClutterResult)>,
+    /// Files that could not be written (a scene's result, scene or thumbnails), one line each.
+    pub warnings: Vec<String>,
+    /// Why the run stopped before its last scene (`SIGINT`, `SIGTERM`), with the scenes it had.
+    pub interrupted: Option<Interruption>,
+}
+
+/// A run stopped early: what stopped it and how far it got.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Interruption {
+    /// `SIGINT`, `SIGTERM` or `stop requested`.
+    pub cause: String,
+    /// Scenes finished (resumed ones included).
+    pub scenes_done: usize,
+    /// Scenes of the run (its shard).
+    pub scenes_total: usize,
+}

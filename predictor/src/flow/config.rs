@@ -1,0 +1,254 @@
+//! The model's configuration (saved beside its weights in `flow.json`): heads, fusion, working
+//! frame, prior, inference refinement and the training-free fit behind it.
+
+use super::so3::PathKind;
+use serde::{Deserialize, Serialize};
+
+/// The weights and configuration committed with the project (`posebench train configs/flow.toml`).
+pub const COMMITTED_WEIGHTS: &[u8] = include_bytes!("../../weights/flow.safetensors");
+/// Its configuration (JSON).
+pub const COMMITTED_CONFIG: &str = include_str!("../../weights/flow.json");
+
+/// Trigram buckets of the category text.
+pub const TEXT_BUCKETS: usize = 128;
+/// Width of the semantic input: text buckets + RGB mean and standard deviation.
+pub const SEMANTIC_DIM: usize = TEXT_BUCKETS + 6;
+/// Width of the coarse-prior features (centre offset, log size ratio, two rotation columns).
+pub const PRIOR_DIM: usize = 12;
+
+/// A coarse prior the model refines.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Prior {
+    /// None: the box is regressed from the points' centroid and radius, the rotation flows from
+    /// uniform starts only.
+    #[default]
+    None,
+    /// The training-free `geometric` estimate: its box conditions the network (as features), the
+    /// centre and size are regressed as its residuals, and one hypothesis starts from its rotation.
+    Geometric,
+}
+
+/// The frame the network works in.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Frame {
+    /// The gravity-aligned frame F of the camera ([`f_from_camera`]).
+    #[default]
+    Gravity,
+    /// The frame of the training-free `geometric` box G (y along the support normal, x along the
+    /// long side of its footprint), F when that fit fails. The network then learns what the fit
+    /// cannot know — which box axis is the category's up, long and front axis — and its residuals.
+    Geometric,
+}
+
+/// What follows the network at inference.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Refine {
+    /// The network's output as it is.
+    #[default]
+    None,
+    /// With `frame = "geometric"`: a rotation within `snap_deg` of an axis permutation of the
+    /// fitted box (one of the 24 rotations mapping the object's axes onto the box's) becomes that
+    /// permutation, so the depth fit's precision (support normal, footprint rectangle) is kept and the
+    /// network decides the discrete labelling.
+    Snap,
+}
+
+/// Where the box centre and size come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoxSource {
+    /// The network's heads.
+    #[default]
+    Learned,
+    /// With `frame = "geometric"` and a snapped rotation: the fitted box, its extents relabelled by the
+    /// permutation; otherwise the heads.
+    Fitted,
+    /// The fitted box's extents (relabelled as in `fitted`) around the translation head's centre.
+    Centre,
+    /// As `fitted`, and an extent the heads predict larger (an occluded back) grows the box away from
+    /// the camera; never smaller than what was observed, never along the support normal.
+    Completed,
+}
+
+/// Which of the network's relabellings of the fitted box `refine = "snap"` accepts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Relabel {
+    /// Any of the 24 axis permutations.
+    #[default]
+    Any,
+    /// Only those that move the object's up axis (y) off the fitted box's (the support normal's):
+    /// the network decides whether the object stands or lies on its side, and where it stands the
+    /// fit's own labelling (footprint long side = x, front towards the camera) is kept. A lying
+    /// labelling is also checked against the fitted box: the extent that becomes the object's y must
+    /// be at least `tip_ratio` × each of the other two (what lies on its side is an object elongated
+    /// along its up axis; a squat one rests on its base).
+    UpAxis,
+}
+
+/// Rotation head (the paper's "continuous representation vs SO(3) flow" ablation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RotationHead {
+    /// Flow matching on SO(3).
+    Flow,
+    /// Direct regression of a 6-D rotation (two columns, Gram–Schmidt).
+    Regression6d,
+}
+
+/// Fusion of the two streams.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Fusion {
+    /// z = φ(γ(s) ⊙ g + β(s)).
+    Film,
+    /// z = φ([g, s]).
+    Concat,
+    /// z = φ(g).
+    GeometryOnly,
+    /// z = φ(s).
+    SemanticOnly,
+}
+
+/// The model's configuration (saved next to its weights).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlowConfig {
+    /// Rotation head.
+    pub rotation: RotationHead,
+    /// Fusion.
+    pub fusion: Fusion,
+    /// Training path.
+    pub path: PathKind,
+    /// Heun steps at inference.
+    pub steps: usize,
+    /// Hypotheses per object.
+    pub hypotheses: usize,
+    /// Points after farthest point sampling.
+    pub points: usize,
+    /// Set-abstraction groups (the first `groups` farthest points).
+    pub groups: usize,
+    /// Neighbours per group.
+    pub group_size: usize,
+    /// Ball-query radius, in units of the points' radius.
+    pub ball_radius: f64,
+    /// Seed of the inference starts.
+    pub seed: u64,
+    /// The coarse prior (`none` when absent from a config).
+    #[serde(default)]
+    pub prior: Prior,
+    /// The working frame (`gravity` when absent).
+    #[serde(default)]
+    pub frame: Frame,
+    /// Inference refinement (`none` when absent).
+    #[serde(default)]
+    pub refine: Refine,
+    /// Snap radius of `refine = "snap"`, degrees.
+    #[serde(default = "default_snap_deg")]
+    pub snap_deg: f64,
+    /// Box source at inference (`learned` when absent).
+    #[serde(default, rename = "box")]
+    pub box_source: BoxSource,
+    /// With `refine = "snap"`: a merged rotation whose hypotheses agree less than this (the share
+    /// within 15° of it; with `relabel = "up_axis"`, the share that puts the object's y along the same
+    /// box axis) keeps the fit's own labelling (the identity in the fitted frame).
+    #[serde(default)]
+    pub min_confidence: f64,
+    /// With `refine = "snap"`: which relabellings are accepted (`any` when absent).
+    #[serde(default)]
+    pub relabel: Relabel,
+    /// With `relabel = "up_axis"`: the least ratio of the new up extent to the fitted box's other two
+    /// extents for a lying labelling to be accepted (0 when absent: no check).
+    #[serde(default)]
+    pub tip_ratio: f64,
+    /// The training-free fit behind `prior = "geometric"` and `frame = "geometric"`: the `geometric`
+    /// baseline's parameters, its defaults when absent from a config. A saved model (`flow.json`)
+    /// without it was trained against `Geometric::legacy()`, and is run with that (see
+    /// [`config_from_meta`]).
+    #[serde(default)]
+    pub fit: crate::geometric::Geometric,
+    /// The text features of a category the model was not trained on (`keep` when absent): its hashed
+    /// trigrams as for any name, or none (`drop`: zeros, what a model trained with
+    /// `[train] text_dropout` has seen for every category — a name it never saw then tells it nothing).
+    #[serde(default)]
+    pub unseen_text: UnseenText,
+}
+
+/// What `flow` does with the text of a category name outside its training vocabulary.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UnseenText {
+    /// Its hashed trigrams, as for a seen name.
+    #[default]
+    Keep,
+    /// Zeros in place of the text features (the colour features stay).
+    Drop,
+}
+
+impl FlowConfig {
+    /// The committed model's configuration (`predictor/weights/flow.json`'s `model`).
+    pub fn committed() -> Result<FlowConfig, String> {
+        let meta: serde_json::Value =
+            serde_json::from_str(COMMITTED_CONFIG).map_err(|e| format!("weights/flow.json: {e}"))?;
+        config_from_meta(&meta).map_err(|e| format!("weights/flow.json: {e}"))
+    }
+}
+
+/// The configuration in a saved model's metadata (`flow.json`'s `model`). Models saved before the
+/// fit was part of the configuration name none; they were trained against `Geometric::legacy()`.
+pub fn config_from_meta(meta: &serde_json::Value) -> Result<FlowConfig, String> {
+    let mut model = meta["model"].clone();
+    if let Some(m) = model.as_object_mut()
+        && !m.contains_key("fit")
+    {
+        let legacy =
+            serde_json::to_value(crate::geometric::Geometric::legacy()).map_err(|e| e.to_string())?;
+        m.insert("fit".into(), legacy);
+    }
+    serde_json::from_value(model).map_err(|e| format!("field `model`: {e}"))
+}
+
+fn default_snap_deg() -> f64 {
+    20.0
+}
+
+impl FlowConfig {
+    /// Width of the semantic-stream input.
+    pub fn semantic_dim(&self) -> usize {
+        SEMANTIC_DIM + if self.prior == Prior::Geometric { PRIOR_DIM } else { 0 }
+    }
+}
+
+impl FlowConfig {
+    /// The architecture without any of the committed model's choices: the gravity frame, no prior,
+    /// no refinement, the learned box, trigrams for unseen names. What unit tests and ablations start
+    /// from; the committed model's configuration is [`FlowConfig::committed`] (there is no
+    /// `Default`, so that neither is taken for the other).
+    pub fn plain() -> Self {
+        FlowConfig {
+            rotation: RotationHead::Flow,
+            fusion: Fusion::Film,
+            path: PathKind::Geodesic,
+            steps: 5,
+            hypotheses: 8,
+            points: 256,
+            groups: 64,
+            group_size: 16,
+            ball_radius: 0.4,
+            seed: 20240806,
+            prior: Prior::None,
+            frame: Frame::Gravity,
+            refine: Refine::None,
+            snap_deg: default_snap_deg(),
+            box_source: BoxSource::Learned,
+            min_confidence: 0.0,
+            relabel: Relabel::Any,
+            tip_ratio: 0.0,
+            fit: Default::default(),
+            unseen_text: UnseenText::Keep,
+        }
+    }
+}

@@ -1,0 +1,256 @@
+//! The `flow` predictor: the committed or a trained model, run on an observation (inputs, Heun
+//! integration of every hypothesis, merge, refinement), and its stand-in when it cannot load.
+
+use super::config::{
+    COMMITTED_CONFIG, COMMITTED_WEIGHTS, FlowConfig, Relabel, RotationHead, UnseenText, config_from_meta,
+};
+use super::input::{ObjectInput, batch, drop_text, flatten, object_input, rotation_from_6d};
+use super::refine::{EstimateF, refine, size_reference, up_axis_agreement};
+use super::{net, so3};
+use crate::{PosePredictor, PredictError, Prediction};
+use candle_core::{DType, Device, Tensor};
+use nalgebra::{Rotation3, Vector3};
+use posebench_core::rng::Rng;
+use posebench_core::{Observation, Pose, PoseEstimate};
+
+/// The `flow` predictor.
+pub struct FlowPredictor {
+    net: net::FlowNet,
+    cfg: FlowConfig,
+    dev: Device,
+    /// The categories the model was trained on (`flow.json`'s `categories`; empty: not known, every
+    /// name counts as unseen for `unseen_text`).
+    vocabulary: Vec<String>,
+}
+
+impl FlowPredictor {
+    /// The committed model.
+    pub fn committed() -> Result<Self, String> {
+        let meta: serde_json::Value =
+            serde_json::from_str(COMMITTED_CONFIG).map_err(|e| format!("weights/flow.json: {e}"))?;
+        let cfg = config_from_meta(&meta).map_err(|e| format!("weights/flow.json: {e}"))?;
+        Ok(Self::from_bytes(COMMITTED_WEIGHTS.to_vec(), cfg)?.with_vocabulary(vocabulary(&meta)))
+    }
+
+    /// The same model knowing the categories it was trained on (for `unseen_text`).
+    pub fn with_vocabulary(mut self, categories: Vec<String>) -> Self {
+        self.vocabulary = categories;
+        self
+    }
+
+    /// Whether `category` is outside the training vocabulary.
+    pub fn is_unseen(&self, category: &str) -> bool {
+        !self.vocabulary.iter().any(|c| c == category)
+    }
+
+    /// A model from safetensors bytes and its configuration.
+    pub fn from_bytes(weights: Vec<u8>, cfg: FlowConfig) -> Result<Self, String> {
+        let dev = Device::Cpu;
+        let vb = candle_nn::VarBuilder::from_buffered_safetensors(weights, DType::F32, &dev)
+            .map_err(|e| e.to_string())?;
+        let net =
+            net::FlowNet::new(&cfg, vb).map_err(|e| format!("weights do not fit the configuration: {e}"))?;
+        Ok(FlowPredictor { net, cfg, dev, vocabulary: Vec::new() })
+    }
+
+    /// A model around an already built network (training evaluates through this).
+    pub fn from_net(net: net::FlowNet, cfg: FlowConfig) -> Self {
+        FlowPredictor { net, cfg, dev: Device::Cpu, vocabulary: Vec::new() }
+    }
+
+    /// The configuration (inference settings such as `steps` may be changed).
+    pub fn config_mut(&mut self) -> &mut FlowConfig {
+        &mut self.cfg
+    }
+
+    /// Rotation in F, box centre in F (m) and size (m) of each input.
+    pub fn estimate_f(
+        &self,
+        inputs: &[&ObjectInput],
+        rngs: &mut [Rng],
+    ) -> candle_core::Result<Vec<EstimateF>> {
+        let n = inputs.len();
+        let z = self.net.encode(&batch(inputs), &self.dev)?;
+        let (dt, ls) = self.net.box_heads(&z)?;
+        let (dt, ls) = (net::rows(&dt)?, net::rows(&ls)?);
+        let rotations: Vec<(Rotation3<f64>, f64)> = match self.cfg.rotation {
+            RotationHead::Regression6d => {
+                net::rows(&self.net.rotation_6d(&z)?)?.iter().map(|v| (rotation_from_6d(v), 1.0)).collect()
+            }
+            RotationHead::Flow => {
+                let k = self.cfg.hypotheses.max(1);
+                let idx: Vec<u32> = (0..n as u32).flat_map(|i| std::iter::repeat_n(i, k)).collect();
+                let zr = z.index_select(&Tensor::from_vec(idx, n * k, &self.dev)?, 0)?;
+                let mut rs: Vec<Rotation3<f64>> = rngs
+                    .iter_mut()
+                    .flat_map(|rng| (0..k).map(|_| so3::uniform(rng)).collect::<Vec<_>>())
+                    .collect();
+                let steps = self.cfg.steps.max(1);
+                let h = 1.0 / steps as f64;
+                let mut err = None;
+                let mut field = |batch: &[Rotation3<f64>], t: f64| -> Vec<Vector3<f64>> {
+                    let out = flatten(batch, &self.dev)
+                        .and_then(|r| {
+                            self.net.velocity(&zr, &r, &Tensor::full(t as f32, batch.len(), &self.dev)?)
+                        })
+                        .and_then(|v| net::rows(&v));
+                    match out {
+                        Ok(rows) => rows
+                            .iter()
+                            .map(|v| Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])))
+                            .collect(),
+                        Err(e) => {
+                            err = Some(e);
+                            vec![Vector3::zeros(); batch.len()]
+                        }
+                    }
+                };
+                for s in 0..steps {
+                    rs = so3::heun_steps(&rs, s as f64 * h, h, &mut field);
+                }
+                if let Some(e) = err {
+                    return Err(e);
+                }
+                let up_axis = self.cfg.relabel == Relabel::UpAxis;
+                rs.chunks(k)
+                    .map(|c| {
+                        let (r, conf) = so3::merge(c, 15f64.to_radians());
+                        (r, if up_axis { up_axis_agreement(c, &r) } else { conf })
+                    })
+                    .collect()
+            }
+        };
+        Ok((0..n)
+            .map(|i| {
+                let inp = inputs[i];
+                // The heads regress residuals of the prior box's centre (what training targets).
+                let t = inp.prior.centre_f_m
+                    + Vector3::new(f64::from(dt[i][0]), f64::from(dt[i][1]), f64::from(dt[i][2]))
+                        * inp.radius_m;
+                let s = Vector3::new(f64::from(ls[i][0]), f64::from(ls[i][1]), f64::from(ls[i][2]))
+                    .map(|x| x.clamp(-5.0, 5.0).exp())
+                    .component_mul(&size_reference(inp));
+                refine(&self.cfg, inp, (rotations[i].0, rotations[i].1, t, s))
+            })
+            .collect())
+    }
+}
+
+/// Stands in for `flow` when its weights cannot be loaded: every object fails with the reason.
+pub struct Unavailable(pub String);
+
+impl PosePredictor for Unavailable {
+    fn id(&self) -> &str {
+        "flow"
+    }
+
+    fn predict(&mut self, obs: &Observation) -> Vec<Prediction> {
+        obs.objects
+            .iter()
+            .map(|q| {
+                Err(PredictError::Failed {
+                    instance_id: q.instance_id,
+                    message: format!("flow model unavailable: {}", self.0),
+                })
+            })
+            .collect()
+    }
+}
+
+/// The registry's `flow`: the committed model, or [`Unavailable`] with the reason.
+pub fn build_committed() -> Box<dyn PosePredictor> {
+    match FlowPredictor::committed() {
+        Ok(p) => Box::new(p),
+        Err(e) => Box::new(Unavailable(e)),
+    }
+}
+
+/// A model trained by `posebench train` (`DIR/flow.safetensors` and `DIR/flow.json`).
+pub fn load_dir(dir: &std::path::Path) -> Result<FlowPredictor, String> {
+    let w = dir.join("flow.safetensors");
+    let j = dir.join("flow.json");
+    let weights = std::fs::read(&w).map_err(|e| format!("{}: cannot read: {e}", w.display()))?;
+    let meta: serde_json::Value = std::fs::read_to_string(&j)
+        .map_err(|e| format!("{}: cannot read: {e}", j.display()))
+        .and_then(|t| serde_json::from_str(&t).map_err(|e| format!("{}: {e}", j.display())))?;
+    let cfg = config_from_meta(&meta).map_err(|e| format!("{}: {e}", j.display()))?;
+    Ok(FlowPredictor::from_bytes(weights, cfg)
+        .map_err(|e| format!("{}: {e}", w.display()))?
+        .with_vocabulary(vocabulary(&meta)))
+}
+
+/// The training categories a saved model's metadata lists (`categories`; none when absent).
+fn vocabulary(meta: &serde_json::Value) -> Vec<String> {
+    meta["categories"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|c| c.as_str().map(str::to_owned)).collect())
+        .unwrap_or_default()
+}
+
+impl PosePredictor for FlowPredictor {
+    fn id(&self) -> &str {
+        "flow"
+    }
+
+    fn predict(&mut self, obs: &Observation) -> Vec<Prediction> {
+        let inputs: Vec<Result<ObjectInput, PredictError>> = obs
+            .objects
+            .iter()
+            .map(|q| {
+                let mut input = object_input(obs, q, &self.cfg)?;
+                if self.cfg.unseen_text == UnseenText::Drop && self.is_unseen(&q.category) {
+                    drop_text(&mut input.semantic);
+                }
+                Ok(input)
+            })
+            .collect();
+        let ok: Vec<&ObjectInput> = inputs.iter().filter_map(|r| r.as_ref().ok()).collect();
+        let mut rngs: Vec<Rng> = obs
+            .objects
+            .iter()
+            .zip(&inputs)
+            .filter(|(_, r)| r.is_ok())
+            .map(|(q, _)| {
+                Rng::for_stage(
+                    self.cfg.seed,
+                    u64::from(q.instance_id),
+                    &format!("flow/{}/{}", obs.scene_id, obs.view),
+                )
+            })
+            .collect();
+        let estimates = if ok.is_empty() { Ok(Vec::new()) } else { self.estimate_f(&ok, &mut rngs) };
+        let mut it = match estimates {
+            Ok(v) => v.into_iter(),
+            Err(e) => {
+                return obs
+                    .objects
+                    .iter()
+                    .map(|q| {
+                        Err(PredictError::Failed {
+                            instance_id: q.instance_id,
+                            message: format!("network: {e}"),
+                        })
+                    })
+                    .collect();
+            }
+        };
+        obs.objects
+            .iter()
+            .zip(inputs)
+            .map(|(q, inp)| {
+                let inp = inp?;
+                let (r_f, conf, t_f, size) = it.next().ok_or_else(|| PredictError::Failed {
+                    instance_id: q.instance_id,
+                    message: "missing network output".into(),
+                })?;
+                let cam_from_f = inp.f_from_camera.inverse();
+                Ok(PoseEstimate {
+                    instance_id: q.instance_id,
+                    camera_from_object: Pose::new(cam_from_f * r_f, cam_from_f * t_f),
+                    size_m: size,
+                    score: conf,
+                })
+            })
+            .collect()
+    }
+}

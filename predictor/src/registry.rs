@@ -1,0 +1,45 @@
+//! The predictors `posebench run --predictor ID` can build, by id.
+
+use crate::{PosePredictor, flow, geometric};
+use std::collections::BTreeMap;
+
+/// A registered predictor: its description, and how to build it (the oracle is built by the
+/// harness, which alone holds ground truth).
+pub struct Entry {
+    /// One line for `posebench predictors`.
+    pub description: &'static str,
+    /// Whether this is the oracle.
+    pub oracle: bool,
+    /// Constructor for non-oracle predictors.
+    pub build: Option<fn() -> Box<dyn PosePredictor>>,
+}
+
+/// The registry, sorted by id.
+pub fn registry() -> BTreeMap<&'static str, Entry> {
+    let mut r = BTreeMap::new();
+    r.insert(
+        "geometric",
+        Entry {
+            description: "training-free: masked depth, outlier trim, support plane, minimum-area rectangle, category up axis",
+            oracle: false,
+            build: Some(|| Box::new(geometric::Geometric::default()) as Box<dyn PosePredictor>),
+        },
+    );
+    r.insert(
+        "flow",
+        Entry {
+            description: "OMNI-PoseX-style: PointNet++ geometry + text/colour semantics, FiLM, SO(3) flow matching (Heun, 5 steps, 8 hypotheses) in the geometric fit's frame, snapped to its axes, its standing/lying decision kept; committed weights",
+            oracle: false,
+            build: Some(flow::build_committed),
+        },
+    );
+    r.insert(
+        "oracle",
+        Entry {
+            description: "ORACLE: ground-truth pose and size with optional seeded noise (validates the harness; grasp upper bound)",
+            oracle: true,
+            build: None,
+        },
+    );
+    r
+}
