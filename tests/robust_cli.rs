@@ -197,5 +197,10 @@ fn a_healthy_run_prints_no_error_line_even_without_a_runtime_folder() {
     assert_eq!(stderr, "", "-q prints nothing on a healthy run");
     // -v: a line per scene.
     let (_, stderr) = smoke(&["-v"], "healthy-verbose");
-    assert_eq!(stderr.matches("done scene_id=").count(), 3, "{stderr}");
+    // Inside the run's and the scene's spans (which name the scene and the predictor).
+    let done = stderr
+        .lines()
+        .filter(|l| l.contains("scene_id=") && l.contains("predictor_id=geometric") && l.contains(" done"));
+    assert_eq!(done.count(), 3, "{stderr}");
+    assert!(!stderr.to_ascii_lowercase().contains("error"), "{stderr}");
 }

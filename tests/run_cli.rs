@@ -284,6 +284,36 @@ fn three_shards_merge_to_the_unsharded_metrics() {
     let (code, stdout, stderr) = run(&refs);
     assert_eq!(code, 0, "{stdout}{stderr}");
     assert_eq!(strip_timing(metrics(&out)), strip_timing(full));
+    // The merged folder is a whole run folder: every view's thumbnails (so the report shows them)
+    // and every scene's result, so that it merges again (alone, or with nothing new) to the same
+    // numbers and a resume into it has nothing left to do.
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let views = |d: &std::path::Path| {
+        std::fs::read_dir(d.join("scenes"))
+            .unwrap()
+            .flat_map(|s| std::fs::read_dir(s.unwrap().path()).unwrap())
+            .filter(|f| f.as_ref().unwrap().file_name().to_string_lossy().ends_with("_mask_thumb.png"))
+            .count()
+    };
+    assert!(views(&out) >= 3, "every scene's thumbnails are copied");
+    assert_eq!(html.matches("<figure>").count(), views(&out), "the report shows every view");
+    let again = tempdir("merged-again");
+    let (code, stdout, stderr) = run(&["merge", out.to_str().unwrap(), "--out", again.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    assert_eq!(strip_timing(metrics(&again)), strip_timing(metrics(&out)));
+    let (code, _, stderr) = run(&[
+        "run",
+        "suites/smoke.toml",
+        "--predictor",
+        "geometric",
+        "--resume",
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(again.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["resumed_scenes"], 3, "a resume into a merged folder redoes nothing: {manifest}");
     let (code, _, stderr) = run(&[
         "run",
         "suites/smoke.toml",

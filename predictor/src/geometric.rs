@@ -226,6 +226,19 @@ impl PosePredictor for Geometric {
     }
 }
 
+/// The registry's `geometric` with settings: each `--geometric-set KEY=VALUE` applied in order to
+/// the defaults; it loads no model.
+pub fn configure(settings: &crate::settings::Settings) -> Result<Box<dyn crate::PosePredictor>, String> {
+    if let Some(dir) = &settings.model_dir {
+        return Err(format!("geometric is training-free: it takes no model folder ({})", dir.display()));
+    }
+    let mut g = Geometric::default();
+    for kv in &settings.set {
+        g = crate::settings::set_field("--geometric-set", &g, kv)?;
+    }
+    Ok(Box::new(g))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

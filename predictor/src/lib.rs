@@ -11,6 +11,7 @@ pub mod flow;
 pub mod geometric;
 pub mod oracle;
 mod registry;
+pub mod settings;
 
 pub use registry::{Entry, registry};
 

@@ -1,7 +1,11 @@
 //! The predictors `posebench run --predictor ID` can build, by id.
 
+use crate::settings::Settings;
 use crate::{PosePredictor, flow, geometric};
 use std::collections::BTreeMap;
+
+/// Builds a predictor with settings, or says why it cannot.
+pub type Configure = fn(&Settings) -> Result<Box<dyn PosePredictor>, String>;
 
 /// A registered predictor: its description, and how to build it (the oracle is built by the
 /// harness, which alone holds ground truth).
@@ -12,6 +16,10 @@ pub struct Entry {
     pub oracle: bool,
     /// Constructor for non-oracle predictors.
     pub build: Option<fn() -> Box<dyn PosePredictor>>,
+    /// Constructor with settings (a model folder, `KEY=VALUE`s), for predictors that take any.
+    pub configure: Option<Configure>,
+    /// The command-line flag of its `KEY=VALUE` settings (`--flow-set`), when it takes any.
+    pub settings_flag: Option<&'static str>,
 }
 
 /// The registry, sorted by id.
@@ -23,6 +31,8 @@ pub fn registry() -> BTreeMap<&'static str, Entry> {
             description: "training-free: masked depth, outlier trim, support plane, minimum-area rectangle, category up axis",
             oracle: false,
             build: Some(|| Box::new(geometric::Geometric::default()) as Box<dyn PosePredictor>),
+            configure: Some(geometric::configure),
+            settings_flag: Some("--geometric-set"),
         },
     );
     r.insert(
@@ -31,6 +41,8 @@ pub fn registry() -> BTreeMap<&'static str, Entry> {
             description: "OMNI-PoseX-style: PointNet++ geometry + text/colour semantics, FiLM, SO(3) flow matching (Heun, 5 steps, 8 hypotheses) in the geometric fit's frame, snapped to its axes, its standing/lying decision kept; committed weights",
             oracle: false,
             build: Some(flow::build_committed),
+            configure: Some(flow::configure),
+            settings_flag: Some("--flow-set"),
         },
     );
     r.insert(
@@ -39,6 +51,8 @@ pub fn registry() -> BTreeMap<&'static str, Entry> {
             description: "ORACLE: ground-truth pose and size with optional seeded noise (validates the harness; grasp upper bound)",
             oracle: true,
             build: None,
+            configure: None,
+            settings_flag: None,
         },
     );
     r

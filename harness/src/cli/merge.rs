@@ -4,6 +4,7 @@
 
 use anyhow::Context;
 use posebench::fsutil::write_atomic;
+use posebench::report::manifest::Manifest;
 use posebench::report::{RunInfo, clean, write_outputs};
 use posebench::run::combine;
 use posebench::run::result::SceneResult;
@@ -51,30 +52,32 @@ fn copy_scene_folder(from: &std::path::Path, to: &std::path::Path) -> anyhow::Re
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let mut first: Option<Value> = None;
+    let mut first: Option<Manifest> = None;
     let mut scenes: Vec<SceneResult> = Vec::new();
     let mut events = Vec::new();
+    let mut warnings = Vec::new();
+    let mut total_ms = 0.0;
     for dir in &args.dirs {
-        let manifest = read(&dir.join("manifest.json"))?;
+        let manifest = Manifest::read(dir)?;
         if let Some(f) = &first {
-            for key in ["suite_path", "seed", "predictor", "perception"] {
-                if f[key] != manifest[key] {
+            let differs = |key: &str, a: String, b: String| -> anyhow::Result<()> {
+                if a != b {
                     anyhow::bail!(
-                        "{}: field `{key}` is {} but the first folder has {}: not shards of one run",
-                        dir.display(),
-                        manifest[key],
-                        f[key]
+                        "{}: field `{key}` is {b} but the first folder has {a}: not shards of one run",
+                        dir.join("manifest.json").display()
                     );
                 }
-            }
-        } else {
-            first = Some(manifest.clone());
+                Ok(())
+            };
+            differs("suite_path", format!("{:?}", f.suite_path), format!("{:?}", manifest.suite_path))?;
+            differs("seed", f.seed.to_string(), manifest.seed.to_string())?;
+            differs("predictor", format!("{:?}", f.predictor), format!("{:?}", manifest.predictor))?;
+            differs("perception", format!("{:?}", f.perception), format!("{:?}", manifest.perception))?;
         }
-        for e in manifest["predictor_events"].as_array().into_iter().flatten() {
-            events.push(e.as_str().unwrap_or_default().to_owned());
-        }
-        for id in manifest["scenes"].as_array().into_iter().flatten() {
-            let id = id.as_str().unwrap_or_default();
+        events.extend(manifest.predictor_events.iter().cloned());
+        warnings.extend(manifest.warnings.iter().cloned());
+        total_ms += manifest.total_ms;
+        for id in &manifest.scenes {
             let p = dir.join("scenes").join(id).join("result.json");
             let r: SceneResult = serde_json::from_value(read(&p)?)
                 .with_context(|| format!("{}: not a scene result", p.display()))?;
@@ -87,38 +90,35 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             copy_scene_folder(&dir.join("scenes").join(id), &args.out.join("scenes").join(id))?;
             scenes.push(r);
         }
+        if first.is_none() {
+            first = Some(manifest);
+        }
     }
     let first = first.ok_or_else(|| anyhow::anyhow!("no run folders given"))?;
-    let mut result = combine(scenes, first["render_adapter"].as_str().unwrap_or_default().to_owned());
+    let mut result = combine(scenes, first.render_adapter.clone());
     result.predictor_events = events;
+    // The shards' own warnings (files of a scene that could not be written) besides the scenes'.
+    for w in warnings {
+        if !result.warnings.contains(&w) {
+            result.warnings.push(w);
+        }
+    }
     let (resolved, missing) = posebench::report::metrics::resolved_config(&args.dirs[0])?;
     // Shards of one run saw the same sensors; a folder written before the field existed has the
     // suite's.
-    let perception = match first.get("perception") {
-        Some(p) => serde_json::from_value(p.clone()).with_context(|| {
-            format!("{}: field `perception`: {p}", args.dirs[0].join("manifest.json").display())
-        })?,
-        None => {
-            posebench::plan::suite::read_suite(&PathBuf::from(
-                first["suite_path"].as_str().unwrap_or_default(),
-            ))?
-            .perception
-        }
+    let perception = match first.perception {
+        Some(p) => p,
+        None => posebench::plan::suite::read_suite(&first.suite_path)?.perception,
     };
     let info = RunInfo {
-        suite: first["suite"].as_str().unwrap_or_default().to_owned(),
-        suite_path: PathBuf::from(first["suite_path"].as_str().unwrap_or_default()),
-        seed: first["seed"].as_u64().unwrap_or_default(),
-        predictor: first["predictor"].as_str().unwrap_or_default().to_owned(),
-        oracle: first["oracle"].as_bool().unwrap_or(false),
+        suite: first.suite,
+        suite_path: first.suite_path,
+        seed: first.seed,
+        predictor: first.predictor,
+        oracle: first.oracle,
         resolved_toml: resolved,
         missing,
-        total_ms: args
-            .dirs
-            .iter()
-            .filter_map(|d| read(&d.join("manifest.json")).ok())
-            .filter_map(|m| m["total_ms"].as_f64())
-            .sum(),
+        total_ms,
         shard: None,
         history: None,
         perception,

@@ -3,23 +3,20 @@
 use anyhow::Context;
 use clap::ValueEnum;
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
-use posebench::plan::args::{parse_noise, parse_shard};
+use posebench::plan::args::parse_shard;
+use posebench::plan::predictor::{PredictorArgs, build_predictor};
+use posebench::plan::resolved::{ResolvedConfig, ResolvedRun};
 use posebench::plan::suite::{
     DepthChoice, PerceptionConfig, SegmenterChoice, parse_resolution, resolve_suite,
 };
 use posebench::report::{RunInfo, clean, write_outputs};
 use posebench::run::interrupt::StopFlag;
-use posebench::run::options::{PredictorChoice, RunObserver, RunOptions};
+use posebench::run::options::{RunObserver, RunOptions};
 use posebench::run::recording::RecordingSink;
 use posebench::run::run;
 use posebench_metrics::MissingPolicy;
-use posebench_predictor::exec::{ExecOptions, ExecPredictor};
-use posebench_predictor::{Entry, registry};
 use posebench_render::camera::Resolution;
-use std::time::Duration;
 
-/// The registry entry standing for `exec:` and `tcp:` predictors.
-static EXTERNAL: Entry = Entry { description: "external process", oracle: false, build: None };
 use posebench_render::{BackendChoice, Renderer};
 use serde_json::json;
 use std::path::PathBuf;
@@ -193,82 +190,18 @@ impl RunObserver for Bars {
 pub fn run_cmd(args: Args, quiet: bool) -> anyhow::Result<ExitCode> {
     let started = Instant::now();
     // Everything that can be wrong with the arguments is checked before anything runs (exit 2).
-    let reg = registry();
-    let external = ExecPredictor::parse_id(&args.predictor);
-    let entry = match (reg.get(args.predictor.as_str()), &external) {
-        (Some(e), _) => e,
-        (None, Some(_)) => &EXTERNAL,
-        (None, None) => anyhow::bail!(
-            "--predictor {:?}: unknown; available: {}, exec:<command>, tcp:<host>:<port>",
-            args.predictor,
-            reg.keys().copied().collect::<Vec<_>>().join(", ")
-        ),
-    };
-    if !(args.predictor_timeout_s.is_finite() && args.predictor_timeout_s > 0.0) {
-        anyhow::bail!(
-            "--predictor-timeout-s {}: must be a positive number of seconds",
-            args.predictor_timeout_s
-        );
-    }
-    let flow_options = args.flow_model.is_some()
-        || args.flow_steps.is_some()
-        || args.flow_hypotheses.is_some()
-        || !args.flow_set.is_empty();
-    let predictor = if let Some(endpoint) = external {
-        let options = ExecOptions {
-            timeout: Duration::from_secs_f64(args.predictor_timeout_s),
-            max_restarts: 3,
-            work_dir: args.out.join("predictor_io"),
-        };
-        PredictorChoice::Registry(Box::new(ExecPredictor::new(&args.predictor, endpoint, options)))
-    } else if entry.oracle {
-        let noise = match &args.oracle_noise {
-            Some(s) => parse_noise(s).map_err(anyhow::Error::msg)?,
-            None => Default::default(),
-        };
-        PredictorChoice::Oracle(noise)
-    } else if args.predictor == "flow" && flow_options {
-        let mut p = match &args.flow_model {
-            Some(dir) => posebench_predictor::flow::load_dir(dir).map_err(anyhow::Error::msg)?,
-            None => posebench_predictor::flow::FlowPredictor::committed().map_err(anyhow::Error::msg)?,
-        };
-        if let Some(n) = args.flow_steps {
-            anyhow::ensure!(n >= 1, "--flow-steps {n}: must be at least 1");
-            p.config_mut().steps = n;
-        }
-        if let Some(n) = args.flow_hypotheses {
-            anyhow::ensure!(n >= 1, "--flow-hypotheses {n}: must be at least 1");
-            p.config_mut().hypotheses = n;
-        }
-        for kv in &args.flow_set {
-            set_flow_field(p.config_mut(), kv)?;
-        }
-        PredictorChoice::Registry(Box::new(p))
-    } else if args.predictor == "geometric" && !args.geometric_set.is_empty() {
-        let mut g = posebench_predictor::geometric::Geometric::default();
-        for kv in &args.geometric_set {
-            g = set_field("--geometric-set", &g, kv)?;
-        }
-        PredictorChoice::Registry(Box::new(g))
-    } else {
-        if args.oracle_noise.is_some() {
-            anyhow::bail!("--oracle-noise applies to the oracle only, not to {:?}", args.predictor);
-        }
-        if flow_options {
-            anyhow::bail!(
-                "--flow-model, --flow-steps, --flow-hypotheses and --flow-set apply to --predictor flow only"
-            );
-        }
-        if !args.geometric_set.is_empty() {
-            anyhow::bail!(
-                "--geometric-set applies to --predictor geometric only, not to {:?}",
-                args.predictor
-            );
-        }
-        PredictorChoice::Registry(
-            entry.build.map(|b| b()).ok_or_else(|| anyhow::anyhow!("{} cannot be built", args.predictor))?,
-        )
-    };
+    let built = build_predictor(&PredictorArgs {
+        id: args.predictor.clone(),
+        oracle_noise: args.oracle_noise.clone(),
+        flow_model: args.flow_model.clone(),
+        flow_steps: args.flow_steps,
+        flow_hypotheses: args.flow_hypotheses,
+        flow_set: args.flow_set.clone(),
+        geometric_set: args.geometric_set.clone(),
+        timeout_s: args.predictor_timeout_s,
+        work_dir: args.out.join("predictor_io"),
+    })?;
+    let (predictor, oracle) = (built.choice, built.oracle);
     if let Some(name) = &args.name
         && (name.trim().is_empty() || name.chars().any(char::is_control))
     {
@@ -315,7 +248,7 @@ pub fn run_cmd(args: Args, quiet: bool) -> anyhow::Result<ExitCode> {
             .sinks
             .push(Box::new(RecordingSink::create(&args.out.join("recording.mcap"), &args.predictor)?));
     }
-    let label = if entry.oracle { format!("{shown} (ORACLE: sees ground truth)") } else { shown.clone() };
+    let label = if oracle { format!("{shown} (ORACLE: sees ground truth)") } else { shown.clone() };
     if !quiet {
         eprintln!(
             "posebench run: {} scenes, predictor {label}, {}, adapter {}",
@@ -340,25 +273,26 @@ pub fn run_cmd(args: Args, quiet: bool) -> anyhow::Result<ExitCode> {
     for sink in options.sinks.drain(..) {
         sink.finish()?;
     }
-    let resolved_toml = toml::to_string_pretty(&json!({
-        "suite": plan.config,
-        "run": {
-            "predictor": args.predictor,
-            "oracle_noise": args.oracle_noise.as_deref().unwrap_or("none"),
-            "depth_model": format!("{:?}", options.depth_model),
-            "segmenter": format!("{:?}", options.segmenter),
-            "resolution": options.resolution.name(),
-            "missing": format!("{missing:?}"),
-            "grasp": options.grasp.as_ref().map(|g| format!("{g:?}")).unwrap_or_else(|| "off".into()),
+    let resolved_toml = ResolvedConfig {
+        suite: plan.config.clone(),
+        run: ResolvedRun {
+            predictor: args.predictor.clone(),
+            oracle_noise: args.oracle_noise.clone().unwrap_or_else(|| "none".into()),
+            depth_model: format!("{:?}", options.depth_model),
+            segmenter: format!("{:?}", options.segmenter),
+            resolution: options.resolution.name().into(),
+            missing: format!("{missing:?}"),
+            grasp: options.grasp.as_ref().map(|g| format!("{g:?}")).unwrap_or_else(|| "off".into()),
         },
-    }))
+    }
+    .to_toml()
     .context("serialising the resolved config")?;
     let info = RunInfo {
         suite: plan.config.name.clone(),
         suite_path: std::fs::canonicalize(&plan.path).unwrap_or_else(|_| plan.path.clone()),
         seed: plan.config.seed,
         predictor: shown,
-        oracle: entry.oracle,
+        oracle,
         resolved_toml,
         missing,
         total_ms: started.elapsed().as_secs_f64() * 1e3,
@@ -388,104 +322,4 @@ pub fn run_cmd(args: Args, quiet: bool) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::from(options.stop.exit_code()));
     }
     Ok(if clean(&result) { ExitCode::SUCCESS } else { ExitCode::from(1) })
-}
-
-/// Inference fields `--flow-set` may change (the others describe the trained network).
-const FLOW_INFERENCE_FIELDS: [&str; 10] = [
-    "refine",
-    "box",
-    "snap_deg",
-    "min_confidence",
-    "relabel",
-    "tip_ratio",
-    "unseen_text",
-    "steps",
-    "hypotheses",
-    "seed",
-];
-
-/// Applies one `--flow-set KEY=VALUE` to a model configuration.
-fn set_flow_field(cfg: &mut posebench_predictor::flow::FlowConfig, kv: &str) -> anyhow::Result<()> {
-    // Without `=`, `set_field` names the missing value.
-    if let Some((key, _)) = kv.split_once('=') {
-        anyhow::ensure!(
-            FLOW_INFERENCE_FIELDS.contains(&key),
-            "--flow-set {kv:?}: `{key}` is not an inference setting (one of {})",
-            FLOW_INFERENCE_FIELDS.join(", ")
-        );
-    }
-    *cfg = set_field("--flow-set", &*cfg, kv)?;
-    Ok(())
-}
-
-/// `value` with one field changed by `KEY=VALUE` (the value parsed as JSON, else taken as a string),
-/// through its serde form: an unknown key or a bad value is an error naming `flag`, key and value.
-fn set_field<T: serde::Serialize + serde::de::DeserializeOwned>(
-    flag: &str,
-    value: &T,
-    kv: &str,
-) -> anyhow::Result<T> {
-    let (key, raw) =
-        kv.split_once('=').ok_or_else(|| anyhow::anyhow!("{flag} {kv:?}: expected KEY=VALUE"))?;
-    let mut json = serde_json::to_value(value)?;
-    let fields = json.as_object().map(|o| o.keys().cloned().collect::<Vec<_>>()).unwrap_or_default();
-    anyhow::ensure!(
-        fields.iter().any(|f| f == key),
-        "{flag} {kv:?}: no field `{key}` (one of {})",
-        fields.join(", ")
-    );
-    json[key] = serde_json::from_str(raw).unwrap_or_else(|_| serde_json::Value::String(raw.to_owned()));
-    serde_json::from_value(json).map_err(|e| anyhow::anyhow!("{flag} {kv:?}: {e}"))
-}
-
-#[cfg(test)]
-mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
-    use super::*;
-    use posebench_predictor::flow::{BoxSource, FlowConfig, Refine, Relabel, UnseenText};
-
-    #[test]
-    fn flow_set_changes_inference_fields_and_names_what_is_wrong() {
-        let mut cfg = FlowConfig::plain();
-        for kv in [
-            "refine=snap",
-            "box=completed",
-            "snap_deg=180",
-            "min_confidence=0.5",
-            "relabel=up_axis",
-            "unseen_text=drop",
-            "steps=3",
-        ] {
-            set_flow_field(&mut cfg, kv).unwrap();
-        }
-        assert_eq!(cfg.refine, Refine::Snap);
-        assert_eq!(cfg.box_source, BoxSource::Completed);
-        assert_eq!(cfg.relabel, Relabel::UpAxis);
-        assert_eq!(cfg.unseen_text, UnseenText::Drop);
-        assert_eq!((cfg.snap_deg, cfg.min_confidence, cfg.steps), (180.0, 0.5, 3));
-        let before = cfg.clone();
-        let e = set_flow_field(&mut cfg, "box=huge").unwrap_err().to_string();
-        assert!(e.contains("box=huge") && e.contains("learned"), "{e}");
-        let e = set_flow_field(&mut cfg, "points=64").unwrap_err().to_string();
-        assert!(e.contains("`points` is not an inference setting"), "{e}");
-        let e = set_flow_field(&mut cfg, "refine").unwrap_err().to_string();
-        assert!(e.contains("KEY=VALUE"), "{e}");
-        assert_eq!(cfg, before, "a refused setting changes nothing");
-    }
-
-    #[test]
-    fn geometric_set_changes_the_baselines_parameters_and_names_what_is_wrong() {
-        use posebench_predictor::fit::Support;
-        use posebench_predictor::geometric::Geometric;
-        let g = set_field("--geometric-set", &Geometric::default(), "max_tilt_deg=25").unwrap();
-        let g = set_field("--geometric-set", &g, "support=largest").unwrap();
-        assert_eq!((g.max_tilt_deg, g.support), (25.0, Support::Largest));
-        assert_eq!(Geometric { max_tilt_deg: 0.0, support: Support::Highest, ..g }, Geometric::default());
-        let e = set_field("--geometric-set", &g, "tilt=3").unwrap_err().to_string();
-        assert!(e.contains("--geometric-set") && e.contains("`tilt`") && e.contains("max_tilt_deg"), "{e}");
-        let e = set_field("--geometric-set", &g, "support=lowest").unwrap_err().to_string();
-        assert!(e.contains("support=lowest") && e.contains("highest"), "{e}");
-        let e = set_field("--geometric-set", &g, "ring_px=-2").unwrap_err().to_string();
-        assert!(e.contains("ring_px=-2"), "{e}");
-    }
 }

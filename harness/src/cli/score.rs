@@ -130,23 +130,23 @@ fn run_bop(
         Missing::Fail => MissingPolicy::Fail,
         Missing::Drop => MissingPolicy::Drop,
     };
-    let metrics = posebench::report::metrics::metrics_json(&result, missing, args.bootstrap);
+    let metrics = posebench::report::metrics::metrics_file(&result, missing, args.bootstrap);
     let label = format!("BOP results {}", csv.display());
     print!(
         "{}",
         render(&[
             posebench::report::markdown::header(""),
-            posebench::report::markdown::row(&label, &metrics["summary"])
+            posebench::report::markdown::row(&label, &metrics.summary)
         ])
     );
-    let n_missing = metrics["summary"]["n_missing"].as_u64().unwrap_or(0);
+    let n_missing = metrics.summary.n_missing;
     println!(
         "\n{} estimates read; {} evaluated instances, {n_missing} without an estimate",
         estimates.len(),
         result.objects.len()
     );
     if let Some(out) = &args.out {
-        let json = serde_json::to_vec_pretty(&metrics).context("serialising the metrics")?;
+        let json = metrics.to_json().context("serialising the metrics")?;
         write_atomic(out, &json).with_context(|| format!("{}: cannot write", out.display()))?;
     }
     Ok(if n_missing > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })

@@ -3,10 +3,12 @@
 //! (green) and predicted (red) boxes, and the trend of recorded runs when a history file exists.
 
 use crate::report::markdown::{SMALL_N, grasp_line};
+use crate::report::metrics::{GraspBin, Headline, MetricsFile};
 use crate::run::result::ObjectResult;
 use crate::run::thumbnails::Thumbnail;
 use base64::Engine;
 use serde_json::Value;
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 fn esc(s: &str) -> String {
@@ -99,7 +101,7 @@ fn accuracy(
 /// Horizontal bars per category (or domain) for two metrics (×100), each with its 95 % interval
 /// as a whisker when `intervals_95` has one; rows are labelled with their object count, and counts
 /// under [`SMALL_N`] are flagged (red, †): their numbers move with one object.
-fn bars_svg(what: &str, rows_of: &serde_json::Map<String, Value>) -> String {
+fn bars_svg(what: &str, rows_of: &BTreeMap<String, Headline>) -> String {
     let rows = rows_of.len();
     let (w, row_h, l) = (620.0, 18.0, 190.0);
     let h = 44.0 + rows as f64 * row_h;
@@ -111,10 +113,10 @@ fn bars_svg(what: &str, rows_of: &serde_json::Map<String, Value>) -> String {
     let span = w - l - 80.0;
     for (i, (name, m)) in rows_of.iter().enumerate() {
         let y = 30.0 + i as f64 * row_h;
-        let n = m["n_objects"].as_u64().unwrap_or(0);
+        let n = m.n_objects as u64;
         let small = n < SMALL_N;
-        let a = m["AUC_IoU50"].as_f64().unwrap_or(0.0);
-        let v = m["VUS_5d5cm"].as_f64().unwrap_or(0.0);
+        let a = m.value("AUC_IoU50").unwrap_or(0.0);
+        let v = m.value("VUS_5d5cm").unwrap_or(0.0);
         let _ = write!(
             s,
             r##"<text x="{}" y="{}" font-size="11" text-anchor="end" fill="{}">{} ({n}){}</text><rect x="{l}" y="{y}" width="{:.1}" height="7" fill="#3b6fd4"/><rect x="{l}" y="{}" width="{:.1}" height="7" fill="#e8893a"/><text x="{}" y="{}" font-size="10">{:.1} / {:.1}</text>"##,
@@ -132,8 +134,7 @@ fn bars_svg(what: &str, rows_of: &serde_json::Map<String, Value>) -> String {
             v * 100.0
         );
         for (key, dy) in [("AUC_IoU50", 3.5), ("VUS_5d5cm", 11.5)] {
-            let iv = &m["intervals_95"][key];
-            if let (Some(lo), Some(hi)) = (iv[0].as_f64(), iv[1].as_f64()) {
+            if let Some([lo, hi]) = m.interval(key) {
                 let (x0, x1, yy) = (l + lo * span, l + hi * span, y + dy);
                 let _ = write!(
                     s,
@@ -151,7 +152,7 @@ fn bars_svg(what: &str, rows_of: &serde_json::Map<String, Value>) -> String {
 }
 
 /// Grasp success (tier 1) per pose-error bin, with the 95 % Wilson interval as a whisker.
-fn grasp_bins_svg(title: &str, unit: &str, bins: &[Value]) -> String {
+fn grasp_bins_svg(title: &str, unit: &str, bins: &[GraspBin]) -> String {
     let (w, h, l, b) = (420.0, 220.0, 40.0, 40.0);
     let n = bins.len().max(1) as f64;
     let slot = (w - l - 10.0) / n;
@@ -172,15 +173,14 @@ fn grasp_bins_svg(title: &str, unit: &str, bins: &[Value]) -> String {
     }
     for (i, bin) in bins.iter().enumerate() {
         let x = l + i as f64 * slot;
-        let from = bin["from"].as_f64().unwrap_or(0.0);
-        let label = match bin["to"].as_f64() {
+        let from = bin.from;
+        let label = match bin.to {
             Some(to) => format!("{from}–{to}"),
             None => format!("≥{from}"),
         };
-        let n_trials = bin["n_trials"].as_u64().unwrap_or(0);
-        if let Some(rate) = bin["rate"].as_f64() {
-            let lo = bin["ci95"][0].as_f64().unwrap_or(0.0);
-            let hi = bin["ci95"][1].as_f64().unwrap_or(1.0);
+        let n_trials = bin.n_trials;
+        if let Some(rate) = bin.rate {
+            let [lo, hi] = bin.ci95;
             let cx = x + slot / 2.0;
             let _ = write!(
                 s,
@@ -217,7 +217,7 @@ fn grasp_bins_svg(title: &str, unit: &str, bins: &[Value]) -> String {
 pub fn report_html(
     title: &str,
     headline_md: &str,
-    metrics: &Value,
+    metrics: &MetricsFile,
     objects: &[ObjectResult],
     thumbnails: &[Thumbnail],
     history: &[Value],
@@ -261,42 +261,36 @@ pub fn report_html(
     ));
     s.push_str(&curve_svg("Translation accuracy (Sht < x)", "cm", 10.0, &[("all objects", "#27ae60", cm)]));
     s.push_str("<p>Curves pool every evaluated object (missing predictions never pass); the table's numbers are per-category macro means.</p></div>");
-    if let Some(pd) = metrics["per_domain"].as_object() {
-        s.push_str("<h2>Per domain</h2>");
-        s.push_str(&bars_svg("domain", pd));
-    }
-    if let Some(pc) = metrics["per_category"].as_object() {
-        s.push_str("<h2>Per category</h2>");
-        s.push_str(&bars_svg("category", pc));
-    }
-    if let Some(b) = metrics.get("bootstrap").filter(|b| b.is_object()) {
+    s.push_str("<h2>Per domain</h2>");
+    s.push_str(&bars_svg("domain", &metrics.per_domain));
+    s.push_str("<h2>Per category</h2>");
+    s.push_str(&bars_svg("category", &metrics.per_category));
+    if let Some(b) = &metrics.bootstrap {
         let _ = write!(
             s,
             "<p>Intervals: 95 % percentile bootstrap over {}s (stratified by {}), {} resamples, seed {}.</p>",
-            esc(b["unit"].as_str().unwrap_or("scene")),
-            esc(b["strata"].as_str().unwrap_or("domain")),
-            b["resamples"],
-            b["seed"]
+            esc(&b.unit),
+            esc(&b.strata),
+            b.resamples,
+            b.seed
         );
     }
     s.push_str("<h2>Grasp success against pose error</h2>");
-    let g = &metrics["grasp"];
-    if g.is_object() {
+    if let Some(g) = &metrics.grasp {
         let _ = write!(
             s,
             "<p>Grasps planned from the prediction, executed in the true scene. {}</p><div>",
             esc(grasp_line(g).trim())
         );
-        let bins = |k: &str| g[k].as_array().cloned().unwrap_or_default();
         s.push_str(&grasp_bins_svg(
             "Lifted, by rotation error",
             "rotation error (degrees)",
-            &bins("by_rot_err_deg"),
+            &g.by_rot_err_deg,
         ));
         s.push_str(&grasp_bins_svg(
             "Lifted, by translation error",
             "translation error (cm)",
-            &bins("by_trans_err_cm"),
+            &g.by_trans_err_cm,
         ));
         s.push_str("</div>");
     } else {

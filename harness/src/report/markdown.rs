@@ -1,37 +1,36 @@
 //! The run's Markdown: headline rows in the paper's column order (each number with its interval)
 //! and the grasp section, shared by `report.md`, `report.html` and the printed table.
 
+use crate::report::metrics::{GraspSection, Headline};
 use crate::report::table::render;
-use serde_json::Value;
 
 /// Categories with fewer evaluated objects are flagged (†) in every table and chart.
 pub const SMALL_N: u64 = 10;
 
 /// A number, with its interval from `intervals_95` when there is one: `36.30 [33.10, 39.40]`.
-fn cell(v: &Value, key: &str, times_100: bool) -> String {
+fn cell(h: &Headline, key: &str, times_100: bool) -> String {
     let scale = if times_100 { 100.0 } else { 1.0 };
-    let Some(x) = v[key].as_f64() else { return "—".into() };
-    let iv = &v["intervals_95"][key];
-    match (iv[0].as_f64(), iv[1].as_f64()) {
-        (Some(lo), Some(hi)) => format!("{:.2} [{:.2}, {:.2}]", x * scale, lo * scale, hi * scale),
-        _ => format!("{:.2}", x * scale),
+    let Some(x) = h.value(key) else { return "—".into() };
+    match h.interval(key) {
+        Some([lo, hi]) => format!("{:.2} [{:.2}, {:.2}]", x * scale, lo * scale, hi * scale),
+        None => format!("{:.2}", x * scale),
     }
 }
 
 /// A headline row: the paper's columns, then time and counts.
-pub fn row(label: &str, s: &Value) -> Vec<String> {
+pub fn row(label: &str, h: &Headline) -> Vec<String> {
     vec![
         label.to_owned(),
-        cell(s, "AUC_IoU25", true),
-        cell(s, "AUC_IoU50", true),
-        cell(s, "AUC_IoU75", true),
-        cell(s, "VUS_5d2cm", true),
-        cell(s, "VUS_5d5cm", true),
-        cell(s, "deg_mean", false),
-        cell(s, "sht_mean", false),
-        cell(s, "time_ms_per_object", false),
-        format!("{}", s["n_objects"].as_u64().unwrap_or(0)),
-        format!("{}", s["n_missing"].as_u64().unwrap_or(0)),
+        cell(h, "AUC_IoU25", true),
+        cell(h, "AUC_IoU50", true),
+        cell(h, "AUC_IoU75", true),
+        cell(h, "VUS_5d2cm", true),
+        cell(h, "VUS_5d5cm", true),
+        cell(h, "deg_mean", false),
+        cell(h, "sht_mean", false),
+        cell(h, "time_ms_per_object", false),
+        format!("{}", h.n_objects),
+        format!("{}", h.n_missing),
     ]
 }
 
@@ -54,63 +53,69 @@ pub fn header(first: &str) -> Vec<String> {
     .to_vec()
 }
 
-fn pct(v: &Value) -> String {
-    v.as_f64().map_or("—".to_owned(), |x| format!("{:.1}", x * 100.0))
+fn pct(v: Option<f64>) -> String {
+    v.map_or("—".to_owned(), |x| format!("{:.1}", x * 100.0))
+}
+
+/// A number as JSON writes it (`5.0`, not `5`): the tables have always shown bin edges so.
+fn json_number(x: f64) -> String {
+    serde_json::Value::from(x).to_string()
 }
 
 /// One line: grasp success with its interval, and percent cleared.
-pub fn grasp_line(g: &Value) -> String {
+pub fn grasp_line(g: &GraspSection) -> String {
     format!(
         "\nGrasp success (lifted) {} % [95 % CI {}, {}] over {} trials; held {} %; survived the tug {} %; {} ungraspable objects listed; percent cleared {}.\n",
-        pct(&g["success_rate"]),
-        pct(&g["success_rate_ci95"][0]),
-        pct(&g["success_rate_ci95"][1]),
-        g["n_trials"],
-        pct(&g["tiers"]["held"]["rate"]),
-        pct(&g["tiers"]["survived_tug"]["rate"]),
-        g["ungraspable"].as_array().map_or(0, Vec::len),
-        g["percent_cleared"]
-            .as_f64()
+        pct(Some(g.success_rate)),
+        pct(Some(g.success_rate_ci95[0])),
+        pct(Some(g.success_rate_ci95[1])),
+        g.n_trials,
+        pct(Some(g.tiers.held.rate)),
+        pct(Some(g.tiers.survived_tug.rate)),
+        g.ungraspable.len(),
+        g.percent_cleared
             .map_or("— (clutter rounds off: --grasp-clutter)".to_owned(), |x| format!("{x:.1} %")),
     )
 }
 
 /// The report's grasp section: tiers, success against pose error, failures, ungraspable objects.
-pub fn grasp_markdown(g: &Value) -> String {
+pub fn grasp_markdown(g: &GraspSection) -> String {
     let mut s = String::from("\n## Grasps\n");
     s.push_str(&grasp_line(g));
     let mut rows = vec![["tier", "successes", "rate (%)", "95 % CI (%)"].map(String::from).to_vec()];
-    for t in ["lifted", "held", "survived_tug"] {
-        let x = &g["tiers"][t];
+    for (t, x) in
+        [("lifted", &g.tiers.lifted), ("held", &g.tiers.held), ("survived_tug", &g.tiers.survived_tug)]
+    {
         rows.push(vec![
             t.to_owned(),
-            format!("{}", x["n_success"]),
-            pct(&x["rate"]),
-            format!("{}–{}", pct(&x["ci95"][0]), pct(&x["ci95"][1])),
+            format!("{}", x.n_success),
+            pct(Some(x.rate)),
+            format!("{}–{}", pct(Some(x.ci95[0])), pct(Some(x.ci95[1]))),
         ]);
     }
     s.push('\n');
     s.push_str(&render(&rows));
-    for (key, unit) in
-        [("by_rot_err_deg", "rotation error (°)"), ("by_trans_err_cm", "translation error (cm)")]
+    for (bins, unit) in
+        [(&g.by_rot_err_deg, "rotation error (°)"), (&g.by_trans_err_cm, "translation error (cm)")]
     {
         let mut rows = vec![vec![unit.to_owned(), "trials".into(), "lifted".into(), "rate (%)".into()]];
-        for b in g[key].as_array().into_iter().flatten() {
-            let range = match b["to"].as_f64() {
-                Some(to) => format!("{}–{to}", b["from"]),
-                None => format!("≥ {}", b["from"]),
+        for b in bins {
+            let range = match b.to {
+                Some(to) => format!("{}–{to}", json_number(b.from)),
+                None => format!("≥ {}", json_number(b.from)),
             };
-            rows.push(vec![range, format!("{}", b["n_trials"]), format!("{}", b["lifted"]), pct(&b["rate"])]);
+            rows.push(vec![range, format!("{}", b.n_trials), format!("{}", b.lifted), pct(b.rate)]);
         }
         s.push('\n');
         s.push_str(&render(&rows));
     }
-    if let Some(f) = g["failures"].as_object().filter(|f| !f.is_empty()) {
+    if !g.failures.is_empty() {
         s.push_str("\nFailed trials: ");
-        s.push_str(&f.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", "));
+        s.push_str(&g.failures.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", "));
         s.push_str(".\n");
     }
-    if let Some(u) = g["ungraspable"].as_array().filter(|u| !u.is_empty()) {
+    let u = &g.ungraspable;
+    if !u.is_empty() {
         s.push_str(&format!(
             "\n{} objects no grasp of this gripper can take (not counted as trials):\n",
             u.len()
@@ -118,10 +123,7 @@ pub fn grasp_markdown(g: &Value) -> String {
         for x in u.iter().take(30) {
             s.push_str(&format!(
                 "- `{}` / instance {} ({}): {}\n",
-                x["scene_id"].as_str().unwrap_or(""),
-                x["instance_id"],
-                x["category"].as_str().unwrap_or(""),
-                x["reason"].as_str().unwrap_or("")
+                x.scene_id, x.instance_id, x.category, x.reason
             ));
         }
         if u.len() > 30 {

@@ -1,12 +1,14 @@
 //! `metrics.json` from a run's results: the headline scores per run, domain and category with their
 //! bootstrap intervals, and the grasp section.
 
-use crate::run::result::{GraspTrial, ObjectResult, RunResult};
+use crate::run::result::{ClutterRound, GraspTrial, ObjectResult, RunResult};
 use anyhow::Context;
 use posebench_core::Domain;
+use posebench_core::wilson_ci95;
 use posebench_metrics::aggregate::PoseErrors;
 use posebench_metrics::bootstrap::{BootstrapOptions, Intervals, bootstrap_intervals};
 use posebench_metrics::{AggregateOptions, InstanceRecord, MissingPolicy, Summary, aggregate};
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -57,25 +59,239 @@ pub(crate) fn records<'a>(rows: impl Iterator<Item = &'a ObjectResult>) -> Vec<I
     .collect()
 }
 
-/// `metrics.json`: `summary` (the score keys plus `time_ms_per_object`, `n_objects`, `n_missing`),
-/// `per_domain` and `per_category` (each a map to the same keys). With `bootstrap > 0` resamples,
-/// each of them also has `intervals_95` (the headline keys → `[lo, hi]`, `null` where undefined),
-/// from a scene-level bootstrap stratified by domain (object level when a domain has one scene),
-/// and a top-level `bootstrap` says how.
-pub fn metrics_json(result: &RunResult, missing: MissingPolicy, bootstrap: usize) -> serde_json::Value {
-    let opts = AggregateOptions { missing, gt_counts: None };
-    let with_counts = |summary: &Summary, n: usize, n_missing: usize, time: f64| {
-        let mut v = serde_json::to_value(summary).unwrap_or_default();
-        if let Some(o) = v.as_object_mut() {
-            o.insert("time_ms_per_object".into(), time.into());
-            o.insert("n_objects".into(), n.into());
-            o.insert("n_missing".into(), n_missing.into());
+/// `metrics.json`, typed: what the writer writes and every in-process reader (`report.md`,
+/// `report.html`, the printed table) reads. Serialised through a `serde_json::Value`, so that keys
+/// come out sorted as they always have.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MetricsFile {
+    /// Every evaluated object (the macro mean over categories).
+    pub summary: Headline,
+    /// Per domain, by name.
+    pub per_domain: BTreeMap<String, Headline>,
+    /// Per category, by name.
+    pub per_category: BTreeMap<String, Headline>,
+    /// How the intervals were made (absent without intervals).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bootstrap: Option<BootstrapInfo>,
+    /// Grasp trials (absent when grasps did not run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grasp: Option<GraspSection>,
+    /// The predictor (set by the run folder's writer; absent from `posebench score`'s output).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub predictor: Option<PredictorInfo>,
+}
+
+/// The numbers of one set of objects: the score keys of cutoop's summary, time, counts, and the
+/// 95 % intervals of the headline keys (`null` where undefined) when a bootstrap ran.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Headline {
+    /// The scores.
+    #[serde(flatten)]
+    pub scores: Summary,
+    /// Predictor time per queried object, ms.
+    pub time_ms_per_object: f64,
+    /// Evaluated objects.
+    pub n_objects: usize,
+    /// Of those, missing predictions.
+    pub n_missing: usize,
+    /// Headline key → `[lo, hi]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub intervals_95: Option<BTreeMap<String, Option<[f64; 2]>>>,
+}
+
+impl Headline {
+    /// A headline number by its `metrics.json` key (`None`: undefined or not a headline key).
+    pub fn value(&self, key: &str) -> Option<f64> {
+        let s = &self.scores;
+        match key {
+            "AUC_IoU25" => s.AUC_IoU25,
+            "AUC_IoU50" => s.AUC_IoU50,
+            "AUC_IoU75" => s.AUC_IoU75,
+            "VUS_5d2cm" => s.VUS_5d2cm,
+            "VUS_5d5cm" => s.VUS_5d5cm,
+            "VUS_10d2cm" => s.VUS_10d2cm,
+            "VUS_10d5cm" => s.VUS_10d5cm,
+            "iou_mean" => s.iou_mean,
+            "deg_auc_0_5" => s.deg_auc_0_5,
+            "sht_auc_0_10cm" => s.sht_auc_0_10cm,
+            "deg_mean" => s.deg_mean,
+            "sht_mean" => s.sht_mean,
+            "time_ms_per_object" => Some(self.time_ms_per_object).filter(|t| t.is_finite()),
+            _ => None,
         }
-        v
-    };
+    }
+
+    /// The 95 % interval of a headline key, when there is one.
+    pub fn interval(&self, key: &str) -> Option<[f64; 2]> {
+        self.intervals_95.as_ref().and_then(|iv| iv.get(key).copied().flatten())
+    }
+}
+
+/// How `intervals_95` were made.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BootstrapInfo {
+    /// Resamples.
+    pub resamples: usize,
+    /// Seed.
+    pub seed: u64,
+    /// Coverage.
+    pub level: f64,
+    /// What is resampled: `scene` or `object`.
+    pub unit: String,
+    /// Strata: `domain`.
+    pub strata: String,
+    /// `percentile`.
+    pub method: String,
+}
+
+/// The predictor of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PredictorInfo {
+    /// Its id (or `--name`).
+    pub id: String,
+    /// Whether it is the oracle.
+    pub oracle: bool,
+}
+
+/// The `grasp` section: success per tier with 95 % Wilson intervals over the graspable objects, the
+/// ungraspable ones listed with their reason, success against pose error, and clutter rounds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GraspSection {
+    /// Counted trials (graspable objects).
+    pub n_trials: usize,
+    /// Tier-1 (lifted) success rate (0 without trials).
+    pub success_rate: f64,
+    /// Its Wilson 95 % interval.
+    pub success_rate_ci95: [f64; 2],
+    /// Each tier.
+    pub tiers: Tiers,
+    /// Percent of graspable objects cleared by the clutter rounds (`null` without them).
+    pub percent_cleared: Option<f64>,
+    /// Failed trials by stage.
+    pub failures: BTreeMap<String, usize>,
+    /// Objects no grasp of the gripper can take, with the reason.
+    pub ungraspable: Vec<Ungraspable>,
+    /// Success by rotation-error bin ([`GRASP_ROT_BINS_DEG`]).
+    pub by_rot_err_deg: Vec<GraspBin>,
+    /// Success by translation-error bin ([`GRASP_TRANS_BINS_CM`]).
+    pub by_trans_err_cm: Vec<GraspBin>,
+    /// Trials and lifts per category.
+    pub per_category: BTreeMap<String, CategoryGrasps>,
+    /// Clutter rounds, when they ran.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clutter: Option<ClutterSummary>,
+}
+
+/// The three tiers.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Tiers {
+    /// Tier 1.
+    pub lifted: Tier,
+    /// Tier 2.
+    pub held: Tier,
+    /// Tier 3.
+    pub survived_tug: Tier,
+}
+
+/// Successes of one tier.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Tier {
+    /// Successes.
+    pub n_success: usize,
+    /// Rate (0 without trials).
+    pub rate: f64,
+    /// Wilson 95 % interval.
+    pub ci95: [f64; 2],
+}
+
+/// One object listed as ungraspable.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Ungraspable {
+    /// Scene.
+    pub scene_id: String,
+    /// Instance.
+    pub instance_id: u32,
+    /// Category.
+    pub category: String,
+    /// Why.
+    pub reason: String,
+}
+
+/// Trials whose pose error falls in `[from, to)` (`to` `null`: open).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GraspBin {
+    /// Lower edge.
+    pub from: f64,
+    /// Upper edge.
+    pub to: Option<f64>,
+    /// Trials in the bin.
+    pub n_trials: usize,
+    /// Of those, lifted.
+    pub lifted: usize,
+    /// `lifted / n_trials` (`null` for an empty bin).
+    pub rate: Option<f64>,
+    /// Wilson 95 % interval.
+    pub ci95: [f64; 2],
+}
+
+/// Trials and lifts of one category.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CategoryGrasps {
+    /// Trials.
+    pub n_trials: u64,
+    /// Lifted.
+    pub lifted: u64,
+}
+
+/// The clutter rounds of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ClutterSummary {
+    /// Graspable objects at the start, over every scene.
+    pub n_graspable: usize,
+    /// Of those, lifted out.
+    pub cleared: usize,
+    /// Rounds, over every scene.
+    pub rounds: usize,
+    /// Per scene.
+    pub per_scene: Vec<ClutterScene>,
+}
+
+/// The clutter rounds of one scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ClutterScene {
+    /// Scene.
+    pub scene_id: String,
+    /// Graspable objects at the start.
+    pub n_graspable: usize,
+    /// Lifted out.
+    pub cleared: usize,
+    /// The rounds.
+    pub rounds: Vec<ClutterRound>,
+}
+
+impl MetricsFile {
+    /// The file's bytes: pretty JSON with sorted keys.
+    pub fn to_json(&self) -> serde_json::Result<Vec<u8>> {
+        serde_json::to_vec_pretty(&serde_json::to_value(self)?)
+    }
+}
+
+/// The metrics of a run: `summary`, `per_domain` and `per_category` (each with the score keys,
+/// `time_ms_per_object`, `n_objects`, `n_missing`). With `bootstrap > 0` resamples, each of them
+/// also has `intervals_95`, from a scene-level bootstrap stratified by domain (object level when a
+/// domain has one scene), and `bootstrap` says how. `grasp` when grasps ran.
+pub fn metrics_file(result: &RunResult, missing: MissingPolicy, bootstrap: usize) -> MetricsFile {
+    let opts = AggregateOptions { missing, gt_counts: None };
     let all = records(result.objects.iter());
     let overall = aggregate(&all, &opts);
     let n_missing = |rs: &[InstanceRecord<String>]| rs.iter().filter(|r| r.errors.is_none()).count();
+    let headline = |summary: Summary, rs: &[InstanceRecord<String>], iv: Option<&Intervals>| Headline {
+        scores: summary,
+        time_ms_per_object: result.time_ms_per_object,
+        n_objects: rs.len(),
+        n_missing: n_missing(rs),
+        intervals_95: iv.map(|iv| iv.iter().map(|(k, v)| ((*k).to_owned(), *v)).collect()),
+    };
     // Scenes are the resampled unit (objects of one scene share its layout and cameras); domains are
     // strata, as a suite fixes its scenes per domain. A domain with a single scene cannot show
     // scene-to-scene variation, so then objects are the unit (`bootstrap.unit` says which).
@@ -118,70 +334,57 @@ pub fn metrics_json(result: &RunResult, missing: MissingPolicy, bootstrap: usize
             .collect();
         (iv, per_domain)
     });
-    let attach = |v: &mut serde_json::Value, iv: Option<&Intervals>| {
-        if let (Some(o), Some(iv)) = (v.as_object_mut(), iv) {
-            o.insert("intervals_95".into(), serde_json::to_value(iv).unwrap_or_default());
-        }
-    };
-    let mut per_domain = serde_json::Map::new();
+    let mut per_domain = BTreeMap::new();
     for d in Domain::ALL {
         let rs = records(result.objects.iter().filter(|o| o.domain == d));
         if rs.is_empty() {
             continue;
         }
         let a = aggregate(&rs, &opts);
-        let mut v =
-            with_counts(&Summary::from(&a.class_means), rs.len(), n_missing(&rs), result.time_ms_per_object);
-        attach(&mut v, intervals.as_ref().and_then(|(_, pd)| pd.get(&d.to_string())));
-        per_domain.insert(d.to_string(), v);
+        let iv = intervals.as_ref().and_then(|(_, pd)| pd.get(&d.to_string()));
+        per_domain.insert(d.to_string(), headline(Summary::from(&a.class_means), &rs, iv));
     }
-    let mut per_category = serde_json::Map::new();
+    let mut per_category = BTreeMap::new();
     for (cat, m) in &overall.per_class {
         let rs: Vec<_> = all.iter().filter(|r| &r.class == cat).cloned().collect();
-        let mut v = with_counts(&Summary::from(m), rs.len(), n_missing(&rs), result.time_ms_per_object);
-        attach(&mut v, intervals.as_ref().and_then(|(iv, _)| iv.per_class.get(cat)));
-        per_category.insert(cat.clone(), v);
+        let iv = intervals.as_ref().and_then(|(iv, _)| iv.per_class.get(cat));
+        per_category.insert(cat.clone(), headline(Summary::from(m), &rs, iv));
     }
-    let mut summary = with_counts(
-        &Summary::from(&overall.class_means),
-        all.len(),
-        n_missing(&all),
-        result.time_ms_per_object,
-    );
-    attach(&mut summary, intervals.as_ref().map(|(iv, _)| &iv.overall));
-    let mut out = serde_json::json!({
-        "summary": summary,
-        "per_domain": per_domain,
-        "per_category": per_category,
+    let summary =
+        headline(Summary::from(&overall.class_means), &all, intervals.as_ref().map(|(iv, _)| &iv.overall));
+    let bootstrap = intervals.is_some().then(|| BootstrapInfo {
+        resamples: b_opts.resamples,
+        seed: b_opts.seed,
+        level: b_opts.level,
+        unit: if by_scene { "scene" } else { "object" }.into(),
+        strata: "domain".into(),
+        method: "percentile".into(),
     });
-    if intervals.is_some() {
-        out["bootstrap"] = serde_json::json!({
-            "resamples": b_opts.resamples,
-            "seed": b_opts.seed,
-            "level": b_opts.level,
-            "unit": if by_scene { "scene" } else { "object" },
-            "strata": "domain",
-            "method": "percentile",
-        });
-    }
-    if !result.grasps.is_empty() {
-        out["grasp"] = grasp_json(&result.grasps);
+    let grasp = (!result.grasps.is_empty()).then(|| {
+        let mut g = grasp_section(&result.grasps);
         if !result.clutter.is_empty() {
             let (n, k): (usize, usize) =
                 result.clutter.iter().fold((0, 0), |(n, k), (_, c)| (n + c.n_graspable, k + c.cleared));
-            out["grasp"]["percent_cleared"] =
-                serde_json::json!(if n > 0 { 100.0 * k as f64 / n as f64 } else { 0.0 });
-            out["grasp"]["clutter"] = serde_json::json!({
-                "n_graspable": n,
-                "cleared": k,
-                "rounds": result.clutter.iter().map(|(_, c)| c.rounds.len()).sum::<usize>(),
-                "per_scene": result.clutter.iter().map(|(id, c)| serde_json::json!({
-                    "scene_id": id, "n_graspable": c.n_graspable, "cleared": c.cleared, "rounds": c.rounds,
-                })).collect::<Vec<_>>(),
+            g.percent_cleared = Some(if n > 0 { 100.0 * k as f64 / n as f64 } else { 0.0 });
+            g.clutter = Some(ClutterSummary {
+                n_graspable: n,
+                cleared: k,
+                rounds: result.clutter.iter().map(|(_, c)| c.rounds.len()).sum(),
+                per_scene: result
+                    .clutter
+                    .iter()
+                    .map(|(id, c)| ClutterScene {
+                        scene_id: id.clone(),
+                        n_graspable: c.n_graspable,
+                        cleared: c.cleared,
+                        rounds: c.rounds.clone(),
+                    })
+                    .collect(),
             });
         }
-    }
-    out
+        g
+    });
+    MetricsFile { summary, per_domain, per_category, bootstrap, grasp, predictor: None }
 }
 
 /// Rotation-error bin edges of the grasp-versus-error table, degrees (the last bin is open).
@@ -189,20 +392,14 @@ pub const GRASP_ROT_BINS_DEG: [f64; 6] = [0.0, 5.0, 10.0, 20.0, 45.0, 90.0];
 /// Translation-error bin edges, cm (the last bin is open).
 pub const GRASP_TRANS_BINS_CM: [f64; 6] = [0.0, 1.0, 2.0, 3.0, 5.0, 10.0];
 
-/// The `grasp` section of `metrics.json`: success per tier with 95 % Wilson intervals over the
-/// graspable objects, the ungraspable ones listed with their reason, and success against pose error.
-pub fn grasp_json(trials: &[GraspTrial]) -> serde_json::Value {
-    use posebench_core::wilson_ci95;
-    use serde_json::json;
+/// The grasp section of a run's trials (clutter rounds are added by [`metrics_file`]).
+pub fn grasp_section(trials: &[GraspTrial]) -> GraspSection {
     let counted: Vec<&GraspTrial> = trials.iter().filter(|t| t.ungraspable.is_none()).collect();
     let n = counted.len();
+    let rate = |k: usize, n: usize| if n > 0 { k as f64 / n as f64 } else { 0.0 };
     let tier = |f: &dyn Fn(&GraspTrial) -> bool| {
         let k = counted.iter().filter(|t| f(t)).count();
-        json!({
-            "n_success": k,
-            "rate": if n > 0 { k as f64 / n as f64 } else { 0.0 },
-            "ci95": wilson_ci95(k, n),
-        })
+        Tier { n_success: k, rate: rate(k, n), ci95: wilson_ci95(k, n) }
     };
     let lifted = counted.iter().filter(|t| t.lifted()).count();
     let binned = |edges: &[f64], value: &dyn Fn(&GraspTrial) -> Option<f64>| {
@@ -214,22 +411,22 @@ pub fn grasp_json(trials: &[GraspTrial]) -> serde_json::Value {
                 .filter(|t| value(t).is_some_and(|v| v >= *lo && hi.is_none_or(|h| v < h)))
                 .collect();
             let k = in_bin.iter().filter(|t| t.lifted()).count();
-            rows.push(json!({
-                "from": lo,
-                "to": hi,
-                "n_trials": in_bin.len(),
-                "lifted": k,
-                "rate": if in_bin.is_empty() { serde_json::Value::Null } else { json!(k as f64 / in_bin.len() as f64) },
-                "ci95": wilson_ci95(k, in_bin.len()),
-            }));
+            rows.push(GraspBin {
+                from: *lo,
+                to: hi,
+                n_trials: in_bin.len(),
+                lifted: k,
+                rate: (!in_bin.is_empty()).then(|| k as f64 / in_bin.len() as f64),
+                ci95: wilson_ci95(k, in_bin.len()),
+            });
         }
         rows
     };
-    let mut per_category = serde_json::Map::new();
+    let mut per_category: BTreeMap<String, CategoryGrasps> = BTreeMap::new();
     for t in &counted {
-        let e = per_category.entry(t.category.clone()).or_insert_with(|| json!({"n_trials": 0, "lifted": 0}));
-        e["n_trials"] = json!(e["n_trials"].as_u64().unwrap_or(0) + 1);
-        e["lifted"] = json!(e["lifted"].as_u64().unwrap_or(0) + u64::from(t.lifted()));
+        let e = per_category.entry(t.category.clone()).or_insert(CategoryGrasps { n_trials: 0, lifted: 0 });
+        e.n_trials += 1;
+        e.lifted += u64::from(t.lifted());
     }
     let mut failures = BTreeMap::<String, usize>::new();
     for t in &counted {
@@ -248,24 +445,33 @@ pub fn grasp_json(trials: &[GraspTrial]) -> serde_json::Value {
         };
         *failures.entry(stage.to_owned()).or_default() += 1;
     }
-    json!({
-        "n_trials": n,
-        "success_rate": if n > 0 { lifted as f64 / n as f64 } else { 0.0 },
-        "success_rate_ci95": wilson_ci95(lifted, n),
-        "tiers": {
-            "lifted": tier(&|t| t.lifted()),
-            "held": tier(&|t| t.held()),
-            "survived_tug": tier(&|t| t.survived_tug()),
+    GraspSection {
+        n_trials: n,
+        success_rate: rate(lifted, n),
+        success_rate_ci95: wilson_ci95(lifted, n),
+        tiers: Tiers {
+            lifted: tier(&|t| t.lifted()),
+            held: tier(&|t| t.held()),
+            survived_tug: tier(&|t| t.survived_tug()),
         },
-        "percent_cleared": serde_json::Value::Null,
-        "failures": failures,
-        "ungraspable": trials.iter().filter_map(|t| t.ungraspable.as_ref().map(|r| json!({
-            "scene_id": t.scene_id, "instance_id": t.instance_id, "category": t.category, "reason": r,
-        }))).collect::<Vec<_>>(),
-        "by_rot_err_deg": binned(&GRASP_ROT_BINS_DEG, &|t| t.rot_err_deg),
-        "by_trans_err_cm": binned(&GRASP_TRANS_BINS_CM, &|t| t.trans_err_cm),
-        "per_category": per_category,
-    })
+        percent_cleared: None,
+        failures,
+        ungraspable: trials
+            .iter()
+            .filter_map(|t| {
+                t.ungraspable.as_ref().map(|r| Ungraspable {
+                    scene_id: t.scene_id.clone(),
+                    instance_id: t.instance_id,
+                    category: t.category.clone(),
+                    reason: r.clone(),
+                })
+            })
+            .collect(),
+        by_rot_err_deg: binned(&GRASP_ROT_BINS_DEG, &|t| t.rot_err_deg),
+        by_trans_err_cm: binned(&GRASP_TRANS_BINS_CM, &|t| t.trans_err_cm),
+        per_category,
+        clutter: None,
+    }
 }
 
 #[cfg(test)]
@@ -317,7 +523,7 @@ mod tests {
     /// Two domains of two scenes each; `can` perfect, `mug` poor, one `mug` missing.
     fn result() -> RunResult {
         let good = Some((1.0, 0.5, 0.95));
-        let poor = Some((40.0, 8.0, 0.1));
+        let poor = Some((40.0, 8.0, 0.3));
         combine(
             vec![
                 scene(
@@ -342,9 +548,9 @@ mod tests {
     }
 
     #[test]
-    fn metrics_json_counts_objects_and_means_over_categories() {
+    fn metrics_file_counts_objects_and_means_over_categories() {
         let r = result();
-        let m = metrics_json(&r, MissingPolicy::Fail, 0);
+        let m = json(metrics_file(&r, MissingPolicy::Fail, 0));
         let s = &m["summary"];
         assert_eq!(s["n_objects"], 6);
         assert_eq!(s["n_missing"], 1);
@@ -367,15 +573,15 @@ mod tests {
         // No bootstrap asked for: no intervals, no `bootstrap` section, no grasp section.
         assert!(s.get("intervals_95").is_none() && m.get("bootstrap").is_none() && m.get("grasp").is_none());
         // Dropping missing predictions changes only the mug.
-        let d = metrics_json(&r, MissingPolicy::Drop, 0);
+        let d = json(metrics_file(&r, MissingPolicy::Drop, 0));
         assert_eq!(d["per_category"]["can"], m["per_category"]["can"]);
         assert_ne!(d["per_category"]["mug"]["AUC_IoU25"], m["per_category"]["mug"]["AUC_IoU25"]);
     }
 
     #[test]
-    fn metrics_json_intervals_resample_scenes_when_every_domain_has_two() {
+    fn metrics_file_intervals_resample_scenes_when_every_domain_has_two() {
         let r = result();
-        let m = metrics_json(&r, MissingPolicy::Fail, 200);
+        let m = json(metrics_file(&r, MissingPolicy::Fail, 200));
         assert_eq!(m["bootstrap"]["unit"], "scene");
         assert_eq!(m["bootstrap"]["resamples"], 200);
         for v in [&m["summary"], &m["per_domain"]["household"], &m["per_category"]["can"]] {
@@ -387,7 +593,7 @@ mod tests {
         // One scene in a domain: objects are resampled instead.
         let one: Vec<ObjectResult> = r.objects.iter().filter(|o| o.scene_index != 1).cloned().collect();
         let r1 = RunResult { objects: one, ..result() };
-        assert_eq!(metrics_json(&r1, MissingPolicy::Fail, 50)["bootstrap"]["unit"], "object");
+        assert_eq!(json(metrics_file(&r1, MissingPolicy::Fail, 50))["bootstrap"]["unit"], "object");
     }
 
     fn trial(
@@ -422,7 +628,7 @@ mod tests {
     }
 
     #[test]
-    fn grasp_json_counts_tiers_bins_and_failure_stages() {
+    fn grasp_section_counts_tiers_bins_and_failure_stages() {
         let mut flat = trial("plate", 3.0, None, None);
         flat.ungraspable = Some("too flat".into());
         let trials = vec![
@@ -433,7 +639,7 @@ mod tests {
             trial("mug", 50.0, None, Some("no feasible grasp: collides")),
             flat,
         ];
-        let g = grasp_json(&trials);
+        let g = json(grasp_section(&trials));
         assert_eq!(g["n_trials"], 5, "the ungraspable plate is listed, not counted");
         assert_eq!(g["success_rate"], 0.6);
         assert_eq!(g["tiers"]["lifted"]["n_success"], 3);
@@ -466,13 +672,18 @@ mod tests {
         assert!(lo < 0.6 && 0.6 < hi);
     }
 
+    /// What the file holds (tests read the written format).
+    fn json(x: impl Serialize) -> Value {
+        serde_json::to_value(x).unwrap()
+    }
+
     fn wilson(v: &Value) -> [f64; 2] {
         [v[0].as_f64().unwrap(), v[1].as_f64().unwrap()]
     }
 
     #[test]
-    fn grasp_json_of_no_trials_has_zero_rates_not_nan() {
-        let g = grasp_json(&[]);
+    fn grasp_section_of_no_trials_has_zero_rates_not_nan() {
+        let g = json(grasp_section(&[]));
         assert_eq!(g["n_trials"], 0);
         assert_eq!(g["success_rate"], 0.0);
         assert!(g["by_rot_err_deg"].as_array().unwrap().iter().all(|b| b["rate"].is_null()));

@@ -2,18 +2,20 @@
 //! `metrics.json`, `objects.json`, `grasps.json`, `manifest.json`, `config.resolved.toml`,
 //! `report.md` and `report.html`.
 //!
-//! Files: [`metrics`] (`metrics.json` from the results), [`markdown`] (headline rows and the grasp
+//! Files: [`metrics`] (`metrics.json`, typed, from the results), [`manifest`] (`manifest.json`, typed), [`markdown`] (headline rows and the grasp
 //! section), [`html`], [`table`] (Markdown tables), [`compare`] (`posebench compare`).
 
 pub mod compare;
 pub mod html;
+pub mod manifest;
 pub mod markdown;
 pub mod metrics;
 pub mod table;
 
 use crate::fsutil::write_atomic;
+use crate::report::manifest::{Machine, Manifest};
 use crate::report::markdown::{SMALL_N, grasp_line, grasp_markdown, header, row};
-use crate::report::metrics::metrics_json;
+use crate::report::metrics::{MetricsFile, PredictorInfo, metrics_file};
 use crate::report::table::render;
 use crate::run::result::{ObjectResult, RunResult};
 use anyhow::Context;
@@ -61,8 +63,13 @@ impl RunInfo {
 }
 
 /// Writes every output file; returns the metrics and the headline table.
-pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::Result<(Value, String)> {
-    let metrics = metrics_json(result, info.missing, info.bootstrap);
+pub fn write_outputs(
+    out: &Path,
+    info: &RunInfo,
+    result: &RunResult,
+) -> anyhow::Result<(MetricsFile, String)> {
+    let mut metrics = metrics_file(result, info.missing, info.bootstrap);
+    metrics.predictor = Some(PredictorInfo { id: info.predictor.clone(), oracle: info.oracle });
     let write = |name: &str, bytes: Vec<u8>| -> anyhow::Result<()> {
         let p = out.join(name);
         write_atomic(&p, &bytes).with_context(|| format!("{}: cannot write", p.display()))
@@ -71,38 +78,30 @@ pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::
     if !result.grasps.is_empty() {
         write("grasps.json", serde_json::to_vec_pretty(&result.grasps)?)?;
     }
-    let mut metrics_out = metrics.clone();
-    metrics_out["predictor"] = json!({ "id": info.predictor, "oracle": info.oracle });
-    write("metrics.json", serde_json::to_vec_pretty(&metrics_out)?)?;
-    let manifest = json!({
-        "posebench_version": env!("CARGO_PKG_VERSION"),
-        "code_version": std::process::Command::new("git").args(["rev-parse", "HEAD"]).output().ok()
-            .filter(|o| o.status.success()).map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned()),
-        "suite": info.suite,
-        "suite_path": info.suite_path,
-        "seed": info.seed,
-        "predictor": info.predictor,
-        "oracle": info.oracle,
-        "perception": info.perception,
-        "shard": info.shard.map(|(i, n)| format!("{i}/{n}")),
-        "scenes": result.scene_ids,
-        "resumed_scenes": result.resumed_scenes,
-        "render_adapter": result.adapter,
-        "machine": { "cpus": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1), "os": std::env::consts::OS, "arch": std::env::consts::ARCH },
-        "stage_ms": result.stage_ms,
-        "total_ms": info.total_ms,
-        "failed_scenes": result.failed_scenes,
-        "invalid_predictions": result.invalid_predictions,
-        "predictor_events": result.predictor_events,
-    });
-    let mut manifest = manifest;
-    if !result.warnings.is_empty() {
-        manifest["warnings"] = json!(result.warnings);
-    }
-    if let Some(stop) = &result.interrupted {
-        manifest["interrupted"] = json!(stop);
-    }
-    write("manifest.json", serde_json::to_vec_pretty(&manifest)?)?;
+    write("metrics.json", metrics.to_json()?)?;
+    let manifest = Manifest {
+        posebench_version: env!("CARGO_PKG_VERSION").into(),
+        code_version: manifest::code_version(),
+        suite: info.suite.clone(),
+        suite_path: info.suite_path.clone(),
+        seed: info.seed,
+        predictor: info.predictor.clone(),
+        oracle: info.oracle,
+        perception: Some(info.perception),
+        shard: info.shard.map(|(i, n)| format!("{i}/{n}")),
+        scenes: result.scene_ids.clone(),
+        resumed_scenes: result.resumed_scenes,
+        render_adapter: result.adapter.clone(),
+        machine: Machine::this(),
+        stage_ms: result.stage_ms.iter().map(|(k, v)| ((*k).to_owned(), *v)).collect(),
+        total_ms: info.total_ms,
+        failed_scenes: result.failed_scenes.clone(),
+        invalid_predictions: result.invalid_predictions,
+        predictor_events: result.predictor_events.clone(),
+        warnings: result.warnings.clone(),
+        interrupted: result.interrupted.clone(),
+    };
+    write("manifest.json", manifest.to_json()?)?;
     write("config.resolved.toml", info.resolved_toml.clone().into_bytes())?;
 
     let label = info.label();
@@ -111,18 +110,18 @@ pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::
         info.suite,
         info.perception.describe()
     );
-    report.push_str(&render(&[header(""), row("all (macro mean over categories)", &metrics["summary"])]));
+    report.push_str(&render(&[header(""), row("all (macro mean over categories)", &metrics.summary)]));
     report.push_str("\n## Per domain\n\n");
     let mut rows = vec![header("domain")];
-    for (d, s) in metrics["per_domain"].as_object().into_iter().flatten() {
+    for (d, s) in &metrics.per_domain {
         rows.push(row(d, s));
     }
     report.push_str(&render(&rows));
     report.push_str("\n## Per category\n\n");
     let mut rows = vec![header("category")];
     let mut small = 0;
-    for (c, s) in metrics["per_category"].as_object().into_iter().flatten() {
-        let flagged = s["n_objects"].as_u64().unwrap_or(0) < SMALL_N;
+    for (c, s) in &metrics.per_category {
+        let flagged = (s.n_objects as u64) < SMALL_N;
         small += usize::from(flagged);
         rows.push(row(&if flagged { format!("{c} †") } else { c.clone() }, s));
     }
@@ -133,16 +132,13 @@ pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::
             SMALL_N
         ));
     }
-    if let Some(b) = metrics.get("bootstrap").filter(|b| b.is_object()) {
+    if let Some(b) = &metrics.bootstrap {
         report.push_str(&format!(
             "\nIntervals: 95 % percentile bootstrap over {}s, stratified by {}, {} resamples (seed {}); `--bootstrap 0` leaves them out.\n",
-            b["unit"].as_str().unwrap_or("scene"),
-            b["strata"].as_str().unwrap_or("domain"),
-            b["resamples"],
-            b["seed"]
+            b.unit, b.strata, b.resamples, b.seed
         ));
     }
-    if let Some(g) = metrics.get("grasp").filter(|g| g.is_object()) {
+    if let Some(g) = &metrics.grasp {
         report.push_str(&grasp_markdown(g));
     }
     report.push_str("\n## What failed\n\n");
@@ -184,17 +180,22 @@ pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::
 
     let mut history = Vec::new();
     if let Some(h) = &info.history {
-        let mut line = metrics["summary"].clone();
+        let mut line = serde_json::to_value(&metrics.summary)?;
         line["suite"] = json!(info.suite);
         line["predictor"] = json!(info.predictor);
-        line["code_version"] = manifest["code_version"].clone();
+        line["code_version"] = json!(manifest.code_version);
         line["recorded_unix_s"] = json!(
             std::time::SystemTime::now()
                 .duration_since(std::time::UNIX_EPOCH)
                 .map(|d| d.as_secs())
                 .unwrap_or(0)
         );
-        let mut text = std::fs::read_to_string(h).unwrap_or_default();
+        // A history that cannot be read is an error, not a file to start afresh over.
+        let mut text = match std::fs::read_to_string(h) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
+            Err(e) => anyhow::bail!("{}: cannot read the history: {e}", h.display()),
+        };
         text.push_str(&format!("{line}\n"));
         write_atomic(h, text.as_bytes()).with_context(|| format!("{}: cannot write", h.display()))?;
         history = text
@@ -204,7 +205,7 @@ pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::
             .collect();
     }
     let thumbnails = crate::run::thumbnails::read(out, &result.scene_ids);
-    let headline = render(&[header(""), row("all (macro mean over categories)", &metrics["summary"])]);
+    let headline = render(&[header(""), row("all (macro mean over categories)", &metrics.summary)]);
     let html = crate::report::html::report_html(
         &format!("posebench — suite {}, predictor {label}", info.suite),
         &headline,
@@ -214,8 +215,8 @@ pub fn write_outputs(out: &Path, info: &RunInfo, result: &RunResult) -> anyhow::
         &history,
     );
     write("report.html", html.into_bytes())?;
-    let mut table = render(&[header(""), row(&label, &metrics["summary"])]);
-    if let Some(g) = metrics.get("grasp").filter(|g| g.is_object()) {
+    let mut table = render(&[header(""), row(&label, &metrics.summary)]);
+    if let Some(g) = &metrics.grasp {
         table.push_str(&grasp_line(g));
     }
     Ok((metrics, table))

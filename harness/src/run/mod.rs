@@ -136,12 +136,12 @@ pub fn run(
             };
             write(&result_path(&spec.scene_id), &result);
             finished += 1;
-            tracing::info!(
-                objects = result.objects.len(),
-                error = result.error.as_deref().unwrap_or(""),
-                "scene {finished} of {} done",
-                specs.len()
-            );
+            match &result.error {
+                Some(e) => tracing::warn!("scene {finished} of {} failed: {e}", specs.len()),
+                None => {
+                    tracing::info!(objects = result.objects.len(), "scene {finished} of {} done", specs.len())
+                }
+            }
             observer.scored(&spec.scene_id, finished, specs.len());
             done.insert(spec.index, result);
         }

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// One clutter round.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ClutterRound {
     /// The object grasped (`None` when no feasible grasp was found, which ends the rounds).
     pub instance_id: Option<u32>,
@@ -165,7 +165,7 @@ pub struct RunResult {
 }
 
 /// A run stopped early: what stopped it and how far it got.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Interruption {
     /// `SIGINT`, `SIGTERM` or `stop requested`.
     pub cause: String,

@@ -252,3 +252,40 @@ impl FlowConfig {
         }
     }
 }
+
+/// The fields `--flow-set` may change: inference settings (the others describe the trained
+/// network, which a setting cannot change).
+pub const INFERENCE_FIELDS: [&str; 10] = [
+    "refine",
+    "box",
+    "snap_deg",
+    "min_confidence",
+    "relabel",
+    "tip_ratio",
+    "unseen_text",
+    "steps",
+    "hypotheses",
+    "seed",
+];
+
+impl FlowConfig {
+    /// Applies one `--flow-set KEY=VALUE` (an [`INFERENCE_FIELDS`] field); a refused setting
+    /// changes nothing and the error names the setting.
+    pub fn set_inference(&mut self, kv: &str) -> Result<(), String> {
+        // Without `=`, `set_field` names the missing value.
+        if let Some((key, _)) = kv.split_once('=')
+            && !INFERENCE_FIELDS.contains(&key)
+        {
+            return Err(format!(
+                "--flow-set {kv:?}: `{key}` is not an inference setting (one of {})",
+                INFERENCE_FIELDS.join(", ")
+            ));
+        }
+        let next: FlowConfig = crate::settings::set_field("--flow-set", &*self, kv)?;
+        if next.steps == 0 || next.hypotheses == 0 {
+            return Err(format!("--flow-set {kv:?}: steps and hypotheses must be at least 1"));
+        }
+        *self = next;
+        Ok(())
+    }
+}

@@ -253,4 +253,41 @@ mod tests {
         let e = config_from_meta(&serde_json::json!({ "model": bad })).unwrap_err();
         assert!(e.contains("model") && e.contains("lowest"), "{e}");
     }
+
+    #[test]
+    fn flow_set_changes_inference_fields_and_names_what_is_wrong() {
+        let mut cfg = FlowConfig::plain();
+        for kv in [
+            "refine=snap",
+            "box=completed",
+            "snap_deg=180",
+            "min_confidence=0.5",
+            "relabel=up_axis",
+            "unseen_text=drop",
+            "steps=3",
+        ] {
+            cfg.set_inference(kv).unwrap();
+        }
+        assert_eq!(cfg.refine, Refine::Snap);
+        assert_eq!(cfg.box_source, BoxSource::Completed);
+        assert_eq!(cfg.relabel, Relabel::UpAxis);
+        assert_eq!(cfg.unseen_text, UnseenText::Drop);
+        assert_eq!((cfg.snap_deg, cfg.min_confidence, cfg.steps), (180.0, 0.5, 3));
+        let before = cfg.clone();
+        let e = cfg.set_inference("box=huge").unwrap_err();
+        assert!(e.contains("box=huge") && e.contains("learned"), "{e}");
+        let e = cfg.set_inference("points=64").unwrap_err();
+        assert!(e.contains("`points` is not an inference setting"), "{e}");
+        let e = cfg.set_inference("refine").unwrap_err();
+        assert!(e.contains("KEY=VALUE"), "{e}");
+        assert_eq!(cfg, before, "a refused setting changes nothing");
+    }
+
+    #[test]
+    fn flow_set_refuses_zero_steps_or_hypotheses() {
+        let mut cfg = FlowConfig::plain();
+        assert!(cfg.set_inference("steps=0").unwrap_err().contains("at least 1"));
+        assert!(cfg.set_inference("hypotheses=0").unwrap_err().contains("at least 1"));
+        assert_eq!(cfg, FlowConfig::plain());
+    }
 }

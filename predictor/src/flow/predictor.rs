@@ -165,6 +165,19 @@ pub fn build_committed() -> Box<dyn PosePredictor> {
     }
 }
 
+/// The registry's `flow` with settings: the model of `model_dir` (else the committed one) with each
+/// `--flow-set` applied in order.
+pub fn configure(settings: &crate::settings::Settings) -> Result<Box<dyn PosePredictor>, String> {
+    let mut p = match &settings.model_dir {
+        Some(dir) => load_dir(dir)?,
+        None => FlowPredictor::committed()?,
+    };
+    for kv in &settings.set {
+        p.config_mut().set_inference(kv)?;
+    }
+    Ok(Box::new(p))
+}
+
 /// A model trained by `posebench train` (`DIR/flow.safetensors` and `DIR/flow.json`).
 pub fn load_dir(dir: &std::path::Path) -> Result<FlowPredictor, String> {
     let w = dir.join("flow.safetensors");
