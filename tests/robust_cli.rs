@@ -101,6 +101,43 @@ fn a_second_run_into_a_folder_in_use_is_refused_naming_the_holder() {
     assert!(!out.join("scenes").exists(), "nothing ran");
 }
 
+#[test]
+fn a_merge_into_a_folder_in_use_or_into_its_own_input_is_refused() {
+    let shard = tempdir("merge-input");
+    let (code, stdout, stderr) = smoke_into(&shard, &["--shard", "0/3"]);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    let merge = |out: &std::path::Path| {
+        let o = Command::new(env!("CARGO_BIN_EXE_posebench"))
+            .args(["merge"])
+            .arg(&shard)
+            .arg("--out")
+            .arg(out)
+            .current_dir(root())
+            .output()
+            .unwrap();
+        (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let (code, stderr) = merge(&shard);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("is one of the folders merged"), "{stderr}");
+    let out = tempdir("merge-locked");
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap().trim().to_owned();
+    let holder = serde_json::json!({
+        "pid": std::process::id(), "host": host, "command": "posebench run (busy)", "since_unix_s": 1
+    });
+    std::fs::write(out.join(".posebench.lock"), holder.to_string()).unwrap();
+    let (code, stderr) = merge(&out);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("busy") && !out.join("metrics.json").exists(), "{stderr}");
+    std::fs::remove_file(out.join(".posebench.lock")).unwrap();
+    let (code, stderr) = merge(&out);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(
+        out.join("metrics.json").is_file() && !out.join(".posebench.lock").exists(),
+        "the lock is released"
+    );
+}
+
 /// A tmpfs of `size` at a fresh folder, or `None` where this machine does not allow mounting.
 struct Mount(std::path::PathBuf);
 

@@ -52,6 +52,17 @@ fn copy_scene_folder(from: &std::path::Path, to: &std::path::Path) -> anyhow::Re
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    // The output folder: not one of the inputs, writable, and not in use by a run or another merge.
+    let same = |a: &std::path::Path, b: &std::path::Path| matches!((std::fs::canonicalize(a), std::fs::canonicalize(b)), (Ok(x), Ok(y)) if x == y);
+    if let Some(d) = args.dirs.iter().find(|d| same(d, &args.out)) {
+        anyhow::bail!(
+            "--out {}: is one of the folders merged ({}); merge into a new folder",
+            args.out.display(),
+            d.display()
+        );
+    }
+    posebench::run::runlock::check_writable(&args.out)?;
+    let _lock = posebench::run::runlock::RunLock::acquire(&args.out)?;
     let mut first: Option<Manifest> = None;
     let mut scenes: Vec<SceneResult> = Vec::new();
     let mut events = Vec::new();
