@@ -114,11 +114,10 @@ fn module_files(src: &std::path::Path) -> BTreeMap<Vec<String>, std::path::PathB
 /// Paths a file names, with brace groups of `use` statements expanded: `use a::{b, c::d};` →
 /// `a::b`, `a::c::d`. Comments are dropped first.
 fn named_paths(text: &str) -> Vec<String> {
-    use_statements(text)
-        .0
-        .into_iter()
+    let (uses, in_code) = use_statements(text);
+    uses.into_iter()
         .map(|(p, _)| p.split(" as ").next().unwrap_or(&p).trim().to_owned())
-        .chain(use_statements(text).1)
+        .chain(in_code)
         .collect()
 }
 

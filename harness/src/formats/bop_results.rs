@@ -237,16 +237,10 @@ pub fn score_bop_results(
     }
     let n = rows.len();
     let per_scene = crate::run::result::SceneResult {
-        scene_id: "bop-results".into(),
-        scene_index: 0,
         n_queries: n,
         predict_ms: seconds.values().sum::<f64>() * 1e3,
         objects: rows,
-        invalid_predictions: 0,
-        error: None,
-        grasps: Vec::new(),
-        clutter: None,
-        warnings: Vec::new(),
+        ..crate::run::result::SceneResult::new("bop-results", 0)
     };
     let mut result = combine(vec![per_scene], "none (scored from files)".into());
     result.scene_ids = scenes.iter().map(|s| s.scene_id.clone()).collect();

@@ -83,7 +83,7 @@ impl Machine {
 impl Manifest {
     /// The file's bytes: pretty JSON with sorted keys.
     pub fn to_json(&self) -> serde_json::Result<Vec<u8>> {
-        serde_json::to_vec_pretty(&serde_json::to_value(self)?)
+        crate::fsutil::sorted_pretty_json(self)
     }
 
     /// Reads `DIR/manifest.json`; errors name the file (and the field serde names).

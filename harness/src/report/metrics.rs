@@ -272,7 +272,7 @@ pub struct ClutterScene {
 impl MetricsFile {
     /// The file's bytes: pretty JSON with sorted keys.
     pub fn to_json(&self) -> serde_json::Result<Vec<u8>> {
-        serde_json::to_vec_pretty(&serde_json::to_value(self)?)
+        crate::fsutil::sorted_pretty_json(self)
     }
 }
 

@@ -22,7 +22,7 @@ pub mod thumbnails;
 pub mod timing;
 
 use crate::plan::suite::SuitePlan;
-use options::{PredictorChoice, RunObserver, RunOptions};
+use options::{RunObserver, RunOptions};
 use posebench_core::Scene;
 use posebench_render::Renderer;
 use posebench_scenes::{SettleParams, generate_scene};
@@ -45,10 +45,7 @@ pub fn run(
     out: &Path,
     observer: &dyn RunObserver,
 ) -> RunResult {
-    let predictor_id = match &options.predictor {
-        PredictorChoice::Registry(p) => p.id().to_owned(),
-        PredictorChoice::Oracle(_) => "oracle".to_owned(),
-    };
+    let predictor_id = options.predictor.id().to_owned();
     let _run_span =
         tracing::info_span!("run", suite = %plan.config.name, predictor_id = %predictor_id).entered();
     let mut stages = StageTimes::default();
@@ -77,9 +74,8 @@ pub fn run(
     // A scene's own files that cannot be written are the run's warnings (the scene's result cannot
     // carry them: it is one of those files).
     let mut warnings = Vec::new();
-    let mut write = |path: &Path, value: &dyn erased::Json| {
-        let written = value
-            .to_json()
+    let mut write = |path: &Path, bytes: serde_json::Result<Vec<u8>>| {
+        let written = bytes
             .map_err(|e| e.to_string())
             .and_then(|bytes| crate::fsutil::write_atomic(path, &bytes).map_err(|e| e.to_string()));
         if let Err(e) = written {
@@ -118,23 +114,12 @@ pub fn run(
             let result = match scene {
                 Ok(scene) => {
                     let r = run_scene(plan, renderer, options, spec, &scene, &mut thumbnails, &mut stages);
-                    write(&scene_path(&scene.scene_id), &scene);
+                    write(&scene_path(&scene.scene_id), serde_json::to_vec_pretty(&scene));
                     r
                 }
-                Err(e) => SceneResult {
-                    scene_id: spec.scene_id.clone(),
-                    scene_index: spec.index,
-                    objects: Vec::new(),
-                    n_queries: 0,
-                    predict_ms: 0.0,
-                    invalid_predictions: 0,
-                    error: Some(e),
-                    grasps: Vec::new(),
-                    clutter: None,
-                    warnings: Vec::new(),
-                },
+                Err(e) => SceneResult { error: Some(e), ..SceneResult::new(&spec.scene_id, spec.index) },
             };
-            write(&result_path(&spec.scene_id), &result);
+            write(&result_path(&spec.scene_id), serde_json::to_vec_pretty(&result));
             finished += 1;
             match &result.error {
                 Some(e) => tracing::warn!("scene {finished} of {} failed: {e}", specs.len()),
@@ -146,10 +131,7 @@ pub fn run(
             done.insert(spec.index, result);
         }
     }
-    let predictor_events = match &options.predictor {
-        PredictorChoice::Registry(p) => p.events(),
-        PredictorChoice::Oracle(_) => Vec::new(),
-    };
+    let predictor_events = options.predictor.events();
     let mut result = combine(done.into_values().collect(), renderer.adapter_name());
     result.stage_ms.extend(stages.into_map());
     result.predictor_events = predictor_events;
@@ -163,19 +145,6 @@ pub fn run(
         });
     }
     result
-}
-
-/// Pretty JSON of any serialisable value, behind a trait object (the writer above takes scenes and
-/// results alike).
-mod erased {
-    pub trait Json {
-        fn to_json(&self) -> serde_json::Result<Vec<u8>>;
-    }
-    impl<T: serde::Serialize> Json for T {
-        fn to_json(&self) -> serde_json::Result<Vec<u8>> {
-            serde_json::to_vec_pretty(self)
-        }
-    }
 }
 
 /// Joins per-scene results (from one run, a resumed run, or several shards) in suite order.

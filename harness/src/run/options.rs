@@ -18,6 +18,24 @@ pub enum PredictorChoice {
     Registry(Box<dyn PosePredictor>),
 }
 
+impl PredictorChoice {
+    /// The predictor's id (`oracle` for the oracle).
+    pub fn id(&self) -> &str {
+        match self {
+            PredictorChoice::Registry(p) => p.id(),
+            PredictorChoice::Oracle(_) => "oracle",
+        }
+    }
+
+    /// What the predictor recovered from (restarts, protocol errors; none for the oracle).
+    pub fn events(&self) -> Vec<String> {
+        match self {
+            PredictorChoice::Registry(p) => p.events(),
+            PredictorChoice::Oracle(_) => Vec::new(),
+        }
+    }
+}
+
 /// Options of a run.
 pub struct RunOptions {
     /// The predictor.

@@ -61,6 +61,24 @@ pub struct GraspTrial {
     pub failure: Option<String>,
 }
 
+impl SceneResult {
+    /// The result of a scene before anything of it is known: no objects, no error.
+    pub fn new(scene_id: &str, scene_index: u64) -> Self {
+        SceneResult {
+            scene_id: scene_id.to_owned(),
+            scene_index,
+            objects: Vec::new(),
+            n_queries: 0,
+            predict_ms: 0.0,
+            invalid_predictions: 0,
+            error: None,
+            grasps: Vec::new(),
+            clutter: None,
+            warnings: Vec::new(),
+        }
+    }
+}
+
 impl GraspTrial {
     /// Tier 1 success.
     pub fn lifted(&self) -> bool {

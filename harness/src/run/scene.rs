@@ -33,18 +33,7 @@ pub fn run_scene(
     thumbnails: &mut ThumbnailWriter,
     stages: &mut StageTimes,
 ) -> SceneResult {
-    let mut out = SceneResult {
-        scene_id: scene.scene_id.clone(),
-        scene_index: spec.index,
-        objects: Vec::new(),
-        n_queries: 0,
-        predict_ms: 0.0,
-        invalid_predictions: 0,
-        error: None,
-        grasps: Vec::new(),
-        clutter: None,
-        warnings: Vec::new(),
-    };
+    let mut out = SceneResult::new(&scene.scene_id, spec.index);
     let (views, _) = stages.time(Stage::Render, || {
         SceneAssets::resolve(scene, &plan.catalog).and_then(|assets| {
             render_scene(
