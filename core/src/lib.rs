@@ -16,7 +16,7 @@ pub mod symmetry;
 pub use camera::CameraIntrinsics;
 pub use grasp::{Approach, Grasp, GraspOutcome, GripperSpec, wilson_ci95};
 pub use mesh::{Finish, Material, MeshError, TriMesh};
-pub use observation::{ObjectQuery, Observation, PoseEstimate};
+pub use observation::{ObjectQuery, Observation, PoseEstimate, SequenceFrame};
 pub use pose::{OrientedBox, Pose, RotationCheckError, check_rotation};
 pub use scene::{
     Domain, Fixture, FixtureJoint, Light, ObjectInstance, RemovedObject, Scene, SettleQuality, Split,

@@ -60,6 +60,21 @@ pub struct Observation {
     pub objects: Vec<ObjectQuery>,
 }
 
+/// Where an observation sits in a sequence (tracking mode): frames of one sequence arrive in order,
+/// `frame_index` 0 first, and a predictor may keep state from one frame to the next. The camera
+/// moves between frames (its pose is the observation's `world_from_camera`); the scene does not.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SequenceFrame {
+    /// The sequence's id (unique within a run; the scene id).
+    pub sequence: String,
+    /// This frame's index, from 0.
+    pub frame_index: u32,
+    /// Frames in the sequence.
+    pub frames: u32,
+    /// Time of this frame since the sequence's first, s.
+    pub timestamp_s: f64,
+}
+
 /// A predicted 6D pose and box for one object.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PoseEstimate {

@@ -4,7 +4,9 @@
 //! same with amodal masks; every iteration is a fresh scene render (its shadow map drawn once and
 //! shared by its views, as in a run); then each
 //! depth-sensor model and the degraded segmenter on one of its views (stereo includes rendering
-//! the right camera).
+//! the right camera); and a sequence suite's frames (`render_sequence`: one camera orbiting over
+//! 10 frames, the scene's meshes, textures and shadow map made once), whose throughput is frames
+//! per second.
 //!
 //! Run: `cargo bench -p posebench --bench render`. The adapter name is printed; figures are in
 //! `reports/render-bench.md` and `reports/sensors.md`.
@@ -12,7 +14,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use posebench::run::render::{SceneAssets, render_scene, sensor_depth};
+use posebench::run::render::{SceneAssets, render_scene, render_sequence, sensor_depth};
 use posebench_core::Domain;
 use posebench_render::segmenter::{SegmenterModel, segment};
 use posebench_render::sensor::DepthModel;
@@ -78,6 +80,32 @@ fn bench(c: &mut Criterion) {
                 .unwrap()
         })
     });
+    g.finish();
+    // A sequence: 10 frames of the main camera orbiting 20° (the run's render parameters: amodal
+    // masks and the colour sensor), without and with the learned-stereo depth model.
+    let sequence: posebench::plan::sequence::SequenceConfig =
+        toml::from_str("frames = 10\nrate_hz = 15\ncamera = 'orbit'\norbit_arc_deg = 20").unwrap();
+    let mut g = c.benchmark_group("sequence_640x480_40_objects");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(u64::from(sequence.frames)));
+    for (name, model) in [
+        ("orbit_10_frames", DepthModel::Perfect),
+        ("orbit_10_frames_learned_stereo", DepthModel::LearnedStereo(Default::default())),
+    ] {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                render_sequence(
+                    &mut renderer,
+                    &scene,
+                    (&assets, 0),
+                    &RenderParams::default(),
+                    &model,
+                    &sequence,
+                )
+                .unwrap()
+            })
+        });
+    }
     g.finish();
     let mut g = c.benchmark_group("sensor_640x480_per_view");
     g.sample_size(10);

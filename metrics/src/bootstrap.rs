@@ -170,7 +170,7 @@ fn macro_means(t: &[Sums]) -> [f64; 12] {
 
 /// The cluster indices of one resample: within each stratum, as many clusters as it has, drawn
 /// with replacement (a suite fixes its scenes per domain, so the resample does too).
-fn draw(strata: &[Vec<usize>], seed: u64, b: usize) -> Vec<Vec<usize>> {
+pub(crate) fn draw(strata: &[Vec<usize>], seed: u64, b: usize) -> Vec<Vec<usize>> {
     let mut rng = Rng::for_stage(seed, b as u64, "bootstrap");
     strata
         .iter()
@@ -182,7 +182,7 @@ fn draw(strata: &[Vec<usize>], seed: u64, b: usize) -> Vec<Vec<usize>> {
 }
 
 /// The clusters of each stratum (`stratum[c]` is cluster `c`'s), in cluster order.
-fn strata_of(stratum: &[usize]) -> Vec<Vec<usize>> {
+pub(crate) fn strata_of(stratum: &[usize]) -> Vec<Vec<usize>> {
     let n = stratum.iter().max().map_or(0, |m| m + 1);
     let mut out = vec![Vec::new(); n];
     for (c, &s) in stratum.iter().enumerate() {
@@ -192,7 +192,7 @@ fn strata_of(stratum: &[usize]) -> Vec<Vec<usize>> {
 }
 
 /// Type-7 (linear) quantile of sorted values.
-fn quantile(sorted: &[f64], q: f64) -> f64 {
+pub(crate) fn quantile(sorted: &[f64], q: f64) -> f64 {
     let pos = q * (sorted.len() - 1) as f64;
     let (lo, frac) = (pos.floor() as usize, pos - pos.floor());
     let hi = (lo + 1).min(sorted.len() - 1);

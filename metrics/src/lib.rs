@@ -4,7 +4,7 @@
 //! [`iou`] (exact oriented-box IoU), [`criteria`] (per-instance errors), [`grid`] (numpy threshold
 //! grids), [`aggregate`] (per-class and macro-mean benchmark numbers), [`bootstrap`] (scene-level intervals and
 //! paired differences), [`add`] (ADD, ADD-S, BOP errors),
-//! [`ycb`] (VOCap AUC), [`nocs`] (NOCS mAP), [`kdtree`] (the spatial index behind ADD-S).
+//! [`stability`] (jitter over frame sequences), [`ycb`] (VOCap AUC), [`nocs`] (NOCS mAP), [`kdtree`] (the spatial index behind ADD-S).
 
 pub mod add;
 pub mod aggregate;
@@ -15,6 +15,7 @@ pub mod iou;
 pub mod kdtree;
 pub mod nocs;
 pub mod rotation;
+pub mod stability;
 pub mod symmetry;
 pub mod ycb;
 

@@ -96,14 +96,14 @@ fn bench(c: &mut Criterion) {
     g.bench_function("one_object_5_heun_steps_8_hypotheses", |b| {
         b.iter(|| {
             let mut rngs = vec![Rng::new(3)];
-            p.estimate_f(&[black_box(&one)], &mut rngs).unwrap()
+            p.estimate_f(&[black_box(&one)], &mut rngs, None).unwrap()
         })
     });
     g.bench_function("batch_of_16_objects", |b| {
         b.iter(|| {
             let refs: Vec<&ObjectInput> = many.iter().collect();
             let mut rngs: Vec<Rng> = (0..16).map(Rng::new).collect();
-            p.estimate_f(black_box(&refs), &mut rngs).unwrap()
+            p.estimate_f(black_box(&refs), &mut rngs, None).unwrap()
         })
     });
     g.bench_function("preprocess_one_object", |b| b.iter(|| object(black_box(1), &cfg)));

@@ -75,7 +75,13 @@ pub struct ExecPredictor {
     calls: u64,
     /// Human-readable problems (restarts, protocol errors) for the run log.
     pub events: Vec<String>,
+    /// Tracking mode: the sequence frame of the request being made.
+    frame: Option<posebench_core::SequenceFrame>,
 }
+
+/// The extensions this side speaks, by name and version, announced in `hello` (`docs/protocol.md`):
+/// `tracking` 1 — a sequence's frames carry `sequence` and arrive in order.
+pub const EXTENSIONS: [(&str, u32); 1] = [("tracking", 1)];
 
 /// The conventions announced in `hello`.
 pub fn conventions() -> Value {
@@ -102,6 +108,7 @@ impl ExecPredictor {
             last_error: String::new(),
             calls: 0,
             events: Vec::new(),
+            frame: None,
         }
     }
 
@@ -172,7 +179,14 @@ impl ExecPredictor {
             }
         };
         self.link = Some(link);
-        let hello = json!({ "type": "hello", "protocol": PROTOCOL_VERSION, "conventions": conventions() });
+        let extensions: serde_json::Map<String, Value> =
+            EXTENSIONS.iter().map(|(name, v)| ((*name).to_owned(), json!(v))).collect();
+        let hello = json!({
+            "type": "hello",
+            "protocol": PROTOCOL_VERSION,
+            "conventions": conventions(),
+            "extensions": extensions,
+        });
         let reply = self.call(&hello).map_err(|e| e.to_string())?;
         match (reply["type"].as_str(), reply["protocol"].as_u64()) {
             (Some("hello"), Some(v)) if v == u64::from(PROTOCOL_VERSION) => Ok(()),
@@ -253,7 +267,7 @@ impl ExecPredictor {
             write_frame_mask_png(&mask, w, h, &q.mask_hxw).map_err(io)?;
             objects.push(json!({ "instance_id": q.instance_id, "category": q.category, "bbox_xywh": q.bbox_xywh, "mask_png": mask }));
         }
-        Ok(json!({
+        let mut request = json!({
             "type": "predict",
             "id": self.calls,
             "scene_id": obs.scene_id,
@@ -263,7 +277,16 @@ impl ExecPredictor {
             "intrinsics": { "width": w, "height": h, "fx": k.fx_px, "fy": k.fy_px, "cx": k.cx_px, "cy": k.cy_px },
             "world_from_camera": obs.world_from_camera,
             "objects": objects,
-        }))
+        });
+        if let Some(f) = &self.frame {
+            request["sequence"] = json!({
+                "id": f.sequence,
+                "frame_index": f.frame_index,
+                "frames": f.frames,
+                "timestamp_s": f.timestamp_s,
+            });
+        }
+        Ok(request)
     }
 }
 
@@ -329,6 +352,14 @@ impl PosePredictor for ExecPredictor {
 
     fn events(&self) -> Vec<String> {
         self.events.clone()
+    }
+
+    /// Tracking mode: the request carries the frame's `sequence` (extension `tracking` 1).
+    fn predict_frame(&mut self, obs: &Observation, frame: &posebench_core::SequenceFrame) -> Vec<Prediction> {
+        self.frame = Some(frame.clone());
+        let out = self.predict(obs);
+        self.frame = None;
+        out
     }
 
     fn predict(&mut self, obs: &Observation) -> Vec<Prediction> {

@@ -15,7 +15,7 @@ pub mod settings;
 
 pub use registry::{Entry, registry};
 
-use posebench_core::{Observation, PoseEstimate};
+use posebench_core::{Observation, PoseEstimate, SequenceFrame};
 
 /// Why a prediction for one object failed. A failure is a value: the run records it and goes on.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -63,6 +63,15 @@ pub trait PosePredictor {
 
     /// Estimates every queried object of the observation.
     fn predict(&mut self, observation: &Observation) -> Vec<Prediction>;
+
+    /// Tracking mode: estimates every queried object of one frame of a sequence. Frames of a
+    /// sequence come in order (`frame_index` 0 starts one, and ends any state of the one before);
+    /// a predictor may keep state between them. The default forgets the sequence and estimates
+    /// each frame alone, as [`PosePredictor::predict`].
+    fn predict_frame(&mut self, observation: &Observation, frame: &SequenceFrame) -> Vec<Prediction> {
+        let _ = frame;
+        self.predict(observation)
+    }
 
     /// Problems the predictor recovered from (restarts, protocol errors), for the run's record.
     fn events(&self) -> Vec<String> {

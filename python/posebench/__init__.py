@@ -19,7 +19,7 @@ from importlib.metadata import PackageNotFoundError, version
 
 from ._png import PngError, read_png
 from .estimate import Estimate, EstimateError
-from .frame import Frame, FrameError, Intrinsics, ObjectQuery
+from .frame import Frame, FrameError, Intrinsics, ObjectQuery, SequenceInfo
 from .protocol import PROTOCOL, Predictor, ProtocolError, TcpServer, serve
 from .runs import Run, RunError, RunFolderError, find_binary, load_run, run, suite_path, suites
 
@@ -42,6 +42,7 @@ __all__ = [
     "Run",
     "RunError",
     "RunFolderError",
+    "SequenceInfo",
     "TcpServer",
     "find_binary",
     "load_run",

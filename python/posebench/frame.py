@@ -50,6 +50,25 @@ class Intrinsics:
             raise FrameError(f"intrinsics: {e!r} in {dict(m)}") from e
 
 
+@dataclass(frozen=True)
+class SequenceInfo:
+    """Where a frame sits in a sequence (protocol extension `tracking` 1): the frames of one sequence
+    arrive in order, `frame_index` 0 first, so a predictor may keep state between them (and should
+    drop it when `frame_index` is 0). The camera moves between frames; the scene does not."""
+
+    id: str
+    frame_index: int
+    frames: int
+    timestamp_s: float
+
+    @classmethod
+    def from_message(cls, m: Mapping[str, Any], where: str) -> "SequenceInfo":
+        try:
+            return cls(str(m["id"]), int(m["frame_index"]), int(m["frames"]), float(m["timestamp_s"]))
+        except (KeyError, TypeError, ValueError) as e:
+            raise FrameError(f"{where}: sequence {m!r}: {e!r}") from e
+
+
 @dataclass
 class ObjectQuery:
     """One object to estimate: its instance id, its category (free text), its box in the image and
@@ -76,6 +95,7 @@ class Frame:
     `rgb` is (H, W, 3) uint8, `depth_m` (H, W) float32 z-depth in metres (0 = no data, after the
     run's depth-sensor model), `world_from_camera` a 4x4 float64 transform (x_world = T @ x_cam; the
     camera frame is OpenCV's: x right, y down, z forward). Ground truth is never in a frame.
+    `sequence` is set for the frames of a sequence suite (tracking mode), `None` otherwise.
     """
 
     request_id: int
@@ -86,6 +106,7 @@ class Frame:
     objects: List[ObjectQuery]
     rgb_path: Path
     depth_path: Path
+    sequence: Optional[SequenceInfo] = None
     _rgb: Optional[npt.NDArray[np.uint8]] = field(default=None, repr=False)
     _depth: Optional[npt.NDArray[np.float32]] = field(default=None, repr=False)
     declined: List[Tuple[int, str]] = field(default_factory=list, repr=False)
@@ -166,4 +187,5 @@ class Frame:
             objects=objects,
             rgb_path=Path(_get(msg, "rgb_png", where)),
             depth_path=Path(_get(msg, "depth_npy", where)),
+            sequence=SequenceInfo.from_message(msg["sequence"], where) if msg.get("sequence") is not None else None,
         )

@@ -25,7 +25,7 @@ from posebench.protocol import Session
 ROOT = Path(__file__).resolve().parents[2]
 SMOKE = str(ROOT / "suites" / "smoke.toml")
 sys.path.insert(0, str(ROOT / "examples" / "python"))
-from posebench_client import DepthBaseline  # noqa: E402
+from posebench_client import DepthBaseline, fit_box  # noqa: E402
 
 
 def _png(image: np.ndarray, filters: List[int]) -> bytes:
@@ -261,6 +261,39 @@ class NaNModel(posebench.Predictor):
         ]
 
 
+class HoldFirst(posebench.Predictor):
+    """Tracking: each object's box from the depth baseline in the first frame it is seen, then held
+    in the world frame (carried into each later camera by the known camera pose). Records the
+    sequence frames in the order they came."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.world: Dict[Any, Any] = {}
+        self.seen: List[Any] = []
+
+    def predict(self, frame: posebench.Frame) -> List[posebench.Estimate]:
+        s = frame.sequence
+        assert s is not None, "a sequence suite's frames carry `sequence`"
+        self.seen.append((s.id, s.frame_index))
+        if s.frame_index == 0:
+            self.world = {}
+        out = []
+        for o in frame.objects:
+            key = (s.id, o.instance_id)
+            if key not in self.world:
+                pts = frame.points_m(o.mask)
+                if len(pts) < 30:
+                    continue
+                r, t, size = fit_box(pts, frame.up_camera)
+                cam = np.eye(4)
+                cam[:3, :3], cam[:3, 3] = r, t
+                self.world[key] = (frame.world_from_camera @ cam, size)
+            world, size = self.world[key]
+            cam = np.linalg.inv(frame.world_from_camera) @ world
+            out.append(posebench.Estimate(o.instance_id, cam[:3, :3], cam[:3, 3], size))
+        return out
+
+
 class RunTests(unittest.TestCase):
     """The smoke suite through the installed binary."""
 
@@ -379,6 +412,29 @@ class RunTests(unittest.TestCase):
         self.assertTrue(str(shipped["smoke"]).startswith(str(Path(posebench.__file__).parent)))
         with self.assertRaisesRegex(posebench.RunError, "not a shipped suite"):
             posebench.suite_path("no-such-suite")
+
+    def test_a_sequence_runs_in_tracking_mode_and_held_estimates_do_not_jitter(self) -> None:
+        model = HoldFirst()
+        run = posebench.run(
+            ROOT / "suites" / "sequence-smoke.toml", model, out=self.dir / "sequence", transport="tcp", progress=False, echo=False
+        )
+        self.assertEqual(run.exit_code, 0)
+        # Every scene's frames, in order, each sequence from frame 0.
+        by_seq: Dict[str, List[int]] = {}
+        for sid, k in model.seen:
+            by_seq.setdefault(sid, []).append(k)
+        self.assertEqual(len(by_seq), 3)
+        for frames in by_seq.values():
+            self.assertEqual(frames, sorted(frames))
+            self.assertEqual(frames[0], 0)
+        metrics = json.loads((self.dir / "sequence" / "metrics.json").read_text())
+        st = metrics["stability"]["summary"]
+        self.assertGreater(st["n_pairs"], 50)
+        # Held in the world frame: no jitter at all (float rounding aside), whatever the accuracy.
+        self.assertLess(st["rot_jitter_rms_deg"], 1e-4)
+        self.assertLess(st["trans_jitter_rms_mm"], 1e-6)
+        self.assertEqual(st["flip_rate_pct"], 0.0)
+        self.assertIn("rot_jitter_rms_deg", st["intervals_95"])
 
     def test_a_bad_suite_raises_with_the_binarys_message(self) -> None:
         bad = self.dir / "bad.toml"

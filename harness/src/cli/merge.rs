@@ -121,6 +121,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         Some(p) => p,
         None => posebench::plan::suite::read_suite(&first.suite_path)?.perception,
     };
+    // The sequence, from the resolved configuration's suite (what the shards ran).
+    let sequence = toml::from_str::<posebench::plan::resolved::ResolvedConfig>(&resolved)
+        .ok()
+        .and_then(|c| c.suite.sequence)
+        .map(|s| s.describe());
     let info = RunInfo {
         suite: first.suite,
         suite_path: first.suite_path,
@@ -134,6 +139,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         history: None,
         perception,
         bootstrap: args.bootstrap,
+        sequence,
     };
     let (_, table) = write_outputs(&args.out, &info, &result)?;
     print!("{table}");

@@ -277,6 +277,7 @@ pub fn run_cmd(args: Args, quiet: bool) -> anyhow::Result<ExitCode> {
         suite: plan.config.clone(),
         run: ResolvedRun {
             predictor: args.predictor.clone(),
+            predictor_settings: predictor_settings(&args),
             oracle_noise: args.oracle_noise.clone().unwrap_or_else(|| "none".into()),
             depth_model: format!("{:?}", options.depth_model),
             segmenter: format!("{:?}", options.segmenter),
@@ -300,6 +301,7 @@ pub fn run_cmd(args: Args, quiet: bool) -> anyhow::Result<ExitCode> {
         history: args.history.clone(),
         perception,
         bootstrap: args.bootstrap,
+        sequence: plan.config.sequence.as_ref().map(|s| s.describe()),
     };
     let (_, table) = write_outputs(&args.out, &info, &result).with_context(|| {
         format!(
@@ -322,4 +324,21 @@ pub fn run_cmd(args: Args, quiet: bool) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::from(options.stop.exit_code()));
     }
     Ok(if clean(&result) { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+/// The predictor's settings as the command gave them, for `config.resolved.toml`.
+fn predictor_settings(args: &Args) -> Vec<String> {
+    let mut out = Vec::new();
+    if let Some(d) = &args.flow_model {
+        out.push(format!("--flow-model {}", d.display()));
+    }
+    if let Some(n) = args.flow_steps {
+        out.push(format!("--flow-steps {n}"));
+    }
+    if let Some(n) = args.flow_hypotheses {
+        out.push(format!("--flow-hypotheses {n}"));
+    }
+    out.extend(args.flow_set.iter().map(|kv| format!("--flow-set {kv}")));
+    out.extend(args.geometric_set.iter().map(|kv| format!("--geometric-set {kv}")));
+    out
 }

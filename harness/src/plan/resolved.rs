@@ -19,6 +19,10 @@ pub struct ResolvedConfig {
 pub struct ResolvedRun {
     /// `--predictor`.
     pub predictor: String,
+    /// The predictor's settings as given (`--flow-model DIR`, `--flow-steps N`, `--flow-hypotheses
+    /// N`, `--flow-set K=V`, `--geometric-set K=V`), in order; absent when none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub predictor_settings: Vec<String>,
     /// `--oracle-noise`, or `none`.
     pub oracle_noise: String,
     /// The depth-sensor model with its parameters.

@@ -123,6 +123,9 @@ pub struct SuiteConfig {
     /// Category-balanced draws (absent: the layouts' own draws).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub balance: Option<BalanceConfig>,
+    /// A sequence of frames per scene from a moving main camera (absent: every camera, one frame).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sequence: Option<crate::plan::sequence::SequenceConfig>,
 }
 
 /// The suite's `[balance]` table: every category of the pool is owed to the scenes this many
@@ -362,6 +365,9 @@ pub fn read_suite(path: &Path) -> Result<SuiteConfig, SuiteError> {
         && (b.per_category == 0 || b.per_category > 10_000)
     {
         return Err(invalid("balance.per_category", format!("{} is out of range 1..=10000", b.per_category)));
+    }
+    if let Some(Err((key, problem))) = config.sequence.as_ref().map(|s| s.validate()) {
+        return Err(invalid(&key, problem));
     }
     Ok(config)
 }

@@ -11,12 +11,17 @@
 //! seeded). Otherwise `compare` says why they cannot be paired and falls back to **unpaired**
 //! intervals, `Δ ± √(h_base² + h_new²)` from the half-widths of each file's `intervals_95`; without
 //! those the tolerance alone decides.
+//!
+//! Sequence runs (both with a `stability` section) also compare the stability numbers, all of which
+//! must not rise (tolerances `jitter_deg`, `jitter_mm`, `jitter_pct`), paired over the scenes of
+//! both folders' `stability.json` when the runs pair.
 
 use crate::formats::input::{InputError, Record, read_json};
-use crate::run::result::ObjectResult;
+use crate::run::result::{ObjectResult, StabilityRow};
 use posebench_core::Domain;
 use posebench_metrics::aggregate::{AggregateOptions, InstanceRecord, MissingPolicy};
 use posebench_metrics::bootstrap::{BootstrapOptions, paired_differences};
+use posebench_metrics::stability::{STABILITY_KEYS, StabilityRecord, paired_stability_differences};
 use serde::Deserialize;
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -41,6 +46,23 @@ pub struct Tolerances {
     /// Overrides for single fraction metrics by key.
     #[serde(default)]
     pub metric: BTreeMap<String, f64>,
+    /// Tolerance on the stability section's rotation jitter (RMS, p95), degrees. Default 0.5.
+    #[serde(default = "default_deg")]
+    pub jitter_deg: f64,
+    /// Tolerance on its translation jitter (RMS, p95), mm. Default 0.5.
+    #[serde(default = "default_jitter_mm")]
+    pub jitter_mm: f64,
+    /// Tolerance on its size jitter and flip rate, percent. Default 1.
+    #[serde(default = "default_jitter_pct")]
+    pub jitter_pct: f64,
+}
+
+fn default_jitter_mm() -> f64 {
+    0.5
+}
+
+fn default_jitter_pct() -> f64 {
+    1.0
 }
 
 fn default_fraction() -> f64 {
@@ -61,6 +83,9 @@ impl Default for Tolerances {
             sht_mean: 0.2,
             time_ms_per_object: None,
             metric: BTreeMap::new(),
+            jitter_deg: default_deg(),
+            jitter_mm: default_jitter_mm(),
+            jitter_pct: default_jitter_pct(),
         }
     }
 }
@@ -102,6 +127,8 @@ pub struct RunSide {
     pub objects: Option<Vec<ObjectResult>>,
     /// The run's missing-prediction policy (from `config.resolved.toml`; `fail` when absent).
     pub missing: MissingPolicy,
+    /// `stability.json`, when the folder has one (sequence runs).
+    pub stability: Option<Vec<StabilityRow>>,
 }
 
 /// Reads a run folder or a `metrics.json` file and whatever of the run sits beside it.
@@ -125,8 +152,19 @@ pub fn load_side(path: &Path) -> anyhow::Result<RunSide> {
     } else {
         None
     };
+    let stability_path = dir.join("stability.json");
+    let stability =
+        if stability_path.is_file() {
+            let bytes = std::fs::read(&stability_path)
+                .map_err(|source| InputError::Io { path: stability_path.clone(), source })?;
+            Some(serde_json::from_slice(&bytes).map_err(|e| {
+                anyhow::anyhow!("{}: not a run's stability.json: {e}", stability_path.display())
+            })?)
+        } else {
+            None
+        };
     let (_, missing) = crate::report::metrics::resolved_config(&dir)?;
-    Ok(RunSide { path: path.to_owned(), metrics, manifest, objects, missing })
+    Ok(RunSide { path: path.to_owned(), metrics, manifest, objects, missing, stability })
 }
 
 /// How the two runs' differences got their intervals.
@@ -240,46 +278,109 @@ pub fn compare(base: &RunSide, new: &RunSide, tol: &Tolerances, bootstrap: usize
             };
             let interval = match &paired {
                 Some(p) => p.get(key).and_then(|d| d.interval),
-                None => {
-                    let half = |s: &Value| {
-                        let iv = &s["intervals_95"][key];
-                        iv[0].as_f64().zip(iv[1].as_f64()).map(|(lo, hi)| (hi - lo) / 2.0)
-                    };
-                    match (bv, nv, half(bs), half(ns)) {
-                        (Some(x), Some(y), Some(hb), Some(hn)) => {
-                            let h = (hb * hb + hn * hn).sqrt();
-                            Some([y - x - h, y - x + h])
-                        }
-                        _ => None,
-                    }
-                }
+                None => unpaired_interval(bs, ns, key),
             };
-            let past_tolerance = match (bv, nv, tolerance) {
-                (Some(_), None, Some(_)) => true,
-                (Some(b), Some(n), Some(t)) => {
-                    if lower_is_better {
-                        n > b + t
-                    } else {
-                        n < b - t
-                    }
-                }
-                _ => false,
+            out.push(delta(format!("{section}.{key}"), (bv, nv), tolerance, lower_is_better, interval));
+        }
+    }
+    let (bs, ns) = (&b["stability"]["summary"], &n["stability"]["summary"]);
+    if bs.is_object() && ns.is_object() {
+        let paired = match (&pair, &base.stability, &new.stability) {
+            (Pairing::Paired(_), Some(rb), Some(rn)) if bootstrap > 0 => {
+                Some(paired_stability(rb, rn, bootstrap))
+            }
+            _ => None,
+        };
+        for (k, key) in STABILITY_KEYS.iter().enumerate() {
+            let (bv, nv) = (bs[key].as_f64(), ns[key].as_f64());
+            let tolerance = if key.ends_with("_deg") {
+                tol.jitter_deg
+            } else if key.ends_with("_mm") {
+                tol.jitter_mm
+            } else {
+                tol.jitter_pct
             };
-            let excludes_zero =
-                interval.is_none_or(|[lo, hi]| if lower_is_better { lo > 0.0 } else { hi < 0.0 });
-            let regressed = past_tolerance && (nv.is_none() || excludes_zero);
-            out.push(Delta {
-                key: format!("{section}.{key}"),
-                base: bv,
-                new: nv,
-                tolerance,
-                interval,
-                past_tolerance,
-                regressed,
-            });
+            let interval = match &paired {
+                Some(p) => p[k],
+                None => unpaired_interval(bs, ns, key),
+            };
+            out.push(delta(format!("stability.{key}"), (bv, nv), Some(tolerance), true, interval));
         }
     }
     (pair, out)
+}
+
+/// The unpaired interval of `new − base` of `key` from each section's `intervals_95` half-widths.
+fn unpaired_interval(bs: &Value, ns: &Value, key: &str) -> Option<[f64; 2]> {
+    let half = |s: &Value| {
+        let iv = &s["intervals_95"][key];
+        iv[0].as_f64().zip(iv[1].as_f64()).map(|(lo, hi)| (hi - lo) / 2.0)
+    };
+    match (bs[key].as_f64(), ns[key].as_f64(), half(bs), half(ns)) {
+        (Some(x), Some(y), Some(hb), Some(hn)) => {
+            let h = (hb * hb + hn * hn).sqrt();
+            Some([y - x - h, y - x + h])
+        }
+        _ => None,
+    }
+}
+
+/// One compared number: past its tolerance the wrong way, and regressed when also its interval
+/// excludes zero (or it has none, or the new run lacks it).
+fn delta(
+    key: String,
+    (bv, nv): (Option<f64>, Option<f64>),
+    tolerance: Option<f64>,
+    lower_is_better: bool,
+    interval: Option<[f64; 2]>,
+) -> Delta {
+    let past_tolerance = match (bv, nv, tolerance) {
+        (Some(_), None, Some(_)) => true,
+        (Some(b), Some(n), Some(t)) => {
+            if lower_is_better {
+                n > b + t
+            } else {
+                n < b - t
+            }
+        }
+        _ => false,
+    };
+    let excludes_zero = interval.is_none_or(|[lo, hi]| if lower_is_better { lo > 0.0 } else { hi < 0.0 });
+    let regressed = past_tolerance && (nv.is_none() || excludes_zero);
+    Delta { key, base: bv, new: nv, tolerance, interval, past_tolerance, regressed }
+}
+
+/// Paired intervals of the stability numbers: scenes resampled together within domains (objects,
+/// by scene and instance, when a domain has a single scene), as `report::stability` does.
+fn paired_stability(base: &[StabilityRow], new: &[StabilityRow], bootstrap: usize) -> [Option<[f64; 2]>; 6] {
+    let mut scenes_of: BTreeMap<Domain, std::collections::BTreeSet<u64>> = BTreeMap::new();
+    for r in base.iter().chain(new) {
+        scenes_of.entry(r.domain).or_default().insert(r.scene_index);
+    }
+    let by_scene = scenes_of.values().all(|s| s.len() >= 2);
+    let domains: Vec<Domain> = scenes_of.keys().copied().collect();
+    let mut index: BTreeMap<(u64, u32), usize> = BTreeMap::new();
+    let mut stratum = Vec::new();
+    let mut cluster = |r: &StabilityRow| {
+        let key = (r.scene_index, if by_scene { 0 } else { r.instance_id });
+        let next = index.len();
+        *index.entry(key).or_insert_with(|| {
+            stratum.push(domains.iter().position(|d| *d == r.domain).unwrap_or(0));
+            next
+        })
+    };
+    let mut records = |rows: &[StabilityRow]| -> Vec<StabilityRecord<String>> {
+        rows.iter()
+            .map(|r| StabilityRecord {
+                class: r.category.clone(),
+                cluster: cluster(r),
+                values: r.stability.values(),
+            })
+            .collect()
+    };
+    let (rb, rn) = (records(base), records(new));
+    let b = BootstrapOptions { resamples: bootstrap, ..BootstrapOptions::default() };
+    paired_stability_differences(&rb, &rn, &stratum, &b)
 }
 
 /// Reads a metrics file, checking it has a `summary`.

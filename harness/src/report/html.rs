@@ -4,6 +4,7 @@
 
 use crate::report::markdown::{SMALL_N, grasp_line};
 use crate::report::metrics::{GraspBin, Headline, MetricsFile};
+use crate::report::stability::{StabilitySection, plotted_series, stability_header, stability_row};
 use crate::run::result::ObjectResult;
 use crate::run::thumbnails::Thumbnail;
 use base64::Engine;
@@ -213,6 +214,112 @@ fn grasp_bins_svg(title: &str, unit: &str, bins: &[GraspBin]) -> String {
     s
 }
 
+/// A line chart of one series over frames, y from 0 to the series' maximum (a gap where a value is
+/// missing).
+fn frames_svg(title: &str, y_label: &str, color: &str, pts: &[(usize, Option<f64>)]) -> String {
+    let (w, h, l, b) = (420.0, 200.0, 46.0, 30.0);
+    let x_max = pts.iter().map(|p| p.0).max().unwrap_or(1).max(1) as f64;
+    let y_max = pts.iter().filter_map(|p| p.1).fold(0.0f64, f64::max).max(1e-9) * 1.1;
+    let px = |x: f64| l + x / x_max * (w - l - 10.0);
+    let py = |y: f64| h - b - y / y_max * (h - b - 22.0);
+    let mut s = format!(r#"<svg width="{w}" height="{h}" role="img"><title>{}</title>"#, esc(title));
+    let _ = write!(s, r#"<text x="10" y="14" font-size="13">{}</text>"#, esc(title));
+    for k in 0..=4 {
+        let y = y_max * k as f64 / 4.0;
+        let _ = write!(
+            s,
+            r##"<line x1="{l}" x2="{}" y1="{:.1}" y2="{:.1}" stroke="#ddd"/><text x="{}" y="{:.1}" font-size="10" text-anchor="end">{y:.2}</text>"##,
+            w - 10.0,
+            py(y),
+            py(y),
+            l - 4.0,
+            py(y) + 3.0
+        );
+        let x = x_max * k as f64 / 4.0;
+        let _ = write!(
+            s,
+            r#"<text x="{:.1}" y="{}" font-size="10" text-anchor="middle">{x:.0}</text>"#,
+            px(x),
+            h - b + 14.0
+        );
+    }
+    // Runs of consecutive frames with a value, one polyline each.
+    let mut runs: Vec<Vec<String>> = vec![Vec::new()];
+    let mut last: Option<usize> = None;
+    for (x, y) in pts {
+        match y {
+            Some(y) if last.is_none_or(|l| l + 1 == *x) => {
+                if let Some(r) = runs.last_mut() {
+                    r.push(format!("{:.1},{:.1}", px(*x as f64), py(*y)));
+                }
+            }
+            Some(y) => runs.push(vec![format!("{:.1},{:.1}", px(*x as f64), py(*y))]),
+            None => runs.push(Vec::new()),
+        }
+        last = y.map(|_| *x);
+    }
+    for r in runs.iter().filter(|r| !r.is_empty()) {
+        let _ = write!(
+            s,
+            r#"<polyline fill="none" stroke="{color}" stroke-width="2" points="{}"/>"#,
+            r.join(" ")
+        );
+        for p in r {
+            let (x, y) = p.split_once(',').unwrap_or(("0", "0"));
+            let _ = write!(s, r#"<circle cx="{x}" cy="{y}" r="2.5" fill="{color}"/>"#);
+        }
+    }
+    let _ = write!(
+        s,
+        r#"<text x="{}" y="{}" font-size="11" text-anchor="middle">frame</text><text x="12" y="{}" font-size="11" transform="rotate(-90 12 {})" text-anchor="middle">{}</text></svg>"#,
+        w / 2.0,
+        h - 4.0,
+        h / 2.0,
+        h / 2.0,
+        esc(y_label)
+    );
+    s
+}
+
+/// The stability section: the table (run, domains, categories) and the plotted object's errors
+/// frame by frame.
+fn stability_html(st: &StabilitySection, objects: &[ObjectResult]) -> String {
+    let mut s = String::from("<h2>Temporal stability</h2>");
+    let _ = write!(
+        s,
+        "<p>Residual between each estimated frame-to-frame change and the true one, modulo the object's symmetry; a flip is a rotation residual above {}°. Macro means over categories, with 95 % intervals.</p><table>",
+        st.flip_threshold_deg
+    );
+    let mut rows = vec![stability_header(""), stability_row("all (macro mean over categories)", &st.summary)];
+    rows.extend(st.per_domain.iter().map(|(d, n)| stability_row(d, n)));
+    rows.extend(st.per_category.iter().map(|(c, n)| stability_row(c, n)));
+    for (i, row) in rows.iter().enumerate() {
+        let tag = if i == 0 { "th" } else { "td" };
+        s.push_str("<tr>");
+        for c in row {
+            let _ = write!(s, "<{tag}>{}</{tag}>", esc(c));
+        }
+        s.push_str("</tr>");
+    }
+    s.push_str("</table>");
+    if let Some(p) = &st.plotted {
+        let series = plotted_series(p, objects);
+        let _ = write!(
+            s,
+            "<p>Errors over the frames of one object: {} instance {} ({}), among those evaluated in the most frames the one of median rotation jitter.</p><div>",
+            esc(&p.scene_id),
+            p.instance_id,
+            esc(&p.category)
+        );
+        let rot: Vec<(usize, Option<f64>)> = series.iter().map(|(f, r, _)| (*f, *r)).collect();
+        let cm: Vec<(usize, Option<f64>)> = series.iter().map(|(f, _, t)| (*f, *t)).collect();
+        s.push_str(&frames_svg("Rotation error per frame", "degrees", "#c0392b", &rot));
+        s.push_str(&frames_svg("Translation error per frame", "cm", "#27ae60", &cm));
+        s.push_str("</div>");
+    }
+    s
+}
+
 /// The report. `history`: recorded summaries, oldest first.
 pub fn report_html(
     title: &str,
@@ -295,6 +402,9 @@ pub fn report_html(
         s.push_str("</div>");
     } else {
         s.push_str("<p>Grasp simulation has not run for this report (no grasp section in metrics.json; run with <code>--grasp</code>).</p>");
+    }
+    if let Some(st) = &metrics.stability {
+        s.push_str(&stability_html(st, objects));
     }
     if history.len() >= 2 {
         let n = history.len() as f64;

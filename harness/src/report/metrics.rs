@@ -76,6 +76,9 @@ pub struct MetricsFile {
     /// Grasp trials (absent when grasps did not run).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grasp: Option<GraspSection>,
+    /// Sequence suites: temporal stability (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stability: Option<crate::report::stability::StabilitySection>,
     /// The predictor (set by the run folder's writer; absent from `posebench score`'s output).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub predictor: Option<PredictorInfo>,
@@ -352,6 +355,7 @@ pub fn metrics_file(result: &RunResult, missing: MissingPolicy, bootstrap: usize
     }
     let summary =
         headline(Summary::from(&overall.class_means), &all, intervals.as_ref().map(|(iv, _)| &iv.overall));
+    let stability = crate::report::stability::stability_section(&result.stability, bootstrap);
     let bootstrap = intervals.is_some().then(|| BootstrapInfo {
         resamples: b_opts.resamples,
         seed: b_opts.seed,
@@ -384,7 +388,7 @@ pub fn metrics_file(result: &RunResult, missing: MissingPolicy, bootstrap: usize
         }
         g
     });
-    MetricsFile { summary, per_domain, per_category, bootstrap, grasp, predictor: None }
+    MetricsFile { summary, per_domain, per_category, bootstrap, grasp, stability, predictor: None }
 }
 
 /// Rotation-error bin edges of the grasp-versus-error table, degrees (the last bin is open).
@@ -507,16 +511,10 @@ mod tests {
 
     fn scene(index: u64, objects: Vec<ObjectResult>) -> SceneResult {
         SceneResult {
-            scene_id: format!("s{index}"),
-            scene_index: index,
             n_queries: objects.len(),
             predict_ms: 2.0 * objects.len() as f64,
             objects,
-            invalid_predictions: 0,
-            error: None,
-            grasps: Vec::new(),
-            clutter: None,
-            warnings: Vec::new(),
+            ..SceneResult::new(&format!("s{index}"), index)
         }
     }
 

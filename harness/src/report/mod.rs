@@ -1,21 +1,23 @@
 //! The files of a run folder, written from a [`RunResult`] by `posebench run` and `posebench merge`:
-//! `metrics.json`, `objects.json`, `grasps.json`, `manifest.json`, `config.resolved.toml`,
+//! `metrics.json`, `objects.json`, `grasps.json`, `stability.json`, `manifest.json`, `config.resolved.toml`,
 //! `report.md` and `report.html`.
 //!
 //! Files: [`metrics`] (`metrics.json`, typed, from the results), [`manifest`] (`manifest.json`, typed), [`markdown`] (headline rows and the grasp
-//! section), [`html`], [`table`] (Markdown tables), [`compare`] (`posebench compare`).
+//! section), [`stability`] (sequence suites' stability section), [`html`], [`table`] (Markdown tables), [`compare`] (`posebench compare`).
 
 pub mod compare;
 pub mod html;
 pub mod manifest;
 pub mod markdown;
 pub mod metrics;
+pub mod stability;
 pub mod table;
 
 use crate::fsutil::write_atomic;
 use crate::report::manifest::{Machine, Manifest};
 use crate::report::markdown::{SMALL_N, grasp_line, grasp_markdown, header, row};
 use crate::report::metrics::{MetricsFile, PredictorInfo, metrics_file};
+use crate::report::stability::{stability_line, stability_markdown};
 use crate::report::table::render;
 use crate::run::result::{ObjectResult, RunResult};
 use anyhow::Context;
@@ -49,6 +51,8 @@ pub struct RunInfo {
     pub perception: crate::plan::suite::PerceptionConfig,
     /// Bootstrap resamples for the intervals in `metrics.json` (0: none).
     pub bootstrap: usize,
+    /// Sequence suites: the sequence in words (`SequenceConfig::describe`).
+    pub sequence: Option<String>,
 }
 
 impl RunInfo {
@@ -77,6 +81,9 @@ pub fn write_outputs(
     write("objects.json", serde_json::to_vec_pretty(&result.objects)?)?;
     if !result.grasps.is_empty() {
         write("grasps.json", serde_json::to_vec_pretty(&result.grasps)?)?;
+    }
+    if !result.stability.is_empty() {
+        write("stability.json", serde_json::to_vec_pretty(&result.stability)?)?;
     }
     write("metrics.json", metrics.to_json()?)?;
     let manifest = Manifest {
@@ -137,6 +144,9 @@ pub fn write_outputs(
             "\nIntervals: 95 % percentile bootstrap over {}s, stratified by {}, {} resamples (seed {}); `--bootstrap 0` leaves them out.\n",
             b.unit, b.strata, b.resamples, b.seed
         ));
+    }
+    if let Some(s) = &metrics.stability {
+        report.push_str(&stability_markdown(s, info.sequence.as_deref().unwrap_or("—")));
     }
     if let Some(g) = &metrics.grasp {
         report.push_str(&grasp_markdown(g));
@@ -216,6 +226,9 @@ pub fn write_outputs(
     );
     write("report.html", html.into_bytes())?;
     let mut table = render(&[header(""), row(&label, &metrics.summary)]);
+    if let Some(s) = &metrics.stability {
+        table.push_str(&stability_line(s));
+    }
     if let Some(g) = &metrics.grasp {
         table.push_str(&grasp_line(g));
     }

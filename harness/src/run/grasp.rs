@@ -65,7 +65,8 @@ pub fn clutter_rounds(
         };
         let seed = scene.seed ^ (spec.index << 20) ^ (0xC1u64 << 32) ^ round as u64;
         let observation = observe(&current, v, &options.segmenter, seed);
-        let predictions = predict(&mut options.predictor, &observation, &ground_truth(&current, v), seed);
+        let predictions =
+            predict(&mut options.predictor, &observation, &ground_truth(&current, v), seed, None);
         let cloud = world_cloud(&observation);
         let mut best: Option<(u32, posebench_core::Grasp)> = None;
         for (q, p) in observation.objects.iter().zip(predictions) {

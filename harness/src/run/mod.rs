@@ -5,7 +5,7 @@
 //! Files: [`options`] (what a run is asked to do), [`result`] (what it produced, per object, scene
 //! and run), [`scene`] (one scene's views evaluated), [`observe`] (what a predictor is shown),
 //! [`grasp`] (grasp trials and clutter rounds), [`sink`] (per-view outputs: [`recording`] and
-//! [`thumbnails`] implement it), [`render`] (a scene through the renderer), [`interrupt`] and
+//! [`thumbnails`] implement it), [`render`] (a scene through the renderer), [`sequence`] (a sequence suite's camera motion), [`interrupt`] and
 //! [`runlock`].
 
 pub mod grasp;
@@ -17,6 +17,7 @@ pub mod render;
 pub mod result;
 pub mod runlock;
 pub mod scene;
+pub mod sequence;
 pub mod sink;
 pub mod thumbnails;
 pub mod timing;
@@ -173,6 +174,7 @@ pub fn combine(mut scenes: Vec<SceneResult>, adapter: String) -> RunResult {
         clutter: scenes.iter().filter_map(|s| s.clutter.clone().map(|c| (s.scene_id.clone(), c))).collect(),
         warnings: scenes.iter().flat_map(|s| s.warnings.iter().cloned()).collect(),
         interrupted: None,
+        stability: scenes.iter().flat_map(|s| s.stability.iter().cloned()).collect(),
     }
 }
 
@@ -200,16 +202,12 @@ mod tests {
 
     fn scene(index: u64, objects: Vec<ObjectResult>, queries: usize, ms: f64) -> SceneResult {
         SceneResult {
-            scene_id: format!("s{index}"),
-            scene_index: index,
             objects,
             n_queries: queries,
             predict_ms: ms,
             invalid_predictions: 1,
-            error: None,
-            grasps: Vec::new(),
-            clutter: None,
             warnings: vec![format!("w{index}")],
+            ..SceneResult::new(&format!("s{index}"), index)
         }
     }
 

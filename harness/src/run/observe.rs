@@ -3,7 +3,7 @@
 
 use crate::run::options::PredictorChoice;
 use crate::run::render::SceneView;
-use posebench_core::{ObjectQuery, Observation, Scene};
+use posebench_core::{ObjectQuery, Observation, Scene, SequenceFrame};
 use posebench_predictor::oracle::{GroundTruth, Oracle};
 use posebench_predictor::{PosePredictor, PredictError};
 use posebench_render::segmenter::{SegmenterModel, segment};
@@ -56,16 +56,19 @@ pub fn ground_truth(scene: &Scene, v: &SceneView) -> GroundTruth {
         .collect()
 }
 
-/// The predictor's estimates for the queried objects of a view (the oracle from the ground truth).
+/// The predictor's estimates for the queried objects of a view (the oracle from the ground truth,
+/// with noise drawn afresh for every view and frame), in tracking mode for a sequence's frame.
 pub fn predict(
     predictor: &mut PredictorChoice,
     observation: &Observation,
     gt: &GroundTruth,
     seed: u64,
+    frame: Option<&SequenceFrame>,
 ) -> Vec<Result<posebench_core::PoseEstimate, PredictError>> {
-    match predictor {
-        PredictorChoice::Oracle(noise) => Oracle::new(gt.clone(), *noise, seed).predict(observation),
-        PredictorChoice::Registry(p) => p.predict(observation),
+    match (predictor, frame) {
+        (PredictorChoice::Oracle(noise), _) => Oracle::new(gt.clone(), *noise, seed).predict(observation),
+        (PredictorChoice::Registry(p), Some(f)) => p.predict_frame(observation, f),
+        (PredictorChoice::Registry(p), None) => p.predict(observation),
     }
 }
 

@@ -201,6 +201,16 @@ impl Recorder {
         Ok(())
     }
 
+    /// The log time of the next frame, ns.
+    pub fn time_ns(&self) -> u64 {
+        self.time_ns
+    }
+
+    /// Sets the log time of the next frame, ns (a sequence's frames at their timestamps).
+    pub fn set_time_ns(&mut self, time_ns: u64) {
+        self.time_ns = time_ns;
+    }
+
     /// Writes the summary and closes the file.
     pub fn finish(mut self) -> Result<(), RecordError> {
         self.writer.finish().map_err(err)?;
@@ -210,9 +220,14 @@ impl Recorder {
 
 /// The recorder as a per-view sink of a run: each view's images, calibration, transform, and the
 /// true boxes of the objects visible in it beside the predicted ones (on the predictor's channel).
+/// Views follow each other 100 ms apart; the frames of a sequence are one camera's channels
+/// (`/<scene>/<camera>/…`, the frame suffix dropped) at the sequence's timestamps, so a player
+/// (Foxglove) plays the sequence at its rate.
 pub struct RecordingSink {
     recorder: Recorder,
     predictor: String,
+    /// Log time of the current sequence's first frame, ns.
+    sequence_start_ns: u64,
 }
 
 impl RecordingSink {
@@ -221,7 +236,7 @@ impl RecordingSink {
     pub fn create(path: &Path, predictor: &str) -> Result<Self, RecordError> {
         let predictor =
             predictor.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect();
-        Ok(RecordingSink { recorder: Recorder::create(path)?, predictor })
+        Ok(RecordingSink { recorder: Recorder::create(path)?, predictor, sequence_start_ns: 0 })
     }
 }
 
@@ -253,10 +268,20 @@ impl crate::run::sink::ViewSink for RecordingSink {
                 id: format!("{}", e.instance_id),
             })
             .collect();
+        let camera = match f.sequence {
+            Some(s) => {
+                if s.frame_index == 0 {
+                    self.sequence_start_ns = self.recorder.time_ns();
+                }
+                self.recorder.set_time_ns(self.sequence_start_ns + (s.timestamp_s * 1e9).round() as u64);
+                v.camera.name.rsplit_once('@').map_or(v.camera.name.as_str(), |(c, _)| c)
+            }
+            None => &v.camera.name,
+        };
         self.recorder
             .frame(
                 &f.scene.scene_id,
-                &v.camera.name,
+                camera,
                 &v.camera.intrinsics,
                 &v.camera.world_from_camera,
                 &v.view.rgb_hxwx3,

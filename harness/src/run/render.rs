@@ -203,6 +203,17 @@ pub fn finish_map(scene: &Scene, instance_hxw: &[u32]) -> Vec<Finish> {
     instance_hxw.iter().map(|&id| by_id.get(id as usize).copied().unwrap_or_default()).collect()
 }
 
+/// Readies the renderer for a new scene. A scene's views share one shadow map, made afresh for
+/// every scene rendered. The mesh cache keeps this scene's meshes and the real assets' (a bounded
+/// set) and forgets the rest: procedural objects (`category#variant`, nearly every one drawn anew)
+/// and fixture boxes of earlier scenes, so that a long run's memory stays flat.
+fn start_scene(renderer: &mut Renderer, items: &[RenderItem<'_>]) {
+    renderer.forget_shadow_map();
+    let used: std::collections::BTreeSet<&str> = items.iter().filter_map(|i| i.mesh_key).collect();
+    renderer
+        .retain_meshes(|key| used.contains(key) || !(key.starts_with(FIXTURE_MESHES) || key.contains('#')));
+}
+
 /// Renders every camera of a scene, with the depth model's output.
 pub fn render_scene(
     renderer: &mut Renderer,
@@ -212,23 +223,71 @@ pub fn render_scene(
     depth_model: &DepthModel,
 ) -> Result<Vec<SceneView>, RenderError> {
     let items = assets.items(scene);
-    // A scene's views share one shadow map, made afresh for every scene rendered. The mesh cache
-    // keeps this scene's meshes and the real assets' (a bounded set) and forgets the rest:
-    // procedural objects (`category#variant`, nearly every one drawn anew) and fixture boxes of
-    // earlier scenes, so that a long run's memory stays flat.
-    renderer.forget_shadow_map();
-    let used: std::collections::BTreeSet<&str> = items.iter().filter_map(|i| i.mesh_key).collect();
-    renderer
-        .retain_meshes(|key| used.contains(key) || !(key.starts_with(FIXTURE_MESHES) || key.contains('#')));
+    start_scene(renderer, &items);
     let mut out = Vec::new();
     for (k, camera) in views_for_at(scene, params.resolution.intrinsics()).into_iter().enumerate() {
-        let mut view =
-            renderer.render(&items, &camera.intrinsics, &camera.world_from_camera, &scene.lights, params)?;
-        if let Some(rgb_camera) = &params.rgb_camera {
-            apply_rgb_camera(rgb_camera, scene, k, &mut view);
-        }
-        let sensor_depth_m = sensor_depth(renderer, scene, assets, (&camera, k), &view, params, depth_model)?;
-        out.push(SceneView { camera, view, sensor_depth_m });
+        out.push(render_camera(renderer, scene, assets, &items, (camera, k), params, depth_model)?);
+    }
+    Ok(out)
+}
+
+/// Renders one camera of a scene (the `k`-th view or frame: its colour-sensor and depth-sensor
+/// noise are seeded by `k`) from the scene's render items.
+fn render_camera(
+    renderer: &mut Renderer,
+    scene: &Scene,
+    assets: &SceneAssets,
+    items: &[RenderItem<'_>],
+    (camera, k): (CameraView, usize),
+    params: &RenderParams,
+    depth_model: &DepthModel,
+) -> Result<SceneView, RenderError> {
+    let mut view =
+        renderer.render(items, &camera.intrinsics, &camera.world_from_camera, &scene.lights, params)?;
+    if let Some(rgb_camera) = &params.rgb_camera {
+        apply_rgb_camera(rgb_camera, scene, k, &mut view);
+    }
+    let sensor_depth_m = sensor_depth(renderer, scene, assets, (&camera, k), &view, params, depth_model)?;
+    Ok(SceneView { camera, view, sensor_depth_m })
+}
+
+/// The frame name of frame `k` of a sequence seen by camera `camera`: `table@007`.
+pub fn frame_name(camera: &str, k: u32) -> String {
+    format!("{camera}@{k:03}")
+}
+
+/// Renders a sequence suite's scene: its main camera (the first of `views_for_at`) moved along
+/// `run::sequence::camera_path`, one view per frame, named by [`frame_name`]. The render items,
+/// the uploaded meshes and textures and the shadow map are made once and reused by every frame;
+/// the colour and depth sensors' noise is redrawn per frame. No frame when the scene has no camera.
+pub fn render_sequence(
+    renderer: &mut Renderer,
+    scene: &Scene,
+    (assets, scene_index): (&SceneAssets, u64),
+    params: &RenderParams,
+    depth_model: &DepthModel,
+    sequence: &crate::plan::sequence::SequenceConfig,
+) -> Result<Vec<SceneView>, RenderError> {
+    let items = assets.items(scene);
+    start_scene(renderer, &items);
+    let Some(main) = views_for_at(scene, params.resolution.intrinsics()).into_iter().next() else {
+        return Ok(Vec::new());
+    };
+    let pivot = crate::run::sequence::look_at_point(scene, &main.intrinsics, &main.world_from_camera);
+    let path = crate::run::sequence::camera_path(
+        sequence,
+        &main.world_from_camera,
+        &pivot,
+        scene.seed ^ (scene_index << 20),
+    );
+    let mut out = Vec::with_capacity(path.len());
+    for (k, world_from_camera) in path.into_iter().enumerate() {
+        let camera = CameraView {
+            name: frame_name(&main.name, k as u32),
+            intrinsics: main.intrinsics,
+            world_from_camera,
+        };
+        out.push(render_camera(renderer, scene, assets, &items, (camera, k), params, depth_model)?);
     }
     Ok(out)
 }

@@ -75,6 +75,7 @@ impl SceneResult {
             grasps: Vec::new(),
             clutter: None,
             warnings: Vec::new(),
+            stability: Vec::new(),
         }
     }
 }
@@ -121,6 +122,32 @@ pub struct SceneResult {
     /// Files of this scene that could not be written (thumbnails), one line each.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,
+    /// Sequence suites: each object's stability over the scene's frames (objects with at least one
+    /// pair of consecutive evaluated frames).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stability: Vec<StabilityRow>,
+}
+
+/// One object's temporal stability over a scene's sequence (`posebench_metrics::stability`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StabilityRow {
+    /// Index of the scene in the suite.
+    pub scene_index: u64,
+    /// Scene id.
+    pub scene_id: String,
+    /// Domain.
+    pub domain: Domain,
+    /// Instance id.
+    pub instance_id: u32,
+    /// Category.
+    pub category: String,
+    /// The object's symmetry group (as `metrics` names it).
+    pub symmetry: String,
+    /// Frames in which it was evaluated with a valid estimate.
+    pub frames_estimated: usize,
+    /// Its numbers.
+    #[serde(flatten)]
+    pub stability: posebench_metrics::stability::ObjectStability,
 }
 
 /// One evaluated object in one view.
@@ -180,6 +207,8 @@ pub struct RunResult {
     pub warnings: Vec<String>,
     /// Why the run stopped before its last scene (`SIGINT`, `SIGTERM`), with the scenes it had.
     pub interrupted: Option<Interruption>,
+    /// Sequence suites: every object's stability, scene by scene.
+    pub stability: Vec<StabilityRow>,
 }
 
 /// A run stopped early: what stopped it and how far it got.

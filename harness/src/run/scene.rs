@@ -7,12 +7,13 @@ use crate::run::observe::{
     MIN_VISIB_FRACT, MIN_VISIBLE_PIXELS, ground_truth, observe, predict, view_seed, world_cloud,
 };
 use crate::run::options::RunOptions;
-use crate::run::render::{SceneAssets, SceneView, render_scene};
-use crate::run::result::{ObjectResult, SceneResult};
+use crate::run::render::{SceneAssets, SceneView, render_scene, render_sequence};
+use crate::run::result::{ObjectResult, SceneResult, StabilityRow};
 use crate::run::sink::{ViewFrame, ViewSink};
 use crate::run::thumbnails::ThumbnailWriter;
 use crate::run::timing::{Stage, StageTimes};
-use posebench_core::{OrientedBox, PoseEstimate, Scene};
+use posebench_core::{OrientedBox, PoseEstimate, Scene, SequenceFrame};
+use posebench_metrics::stability::{FrameEstimate, object_stability, sequence_residuals};
 use posebench_metrics::{RotErrorKind, instance_errors};
 use posebench_predictor::oracle::GroundTruth;
 use posebench_predictor::{PredictError, validate};
@@ -34,15 +35,21 @@ pub fn run_scene(
     stages: &mut StageTimes,
 ) -> SceneResult {
     let mut out = SceneResult::new(&scene.scene_id, spec.index);
+    let sequence = plan.config.sequence.as_ref();
     let (views, _) = stages.time(Stage::Render, || {
         SceneAssets::resolve(scene, &plan.catalog).and_then(|assets| {
-            render_scene(
-                renderer,
-                scene,
-                &assets,
-                &RenderParams { resolution: options.resolution, ..Default::default() },
-                &options.depth_model,
-            )
+            let params = RenderParams { resolution: options.resolution, ..Default::default() };
+            match sequence {
+                Some(seq) => render_sequence(
+                    renderer,
+                    scene,
+                    (&assets, spec.index),
+                    &params,
+                    &options.depth_model,
+                    seq,
+                ),
+                None => render_scene(renderer, scene, &assets, &params, &options.depth_model),
+            }
             .map_err(|e| e.to_string())
         })
     });
@@ -56,12 +63,21 @@ pub fn run_scene(
     // For grasping: per object, the view where it is most visible with a valid prediction.
     let mut grasp_inputs: BTreeMap<u32, GraspInput> = BTreeMap::new();
     let mut clouds: Vec<Vec<nalgebra::Vector3<f64>>> = Vec::new();
+    // Sequence suites: each evaluated object's world-frame estimate per frame.
+    let mut tracks: BTreeMap<u32, Vec<Option<FrameEstimate>>> = BTreeMap::new();
     for (vi, v) in views.iter().enumerate() {
         let seed = view_seed(scene.seed, spec.index, vi);
+        let frame = sequence.map(|s| SequenceFrame {
+            sequence: scene.scene_id.clone(),
+            frame_index: vi as u32,
+            frames: views.len() as u32,
+            timestamp_s: s.timestamp_s(vi as u32),
+        });
         let (observation, _) = stages.time(Stage::Segment, || observe(scene, v, &options.segmenter, seed));
         let gt = ground_truth(scene, v);
-        let (predictions, ms) =
-            stages.time(Stage::Predict, || predict(&mut options.predictor, &observation, &gt, seed));
+        let (predictions, ms) = stages.time(Stage::Predict, || {
+            predict(&mut options.predictor, &observation, &gt, seed, frame.as_ref())
+        });
         out.predict_ms += ms;
         out.n_queries += observation.objects.len();
         stages.time(Stage::Metrics, || {
@@ -79,6 +95,7 @@ pub fn run_scene(
                 observation: &observation,
                 truth: &gt,
                 predictions: by_query.values().flatten().collect(),
+                sequence: frame.as_ref(),
             };
             let sinks = options.sinks.iter_mut().map(|s| &mut **s as &mut dyn ViewSink);
             for sink in sinks.chain(std::iter::once(thumbnails as &mut dyn ViewSink)) {
@@ -88,6 +105,12 @@ pub fn run_scene(
                 }
             }
             score_view(scene, spec.index, vi, v, &gt, &by_query, &mut out.objects, |o, vf, e, row| {
+                if sequence.is_some() {
+                    tracks.entry(o).or_insert_with(|| vec![None; views.len()])[vi] = Some(FrameEstimate {
+                        world_from_object: v.camera.world_from_camera.compose(&e.camera_from_object),
+                        size_m: e.size_m,
+                    });
+                }
                 if options.grasp.is_some() && grasp_inputs.get(&o).is_none_or(|g| vf > g.visib_fract) {
                     grasp_inputs.insert(
                         o,
@@ -106,6 +129,7 @@ pub fn run_scene(
             }
         });
     }
+    out.stability = stability_rows(scene, spec.index, &tracks, views.len());
     if let Some(settings) = options.grasp.clone() {
         let (grasps, _) = stages.time(Stage::Grasp, || {
             grasp_trials(plan, scene, spec.index, &out.objects, &grasp_inputs, &clouds, &views, &settings)
@@ -171,4 +195,35 @@ fn score_view(
             valid(o.instance_id, vf, e, rows.len() - 1);
         }
     }
+}
+
+/// Each tracked object's stability over the scene's `frames` frames (objects at rest: their true
+/// pose is the settled one in every frame); objects without a pair of consecutive estimated frames
+/// have none.
+fn stability_rows(
+    scene: &Scene,
+    scene_index: u64,
+    tracks: &BTreeMap<u32, Vec<Option<FrameEstimate>>>,
+    frames: usize,
+) -> Vec<StabilityRow> {
+    scene
+        .objects
+        .iter()
+        .filter_map(|o| {
+            let track = tracks.get(&o.instance_id)?;
+            let group = o.symmetry.group();
+            let truth = vec![o.world_from_object; frames];
+            let stability = object_stability(&sequence_residuals(group, track, &truth, &o.size_m))?;
+            Some(StabilityRow {
+                scene_index,
+                scene_id: scene.scene_id.clone(),
+                domain: scene.domain,
+                instance_id: o.instance_id,
+                category: o.category.clone(),
+                symmetry: group.to_string(),
+                frames_estimated: track.iter().flatten().count(),
+                stability,
+            })
+        })
+        .collect()
 }

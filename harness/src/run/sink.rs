@@ -3,7 +3,7 @@
 //! on.
 
 use crate::run::render::SceneView;
-use posebench_core::{Observation, PoseEstimate, Scene};
+use posebench_core::{Observation, PoseEstimate, Scene, SequenceFrame};
 use posebench_predictor::oracle::GroundTruth;
 
 /// One evaluated view, as the sinks see it.
@@ -18,6 +18,8 @@ pub struct ViewFrame<'a> {
     pub truth: &'a GroundTruth,
     /// The predictor's valid estimates, in query order.
     pub predictions: Vec<&'a PoseEstimate>,
+    /// Sequence suites: where this view is in its scene's sequence.
+    pub sequence: Option<&'a SequenceFrame>,
 }
 
 /// Takes the views of a run one at a time.

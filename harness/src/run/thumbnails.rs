@@ -32,7 +32,12 @@ impl ThumbnailWriter {
 }
 
 impl ViewSink for ThumbnailWriter {
+    /// A sequence's first and last frames only (the report stays small; the recording has every
+    /// frame).
     fn view(&mut self, f: &ViewFrame<'_>) -> Result<(), String> {
+        if f.sequence.is_some_and(|s| s.frame_index != 0 && s.frame_index + 1 != s.frames) {
+            return Ok(());
+        }
         let v = f.view;
         let (w, h) = (v.view.width as usize, v.view.height as usize);
         let mut picture = v.view.rgb_hxwx3.clone();

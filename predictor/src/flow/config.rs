@@ -175,6 +175,32 @@ pub struct FlowConfig {
     /// `[train] text_dropout` has seen for every category — a name it never saw then tells it nothing).
     #[serde(default)]
     pub unseen_text: UnseenText,
+    /// Tracking mode (a sequence's frames): start each object's rotation flow from its estimate of
+    /// the previous frame (carried into this camera by the known camera motion) instead of from
+    /// noise — every hypothesis enters the path at `warm_t` between a noise draw and that estimate
+    /// and takes `warm_steps` Heun steps to t = 1. Off when absent (each frame alone).
+    #[serde(default)]
+    pub warm_start: Option<WarmStart>,
+}
+
+/// The warm start of `flow` in tracking mode: `--flow-set warm_start=true` (the default below),
+/// `--flow-set 'warm_start={"t": 0.5, "steps": 3}'`, or `warm_start=false` (off).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WarmStart {
+    /// Where on the path (0 noise, 1 data) the hypotheses enter, in (0, 1).
+    pub t: f64,
+    /// Heun steps from `t` to 1.
+    pub steps: usize,
+}
+
+impl Default for WarmStart {
+    /// Entering at t = 0.6 with 1 step: 2 network evaluations per hypothesis, against the cold
+    /// start's 10 (the committed 5 steps). Chosen on `suites/sequence-validation.toml`
+    /// (`reports/stability.md`): rotation jitter as low as with 2 steps or t = 0.4 … 0.8.
+    fn default() -> Self {
+        WarmStart { t: 0.6, steps: 1 }
+    }
 }
 
 /// What `flow` does with the text of a category name outside its training vocabulary.
@@ -249,13 +275,14 @@ impl FlowConfig {
             tip_ratio: 0.0,
             fit: Default::default(),
             unseen_text: UnseenText::Keep,
+            warm_start: None,
         }
     }
 }
 
 /// The fields `--flow-set` may change: inference settings (the others describe the trained
 /// network, which a setting cannot change).
-pub const INFERENCE_FIELDS: [&str; 10] = [
+pub const INFERENCE_FIELDS: [&str; 11] = [
     "refine",
     "box",
     "snap_deg",
@@ -266,6 +293,7 @@ pub const INFERENCE_FIELDS: [&str; 10] = [
     "steps",
     "hypotheses",
     "seed",
+    "warm_start",
 ];
 
 impl FlowConfig {
@@ -281,9 +309,23 @@ impl FlowConfig {
                 INFERENCE_FIELDS.join(", ")
             ));
         }
+        // `warm_start=true` is the default warm start; `false` none.
+        let kv = match kv.split_once('=') {
+            Some(("warm_start", "true")) => {
+                format!("warm_start={}", serde_json::json!(WarmStart::default()))
+            }
+            Some(("warm_start", "false")) => "warm_start=null".to_owned(),
+            _ => kv.to_owned(),
+        };
+        let kv = kv.as_str();
         let next: FlowConfig = crate::settings::set_field("--flow-set", &*self, kv)?;
         if next.steps == 0 || next.hypotheses == 0 {
             return Err(format!("--flow-set {kv:?}: steps and hypotheses must be at least 1"));
+        }
+        if let Some(w) = next.warm_start
+            && (!(w.t > 0.0 && w.t < 1.0) || w.steps == 0)
+        {
+            return Err(format!("--flow-set {kv:?}: warm_start needs 0 < t < 1 and at least 1 step"));
         }
         *self = next;
         Ok(())

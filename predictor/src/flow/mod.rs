@@ -284,6 +284,23 @@ mod tests {
     }
 
     #[test]
+    fn warm_start_is_set_by_name_or_in_full_and_checked() {
+        let mut cfg = FlowConfig::plain();
+        assert_eq!(cfg.warm_start, None);
+        cfg.set_inference("warm_start=true").unwrap();
+        assert_eq!(cfg.warm_start, Some(WarmStart::default()));
+        cfg.set_inference(r#"warm_start={"t": 0.3, "steps": 4}"#).unwrap();
+        assert_eq!(cfg.warm_start, Some(WarmStart { t: 0.3, steps: 4 }));
+        for bad in [r#"warm_start={"t": 1.0, "steps": 1}"#, r#"warm_start={"t": 0.5, "steps": 0}"#] {
+            assert!(cfg.set_inference(bad).unwrap_err().contains("0 < t < 1"), "{bad}");
+        }
+        let e = cfg.set_inference(r#"warm_start={"t": 0.5}"#).unwrap_err();
+        assert!(e.contains("steps"), "{e}");
+        cfg.set_inference("warm_start=false").unwrap();
+        assert_eq!(cfg, FlowConfig::plain());
+    }
+
+    #[test]
     fn flow_set_refuses_zero_steps_or_hypotheses() {
         let mut cfg = FlowConfig::plain();
         assert!(cfg.set_inference("steps=0").unwrap_err().contains("at least 1"));

@@ -2,7 +2,8 @@
 //! integration of every hypothesis, merge, refinement), and its stand-in when it cannot load.
 
 use super::config::{
-    COMMITTED_CONFIG, COMMITTED_WEIGHTS, FlowConfig, Relabel, RotationHead, UnseenText, config_from_meta,
+    COMMITTED_CONFIG, COMMITTED_WEIGHTS, FlowConfig, Relabel, RotationHead, UnseenText, WarmStart,
+    config_from_meta,
 };
 use super::input::{ObjectInput, batch, drop_text, flatten, object_input, rotation_from_6d};
 use super::refine::{EstimateF, refine, size_reference, up_axis_agreement};
@@ -11,7 +12,8 @@ use crate::{PosePredictor, PredictError, Prediction};
 use candle_core::{DType, Device, Tensor};
 use nalgebra::{Rotation3, Vector3};
 use posebench_core::rng::Rng;
-use posebench_core::{Observation, Pose, PoseEstimate};
+use posebench_core::{Observation, Pose, PoseEstimate, SequenceFrame};
+use std::collections::BTreeMap;
 
 /// The `flow` predictor.
 pub struct FlowPredictor {
@@ -21,6 +23,15 @@ pub struct FlowPredictor {
     /// The categories the model was trained on (`flow.json`'s `categories`; empty: not known, every
     /// name counts as unseen for `unseen_text`).
     vocabulary: Vec<String>,
+    /// Tracking mode with a warm start: the current sequence and each object's last estimated
+    /// world rotation.
+    track: Option<Track>,
+}
+
+/// What `flow` keeps between the frames of one sequence.
+struct Track {
+    sequence: String,
+    world_rotation: BTreeMap<u32, Rotation3<f64>>,
 }
 
 impl FlowPredictor {
@@ -50,12 +61,12 @@ impl FlowPredictor {
             .map_err(|e| e.to_string())?;
         let net =
             net::FlowNet::new(&cfg, vb).map_err(|e| format!("weights do not fit the configuration: {e}"))?;
-        Ok(FlowPredictor { net, cfg, dev, vocabulary: Vec::new() })
+        Ok(FlowPredictor { net, cfg, dev, vocabulary: Vec::new(), track: None })
     }
 
     /// A model around an already built network (training evaluates through this).
     pub fn from_net(net: net::FlowNet, cfg: FlowConfig) -> Self {
-        FlowPredictor { net, cfg, dev: Device::Cpu, vocabulary: Vec::new() }
+        FlowPredictor { net, cfg, dev: Device::Cpu, vocabulary: Vec::new(), track: None }
     }
 
     /// The configuration (inference settings such as `steps` may be changed).
@@ -63,11 +74,14 @@ impl FlowPredictor {
         &mut self.cfg
     }
 
-    /// Rotation in F, box centre in F (m) and size (m) of each input.
+    /// Rotation in F, box centre in F (m) and size (m) of each input. With `warm`, every input's
+    /// hypotheses start from the given rotation in F (its previous frame's estimate): at
+    /// `warm.0.t` on the path from a noise draw to it, integrated with `warm.0.steps` steps.
     pub fn estimate_f(
         &self,
         inputs: &[&ObjectInput],
         rngs: &mut [Rng],
+        warm: Option<(WarmStart, &[Rotation3<f64>])>,
     ) -> candle_core::Result<Vec<EstimateF>> {
         let n = inputs.len();
         let z = self.net.encode(&batch(inputs), &self.dev)?;
@@ -83,10 +97,24 @@ impl FlowPredictor {
                 let zr = z.index_select(&Tensor::from_vec(idx, n * k, &self.dev)?, 0)?;
                 let mut rs: Vec<Rotation3<f64>> = rngs
                     .iter_mut()
-                    .flat_map(|rng| (0..k).map(|_| so3::uniform(rng)).collect::<Vec<_>>())
+                    .enumerate()
+                    .flat_map(|(i, rng)| {
+                        (0..k)
+                            .map(|_| {
+                                let r0 = so3::uniform(rng);
+                                match warm {
+                                    Some((w, from)) => so3::path_point(self.cfg.path, &r0, &from[i], w.t).0,
+                                    None => r0,
+                                }
+                            })
+                            .collect::<Vec<_>>()
+                    })
                     .collect();
-                let steps = self.cfg.steps.max(1);
-                let h = 1.0 / steps as f64;
+                let (t0, steps) = match warm {
+                    Some((w, _)) => (w.t, w.steps.max(1)),
+                    None => (0.0, self.cfg.steps.max(1)),
+                };
+                let h = (1.0 - t0) / steps as f64;
                 let mut err = None;
                 let mut field = |batch: &[Rotation3<f64>], t: f64| -> Vec<Vector3<f64>> {
                     let out = flatten(batch, &self.dev)
@@ -106,7 +134,7 @@ impl FlowPredictor {
                     }
                 };
                 for s in 0..steps {
-                    rs = so3::heun_steps(&rs, s as f64 * h, h, &mut field);
+                    rs = so3::heun_steps(&rs, t0 + s as f64 * h, h, &mut field);
                 }
                 if let Some(e) = err {
                     return Err(e);
@@ -206,6 +234,42 @@ impl PosePredictor for FlowPredictor {
     }
 
     fn predict(&mut self, obs: &Observation) -> Vec<Prediction> {
+        self.predict_warm(obs, &BTreeMap::new())
+    }
+
+    /// Without `warm_start`, each frame alone. With it, the objects estimated in the sequence's
+    /// previous frames start from their last estimate; the others (and every object of frame 0)
+    /// from noise.
+    fn predict_frame(&mut self, obs: &Observation, frame: &SequenceFrame) -> Vec<Prediction> {
+        if self.cfg.warm_start.is_none() {
+            return self.predict(obs);
+        }
+        let fresh =
+            frame.frame_index == 0 || self.track.as_ref().is_none_or(|t| t.sequence != frame.sequence);
+        if fresh {
+            self.track = Some(Track { sequence: frame.sequence.clone(), world_rotation: BTreeMap::new() });
+        }
+        let camera_from_world = obs.world_from_camera.inverse().rotation;
+        let priors: BTreeMap<u32, Rotation3<f64>> = self
+            .track
+            .as_ref()
+            .map(|t| t.world_rotation.iter().map(|(id, r)| (*id, camera_from_world * r)).collect())
+            .unwrap_or_default();
+        let out = self.predict_warm(obs, &priors);
+        if let Some(t) = self.track.as_mut() {
+            for e in out.iter().flatten() {
+                t.world_rotation
+                    .insert(e.instance_id, obs.world_from_camera.rotation * e.camera_from_object.rotation);
+            }
+        }
+        out
+    }
+}
+
+impl FlowPredictor {
+    /// Every queried object of `obs`, those with a prior rotation (camera frame, by instance) warm
+    /// started from it (`cfg.warm_start`), the rest from noise.
+    fn predict_warm(&mut self, obs: &Observation, priors: &BTreeMap<u32, Rotation3<f64>>) -> Vec<Prediction> {
         let inputs: Vec<Result<ObjectInput, PredictError>> = obs
             .objects
             .iter()
@@ -217,42 +281,53 @@ impl PosePredictor for FlowPredictor {
                 Ok(input)
             })
             .collect();
-        let ok: Vec<&ObjectInput> = inputs.iter().filter_map(|r| r.as_ref().ok()).collect();
-        let mut rngs: Vec<Rng> = obs
-            .objects
-            .iter()
-            .zip(&inputs)
-            .filter(|(_, r)| r.is_ok())
-            .map(|(q, _)| {
-                Rng::for_stage(
-                    self.cfg.seed,
-                    u64::from(q.instance_id),
-                    &format!("flow/{}/{}", obs.scene_id, obs.view),
-                )
-            })
-            .collect();
-        let estimates = if ok.is_empty() { Ok(Vec::new()) } else { self.estimate_f(&ok, &mut rngs) };
-        let mut it = match estimates {
-            Ok(v) => v.into_iter(),
-            Err(e) => {
-                return obs
-                    .objects
-                    .iter()
-                    .map(|q| {
-                        Err(PredictError::Failed {
-                            instance_id: q.instance_id,
-                            message: format!("network: {e}"),
-                        })
-                    })
-                    .collect();
-            }
+        let rng_of = |id: u32| {
+            Rng::for_stage(self.cfg.seed, u64::from(id), &format!("flow/{}/{}", obs.scene_id, obs.view))
         };
+        // The objects that run, split by how they start: (query index, input, prior in F).
+        let warm = self.cfg.warm_start;
+        let mut cold: Vec<(usize, &ObjectInput)> = Vec::new();
+        let mut hot: Vec<(usize, &ObjectInput, Rotation3<f64>)> = Vec::new();
+        for (i, (q, inp)) in obs.objects.iter().zip(&inputs).enumerate() {
+            let Ok(inp) = inp else { continue };
+            match (warm, priors.get(&q.instance_id)) {
+                (Some(_), Some(r)) => hot.push((i, inp, inp.f_from_camera * r)),
+                _ => cold.push((i, inp)),
+            }
+        }
+        let mut estimates: BTreeMap<usize, EstimateF> = BTreeMap::new();
+        let mut run = |group: Vec<usize>,
+                       ins: Vec<&ObjectInput>,
+                       start: Option<(WarmStart, Vec<Rotation3<f64>>)>| {
+            if ins.is_empty() {
+                return Ok(());
+            }
+            let mut rngs: Vec<Rng> = group.iter().map(|&i| rng_of(obs.objects[i].instance_id)).collect();
+            let est = self.estimate_f(&ins, &mut rngs, start.as_ref().map(|(w, r)| (*w, r.as_slice())))?;
+            estimates.extend(group.into_iter().zip(est));
+            Ok::<(), candle_core::Error>(())
+        };
+        let result = run(cold.iter().map(|c| c.0).collect(), cold.iter().map(|c| c.1).collect(), None)
+            .and_then(|()| {
+                let start = warm.map(|w| (w, hot.iter().map(|h| h.2).collect()));
+                run(hot.iter().map(|h| h.0).collect(), hot.iter().map(|h| h.1).collect(), start)
+            });
+        if let Err(e) = result {
+            return obs
+                .objects
+                .iter()
+                .map(|q| {
+                    Err(PredictError::Failed { instance_id: q.instance_id, message: format!("network: {e}") })
+                })
+                .collect();
+        }
         obs.objects
             .iter()
             .zip(inputs)
-            .map(|(q, inp)| {
+            .enumerate()
+            .map(|(i, (q, inp))| {
                 let inp = inp?;
-                let (r_f, conf, t_f, size) = it.next().ok_or_else(|| PredictError::Failed {
+                let (r_f, conf, t_f, size) = estimates.remove(&i).ok_or_else(|| PredictError::Failed {
                     instance_id: q.instance_id,
                     message: "missing network output".into(),
                 })?;

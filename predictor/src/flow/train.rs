@@ -243,7 +243,7 @@ pub fn rotation_error_deg(
         let inputs: Vec<&ObjectInput> = chunk.iter().map(|s| &s.input).collect();
         let mut rngs: Vec<Rng> =
             (0..chunk.len()).map(|j| Rng::for_stage(seed, (i * 32 + j) as u64, "eval")).collect();
-        let est = predictor.estimate_f(&inputs, &mut rngs)?;
+        let est = predictor.estimate_f(&inputs, &mut rngs, None)?;
         for (s, (r, _, _, _)) in chunk.iter().zip(est) {
             let t = so3::symmetric_target(&s.symmetry, &r, &s.rotation_f);
             total += so3::angle(&r, &t).to_degrees();
