@@ -1,10 +1,12 @@
 //! `flow` inference per object: encoder + 5 Heun steps (10 network evaluations) over 8 hypotheses +
 //! merging, on the committed weights, for one object and for a batch of 16 (per object); and the whole
 //! `predict` of one object from a rendered-like observation (back-projection, the `geometric` fit
-//! that gives the working frame, preprocessing, network, refinement), next to `geometric` alone.
+//! that gives the working frame, preprocessing, network, refinement), next to `geometric` alone; and
+//! tracking mode's warm start (enter at t = 0.6, 1 Heun step: 2 network evaluations) for one object
+//! and a batch of 16.
 //!
 //! Run on one core: `RAYON_NUM_THREADS=1 cargo bench -p posebench-predictor --bench flow`.
-//! Figures are in `reports/flow-bench.md`.
+//! Figures are in `reports/flow.md` and, for the warm start, `reports/stability.md`.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -14,7 +16,7 @@ use posebench_core::rng::Rng;
 use posebench_core::{CameraIntrinsics, ObjectQuery, Observation, Pose};
 use posebench_predictor::PosePredictor;
 use posebench_predictor::flow::{
-    FlowConfig, FlowPredictor, ObjectInput, input_from_points, semantic_features,
+    FlowConfig, FlowPredictor, ObjectInput, WarmStart, input_from_points, semantic_features,
 };
 use posebench_predictor::geometric::Geometric;
 use std::hint::black_box;
@@ -104,6 +106,23 @@ fn bench(c: &mut Criterion) {
             let refs: Vec<&ObjectInput> = many.iter().collect();
             let mut rngs: Vec<Rng> = (0..16).map(Rng::new).collect();
             p.estimate_f(black_box(&refs), &mut rngs, None).unwrap()
+        })
+    });
+    // Tracking mode's warm start (`warm_start`, t = 0.6, 1 Heun step) against the cold start above.
+    let warm = WarmStart::default();
+    let prior = [Rotation3::from_euler_angles(0.1, 0.2, 0.3)];
+    g.bench_function("one_object_warm_start_8_hypotheses", |b| {
+        b.iter(|| {
+            let mut rngs = vec![Rng::new(3)];
+            p.estimate_f(&[black_box(&one)], &mut rngs, Some((warm, &prior))).unwrap()
+        })
+    });
+    let priors: Vec<Rotation3<f64>> = (0..16).map(|_| prior[0]).collect();
+    g.bench_function("batch_of_16_objects_warm_start", |b| {
+        b.iter(|| {
+            let refs: Vec<&ObjectInput> = many.iter().collect();
+            let mut rngs: Vec<Rng> = (0..16).map(Rng::new).collect();
+            p.estimate_f(black_box(&refs), &mut rngs, Some((warm, &priors))).unwrap()
         })
     });
     g.bench_function("preprocess_one_object", |b| b.iter(|| object(black_box(1), &cfg)));
