@@ -230,6 +230,48 @@ pub fn stability_intervals<K: Ord + Clone>(
     percentile_intervals(samples, b)
 }
 
+/// Percentile intervals of each class's mean under the same resampling as [`stability_intervals`]
+/// (clusters of the whole run drawn within strata; a class absent from a resample has no value
+/// there), so that a class seen in few scenes gets the spread of the run's scenes, not of its own.
+pub fn class_stability_intervals<K: Ord + Clone>(
+    records: &[StabilityRecord<K>],
+    stratum: &[usize],
+    b: &BootstrapOptions,
+) -> BTreeMap<K, [Option<[f64; 2]>; 6]> {
+    let mut by_cluster: Vec<Vec<&StabilityRecord<K>>> = vec![Vec::new(); stratum.len()];
+    for r in records {
+        if let Some(c) = by_cluster.get_mut(r.cluster) {
+            c.push(r);
+        }
+    }
+    let classes: Vec<&K> = {
+        let mut v: Vec<&K> = records.iter().map(|r| &r.class).collect();
+        v.sort();
+        v.dedup();
+        v
+    };
+    let strata = strata_of(stratum);
+    let mut samples: BTreeMap<&K, [Vec<f64>; 6]> = classes.iter().map(|k| (*k, Default::default())).collect();
+    for i in 0..b.resamples {
+        let picks = draw(&strata, b.seed, i).concat();
+        let mut sums: BTreeMap<&K, ([f64; 6], usize)> = BTreeMap::new();
+        for r in picks.iter().flat_map(|&c| by_cluster[c].iter()) {
+            let e = sums.entry(&r.class).or_insert(([0.0; 6], 0));
+            for (s, v) in e.0.iter_mut().zip(r.values) {
+                *s += v;
+            }
+            e.1 += 1;
+        }
+        for (k, out) in samples.iter_mut() {
+            let v = sums.get(k).map_or([f64::NAN; 6], |(s, n)| s.map(|x| x / *n as f64));
+            for (o, x) in out.iter_mut().zip(v) {
+                o.push(x);
+            }
+        }
+    }
+    samples.into_iter().map(|(k, v)| (k.clone(), percentile_intervals(v, b))).collect()
+}
+
 /// Percentile intervals of `new − base` of [`macro_stability`] under a paired bootstrap: both
 /// runs' records name clusters of one numbering (`stratum[c]` cluster `c`'s stratum), and each
 /// resample picks the same clusters for both.
@@ -382,6 +424,11 @@ mod tests {
         let iv = stability_intervals(&records, &[0, 0, 0], &BootstrapOptions::default());
         let [lo, hi] = iv[0].unwrap();
         assert!(lo <= 2.0 && 2.0 <= hi && lo >= 1.0 && hi <= 2.0 + 1e-12, "{lo} {hi}");
+        // Per class: `a` is 1 in every resample; `b` (one cluster of three) is absent from 30 % of
+        // them, too many for an interval.
+        let by_class = class_stability_intervals(&records, &[0, 0, 0], &BootstrapOptions::default());
+        assert_eq!(by_class["a"][0], Some([1.0, 1.0]));
+        assert_eq!(by_class["b"][0], None);
         let empty: Vec<StabilityRecord<String>> = Vec::new();
         assert!(macro_stability(&empty)[0].is_nan());
         // Paired: the same records shifted by 1 differ by exactly 1 in every resample.

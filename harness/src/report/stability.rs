@@ -9,7 +9,8 @@ use crate::run::result::{ObjectResult, StabilityRow};
 use posebench_core::Domain;
 use posebench_metrics::bootstrap::BootstrapOptions;
 use posebench_metrics::stability::{
-    FLIP_DEG, STABILITY_KEYS, StabilityRecord, macro_stability, stability_intervals,
+    FLIP_DEG, STABILITY_KEYS, StabilityRecord, class_stability_intervals, macro_stability,
+    stability_intervals,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -71,9 +72,9 @@ pub struct PlottedObject {
     pub category: String,
 }
 
-/// The numbers of `rows`, with intervals from `bootstrap` resamples (0: none).
-fn numbers(rows: &[&StabilityRow], bootstrap: usize) -> StabilityNumbers {
-    // Clusters: scenes when every domain has two, else objects (as the headline's bootstrap).
+/// The records of `rows` with their clusters — scenes when every domain has two, else objects (as
+/// the headline's bootstrap) — and each cluster's stratum (its domain).
+fn clustered(rows: &[&StabilityRow]) -> (Vec<StabilityRecord<String>>, Vec<usize>) {
     let mut scenes_of: BTreeMap<Domain, std::collections::BTreeSet<u64>> = BTreeMap::new();
     for r in rows {
         scenes_of.entry(r.domain).or_default().insert(r.scene_index);
@@ -95,6 +96,12 @@ fn numbers(rows: &[&StabilityRow], bootstrap: usize) -> StabilityNumbers {
             StabilityRecord { class: r.category.clone(), cluster, values: r.stability.values() }
         })
         .collect();
+    (records, stratum)
+}
+
+/// The numbers of `rows`, with intervals from `bootstrap` resamples (0: none).
+fn numbers(rows: &[&StabilityRow], bootstrap: usize) -> StabilityNumbers {
+    let (records, stratum) = clustered(rows);
     let m = macro_stability(&records);
     let intervals = (bootstrap > 0 && !records.is_empty()).then(|| {
         let b = BootstrapOptions { resamples: bootstrap, ..BootstrapOptions::default() };
@@ -126,11 +133,21 @@ pub fn stability_section(rows: &[StabilityRow], bootstrap: usize) -> Option<Stab
             per_domain.insert(d.to_string(), numbers(&rs, bootstrap));
         }
     }
+    // A category's intervals resample the run's scenes (as the headline's per-category ones do):
+    // a category seen in one scene per domain would otherwise have none to resample.
+    let (records, stratum) = clustered(&all);
+    let b = BootstrapOptions { resamples: bootstrap, ..BootstrapOptions::default() };
+    let by_class = (bootstrap > 0).then(|| class_stability_intervals(&records, &stratum, &b));
     let mut per_category = BTreeMap::new();
     let cats: std::collections::BTreeSet<&str> = rows.iter().map(|r| r.category.as_str()).collect();
     for c in cats {
         let rs: Vec<&StabilityRow> = rows.iter().filter(|r| r.category == c).collect();
-        per_category.insert(c.to_owned(), numbers(&rs, bootstrap));
+        let mut n = numbers(&rs, 0);
+        n.intervals_95 = by_class
+            .as_ref()
+            .and_then(|m| m.get(c))
+            .map(|iv| STABILITY_KEYS.iter().zip(iv).map(|(k, v)| ((*k).to_owned(), *v)).collect());
+        per_category.insert(c.to_owned(), n);
     }
     let most = rows.iter().map(|r| r.frames_estimated).max().unwrap_or(0);
     let mut longest: Vec<&StabilityRow> = rows.iter().filter(|r| r.frames_estimated == most).collect();
