@@ -40,7 +40,8 @@ class Run:
     `summary` is the headline metrics (fractions 0-1 for AUC/VUS, degrees for `deg_mean`,
     centimetres for `sht_mean`) with `intervals_95`; `objects` one dict per evaluated object
     (scene, view, instance, category, errors, failure); `grasps` one dict per grasp trial or
-    ungraspable object (None when grasps were off).
+    ungraspable object (None when grasps were off); `stability` one dict per tracked object of a
+    sequence suite (jitter and flip rate, `docs/stability.md`; None for other suites).
     """
 
     path: Path
@@ -48,6 +49,7 @@ class Run:
     objects: List[Dict[str, Any]]
     grasps: Optional[List[Dict[str, Any]]]
     manifest: Dict[str, Any]
+    stability: Optional[List[Dict[str, Any]]] = None
     exit_code: Optional[int] = None
     stdout: str = field(default="", repr=False)
 
@@ -65,6 +67,13 @@ class Run:
     def per_domain(self) -> Dict[str, Dict[str, Any]]:
         """Metrics per domain (household, logistics, supermarket)."""
         return dict(self.metrics.get("per_domain", {}))
+
+    @property
+    def stability_summary(self) -> Optional[Dict[str, Any]]:
+        """A sequence run's stability numbers over every tracked object (macro mean over
+        categories, with `intervals_95`), or None."""
+        section = self.metrics.get("stability")
+        return dict(section["summary"]) if isinstance(section, dict) else None
 
     @property
     def predictor(self) -> str:
@@ -85,6 +94,12 @@ class Run:
         if self.grasps is None:
             raise RunFolderError(f"{self.path}: no grasps.json (the run had grasps off: --grasp)")
         return _frame(self.grasps, "grasps")
+
+    def stability_df(self) -> Any:
+        """`stability` as a pandas DataFrame, one row per tracked object (needs pandas)."""
+        if self.stability is None:
+            raise RunFolderError(f"{self.path}: no stability.json (not a sequence suite: [sequence])")
+        return _frame(self.stability, "stability")
 
 
 def _frame(rows: List[Dict[str, Any]], what: str) -> Any:
@@ -118,7 +133,9 @@ def load_run(path: Union[str, Path]) -> Run:
     grasps = _read_json(grasps_path) if grasps_path.exists() else None
     manifest_path = path / "manifest.json"
     manifest = _read_json(manifest_path) if manifest_path.exists() else {}
-    return Run(path=path, metrics=metrics, objects=objects, grasps=grasps, manifest=manifest)
+    stability_path = path / "stability.json"
+    stability = _read_json(stability_path) if stability_path.exists() else None
+    return Run(path=path, metrics=metrics, objects=objects, grasps=grasps, manifest=manifest, stability=stability)
 
 
 def find_binary(binary: Optional[Union[str, Path]] = None) -> Path:

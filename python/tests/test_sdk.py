@@ -435,6 +435,13 @@ class RunTests(unittest.TestCase):
         self.assertLess(st["trans_jitter_rms_mm"], 1e-6)
         self.assertEqual(st["flip_rate_pct"], 0.0)
         self.assertIn("rot_jitter_rms_deg", st["intervals_95"])
+        # The same through the run object.
+        self.assertEqual(run.stability_summary, st)
+        assert run.stability is not None
+        self.assertEqual(len(run.stability), st["n_objects"])
+        self.assertTrue(all(r["pairs"] >= 1 for r in run.stability))
+        self.assertIsNone(self.by_hand.stability)
+        self.assertIsNone(self.by_hand.stability_summary)
 
     def test_a_bad_suite_raises_with_the_binarys_message(self) -> None:
         bad = self.dir / "bad.toml"
