@@ -145,7 +145,7 @@ fn independent_noise_has_the_jitter_theory_gives() {
 #[test]
 fn flow_warm_started_from_the_last_frame_jitters_less_at_the_same_accuracy() {
     let suite = "suites/sequence-smoke.toml";
-    let (_, cold) = run(suite, &["--predictor", "flow"], "sequence-flow-cold");
+    let (cold_dir, cold) = run(suite, &["--predictor", "flow"], "sequence-flow-cold");
     let (dir, warm) =
         run(suite, &["--predictor", "flow", "--flow-set", "warm_start=true"], "sequence-flow-warm");
     let rot = |m: &Value| num(&m["stability"]["summary"], "rot_jitter_rms_deg");
@@ -154,6 +154,15 @@ fn flow_warm_started_from_the_last_frame_jitters_less_at_the_same_accuracy() {
     assert!((deg(&warm) - deg(&cold)).abs() < 5.0, "warm {} vs cold {}", deg(&warm), deg(&cold));
     let resolved = std::fs::read_to_string(dir.join("config.resolved.toml")).unwrap();
     assert!(resolved.contains("--flow-set warm_start=true"), "{resolved}");
+    // `compare` checks the stability numbers too, paired: going back to the cold start regresses.
+    let (c, w) = (cold_dir.to_str().unwrap(), dir.to_str().unwrap());
+    let (code, stdout, stderr) = posebench(&["compare", c, w]);
+    assert_eq!(code, 0, "cold → warm: {stdout}{stderr}");
+    assert!(stdout.contains("stability.per_domain.household.flip_rate_pct"), "{stdout}");
+    let (code, stdout, _) = posebench(&["compare", w, c]);
+    assert_eq!(code, 1, "warm → cold: {stdout}");
+    let line = stdout.lines().find(|l| l.contains("| stability.rot_jitter_rms_deg ")).unwrap();
+    assert!(line.contains("REGRESSED"), "{line}");
 }
 
 #[test]

@@ -12,9 +12,9 @@
 //! intervals, `Δ ± √(h_base² + h_new²)` from the half-widths of each file's `intervals_95`; without
 //! those the tolerance alone decides.
 //!
-//! Sequence runs (both with a `stability` section) also compare the stability numbers, all of which
-//! must not rise (tolerances `jitter_deg`, `jitter_mm`, `jitter_pct`), paired over the scenes of
-//! both folders' `stability.json` when the runs pair.
+//! Sequence runs (both with a `stability` section) also compare the stability numbers, overall and
+//! per domain, all of which must not rise (tolerances `jitter_deg`, `jitter_mm`, `jitter_pct`),
+//! paired over the scenes of both folders' `stability.json` when the runs pair.
 
 use crate::formats::input::{InputError, Record, read_json};
 use crate::run::result::{ObjectResult, StabilityRow};
@@ -283,11 +283,29 @@ pub fn compare(base: &RunSide, new: &RunSide, tol: &Tolerances, bootstrap: usize
             out.push(delta(format!("{section}.{key}"), (bv, nv), tolerance, lower_is_better, interval));
         }
     }
-    let (bs, ns) = (&b["stability"]["summary"], &n["stability"]["summary"]);
-    if bs.is_object() && ns.is_object() {
+    let mut stability: Vec<(String, Option<Domain>, &Value, &Value)> =
+        vec![("stability".into(), None, &b["stability"]["summary"], &n["stability"]["summary"])];
+    if let Some(domains) = b["stability"]["per_domain"].as_object() {
+        for (d, bv) in domains {
+            let domain = Domain::ALL.into_iter().find(|x| x.to_string() == *d);
+            stability.push((
+                format!("stability.per_domain.{d}"),
+                domain,
+                bv,
+                &n["stability"]["per_domain"][d],
+            ));
+        }
+    }
+    for (section, domain, bs, ns) in stability {
+        if !(bs.is_object() && ns.is_object()) {
+            continue;
+        }
+        let in_section = |rows: &[StabilityRow]| -> Vec<StabilityRow> {
+            rows.iter().filter(|r| domain.is_none_or(|d| r.domain == d)).cloned().collect()
+        };
         let paired = match (&pair, &base.stability, &new.stability) {
             (Pairing::Paired(_), Some(rb), Some(rn)) if bootstrap > 0 => {
-                Some(paired_stability(rb, rn, bootstrap))
+                Some(paired_stability(&in_section(rb), &in_section(rn), bootstrap))
             }
             _ => None,
         };
@@ -304,7 +322,7 @@ pub fn compare(base: &RunSide, new: &RunSide, tol: &Tolerances, bootstrap: usize
                 Some(p) => p[k],
                 None => unpaired_interval(bs, ns, key),
             };
-            out.push(delta(format!("stability.{key}"), (bv, nv), Some(tolerance), true, interval));
+            out.push(delta(format!("{section}.{key}"), (bv, nv), Some(tolerance), true, interval));
         }
     }
     (pair, out)
