@@ -17,11 +17,12 @@
 //! paired over the scenes of both folders' `stability.json` when the runs pair.
 
 use crate::formats::input::{InputError, Record, read_json};
+use crate::report::stability::Clusters;
 use crate::run::result::{ObjectResult, StabilityRow};
 use posebench_core::Domain;
 use posebench_metrics::aggregate::{AggregateOptions, InstanceRecord, MissingPolicy};
 use posebench_metrics::bootstrap::{BootstrapOptions, paired_differences};
-use posebench_metrics::stability::{STABILITY_KEYS, StabilityRecord, paired_stability_differences};
+use posebench_metrics::stability::{STABILITY_KEYS, paired_stability_differences};
 use serde::Deserialize;
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -371,34 +372,10 @@ fn delta(
 /// Paired intervals of the stability numbers: scenes resampled together within domains (objects,
 /// by scene and instance, when a domain has a single scene), as `report::stability` does.
 fn paired_stability(base: &[StabilityRow], new: &[StabilityRow], bootstrap: usize) -> [Option<[f64; 2]>; 6] {
-    let mut scenes_of: BTreeMap<Domain, std::collections::BTreeSet<u64>> = BTreeMap::new();
-    for r in base.iter().chain(new) {
-        scenes_of.entry(r.domain).or_default().insert(r.scene_index);
-    }
-    let by_scene = scenes_of.values().all(|s| s.len() >= 2);
-    let domains: Vec<Domain> = scenes_of.keys().copied().collect();
-    let mut index: BTreeMap<(u64, u32), usize> = BTreeMap::new();
-    let mut stratum = Vec::new();
-    let mut cluster = |r: &StabilityRow| {
-        let key = (r.scene_index, if by_scene { 0 } else { r.instance_id });
-        let next = index.len();
-        *index.entry(key).or_insert_with(|| {
-            stratum.push(domains.iter().position(|d| *d == r.domain).unwrap_or(0));
-            next
-        })
-    };
-    let mut records = |rows: &[StabilityRow]| -> Vec<StabilityRecord<String>> {
-        rows.iter()
-            .map(|r| StabilityRecord {
-                class: r.category.clone(),
-                cluster: cluster(r),
-                values: r.stability.values(),
-            })
-            .collect()
-    };
-    let (rb, rn) = (records(base), records(new));
+    let mut clusters = Clusters::of(base.iter().chain(new));
+    let (rb, rn) = (clusters.records(base.iter()), clusters.records(new.iter()));
     let b = BootstrapOptions { resamples: bootstrap, ..BootstrapOptions::default() };
-    paired_stability_differences(&rb, &rn, &stratum, &b)
+    paired_stability_differences(&rb, &rn, &clusters.stratum, &b)
 }
 
 /// Reads a metrics file, checking it has a `summary`.

@@ -72,31 +72,55 @@ pub struct PlottedObject {
     pub category: String,
 }
 
-/// The records of `rows` with their clusters — scenes when every domain has two, else objects (as
-/// the headline's bootstrap) — and each cluster's stratum (its domain).
-fn clustered(rows: &[&StabilityRow]) -> (Vec<StabilityRecord<String>>, Vec<usize>) {
-    let mut scenes_of: BTreeMap<Domain, std::collections::BTreeSet<u64>> = BTreeMap::new();
-    for r in rows {
-        scenes_of.entry(r.domain).or_default().insert(r.scene_index);
+/// The bootstrap's clusters of stability rows: scenes when every domain has two, else objects (as
+/// the headline's bootstrap), numbered in order of first appearance, each with its stratum (its
+/// domain). One numbering may serve several runs' rows (a paired comparison).
+pub(crate) struct Clusters {
+    by_scene: bool,
+    domains: Vec<Domain>,
+    index: BTreeMap<(u64, u32), usize>,
+    /// Each cluster's stratum.
+    pub(crate) stratum: Vec<usize>,
+}
+
+impl Clusters {
+    /// The clustering rule and strata for `rows` (every run that will be numbered by it).
+    pub(crate) fn of<'a>(rows: impl Iterator<Item = &'a StabilityRow>) -> Self {
+        let mut scenes_of: BTreeMap<Domain, std::collections::BTreeSet<u64>> = BTreeMap::new();
+        for r in rows {
+            scenes_of.entry(r.domain).or_default().insert(r.scene_index);
+        }
+        Clusters {
+            by_scene: scenes_of.values().all(|s| s.len() >= 2),
+            domains: scenes_of.keys().copied().collect(),
+            index: BTreeMap::new(),
+            stratum: Vec::new(),
+        }
     }
-    let by_scene = scenes_of.values().all(|s| s.len() >= 2);
-    let mut cluster_of: BTreeMap<(u64, usize), usize> = BTreeMap::new();
-    let mut stratum = Vec::new();
-    let domains: Vec<Domain> = scenes_of.keys().copied().collect();
-    let records: Vec<StabilityRecord<String>> = rows
-        .iter()
-        .enumerate()
-        .map(|(i, r)| {
-            let key = if by_scene { (r.scene_index, 0) } else { (r.scene_index, i) };
-            let next = cluster_of.len();
-            let cluster = *cluster_of.entry(key).or_insert_with(|| {
-                stratum.push(domains.iter().position(|d| *d == r.domain).unwrap_or(0));
+
+    /// The rows as records, each with its cluster (numbered on first sight).
+    pub(crate) fn records<'a>(
+        &mut self,
+        rows: impl Iterator<Item = &'a StabilityRow>,
+    ) -> Vec<StabilityRecord<String>> {
+        rows.map(|r| {
+            let key = (r.scene_index, if self.by_scene { 0 } else { r.instance_id });
+            let next = self.index.len();
+            let cluster = *self.index.entry(key).or_insert_with(|| {
+                self.stratum.push(self.domains.iter().position(|d| *d == r.domain).unwrap_or(0));
                 next
             });
             StabilityRecord { class: r.category.clone(), cluster, values: r.stability.values() }
         })
-        .collect();
-    (records, stratum)
+        .collect()
+    }
+}
+
+/// The records of `rows` with their clusters, and each cluster's stratum.
+fn clustered(rows: &[&StabilityRow]) -> (Vec<StabilityRecord<String>>, Vec<usize>) {
+    let mut c = Clusters::of(rows.iter().copied());
+    let records = c.records(rows.iter().copied());
+    (records, c.stratum)
 }
 
 /// The numbers of `rows`, with intervals from `bootstrap` resamples (0: none).
