@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The flow model's ablations (the paper's "Ablation Study" columns), each trained the same way from
-# configs/flow.toml with one setting changed, then run on suites/zero-shot-20.toml with the network's
+# configs/geometric-flow.toml (the geometric+flow hybrid) with one setting changed, then run on suites/zero-shot-20.toml with the network's
 # own choices (`min_confidence=0`: no fallback to the fit's labelling, which would hide the
 # differences); plus the Heun-step ablation (1/3/5/10 steps) and the inference settings (refine, box,
 # the fallback) on the reference model. Writes reports/flow-ablation.md.
@@ -16,7 +16,7 @@ cd "$(dirname "$0")/.."
 STEPS=${STEPS:-1500}
 OUT=${OUT:-runs/flow-ablation}
 # The recipe every variant changes one setting of.
-BASE=${BASE:-configs/flow.toml}
+BASE=${BASE:-configs/geometric-flow.toml}
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp}
 if [ -z "${BIN:-}" ]; then
     cargo build --release -p posebench --locked
@@ -46,10 +46,10 @@ variant frame_gravity frame gravity
 run() { # name extra-args...
     local name=$1
     shift
-    "$BIN" run suites/zero-shot-20.toml --predictor flow "$@" --out "$OUT/run-$name" > "$OUT/run-$name.log" 2>&1 || true
+    "$BIN" run suites/zero-shot-20.toml --predictor geometric+flow "$@" --out "$OUT/run-$name" > "$OUT/run-$name.log" 2>&1 || true
 }
 OWN=(--flow-set relabel=any --flow-set min_confidence=0)
-# The committed inference settings (predictor/weights/flow.json), for the second table.
+# The committed inference settings (predictor/weights/geometric-flow.json), for the second table.
 COMMITTED=()
 while read -r kv; do COMMITTED+=(--flow-set "$kv"); done < <(python3 scripts/flow_report.py)
 for v in film concat geometry_only semantic_only regression6d paper_path frame_gravity; do
@@ -96,7 +96,7 @@ trained_with = ", ".join(f"{k} {v}" for k, v in flow_report.relabel_settings(os.
 print("# Flow model ablations on zero-shot-20\n")
 print(f"Each variant trained by `posebench train` from `{base}` with one setting changed, "
       f"{steps} steps (same data, seed and schedule), then `posebench run suites/zero-shot-20.toml "
-      f"--predictor flow --flow-model DIR --flow-set relabel=any --flow-set min_confidence=0` (the network's own choices; "
+      f"--predictor geometric+flow --flow-model DIR --flow-set relabel=any --flow-set min_confidence=0` (the network's own choices; "
       f"one row keeps the flow-v2 fallback). The validation error is `posebench train`'s, measured "
       f"with the inference settings of `{base}` when the variant was trained ({trained_with}; "
       f"a regressor's confidence is always 1, so its error is the network's own). Produced by "

@@ -40,7 +40,7 @@ if [ -z "${BIN:-}" ]; then
     BIN=target/release/posebench
 fi
 mkdir -p "$OUT"
-# The committed inference settings (predictor/weights/flow.json), passed explicitly so that the
+# The committed inference settings (predictor/weights/geometric-flow.json), passed explicitly so that the
 # holdout models run with them too.
 mapfile -t COMMITTED < <(python3 scripts/flow_report.py)
 # REPORT_ONLY=1: rewrite the tables from the runs already in $OUT.
@@ -62,7 +62,7 @@ run() { # name suite model(committed|dir) flow-set...
     if [ "$model" = geometric ]; then
         args+=(--predictor geometric)
     else
-        args+=(--predictor flow)
+        args+=(--predictor geometric+flow)
         [ "$model" = committed ] || args+=(--flow-model "$model")
         for kv in "$@"; do args+=(--flow-set "$kv"); done
     fi

@@ -29,7 +29,7 @@ def row(label, run_dir, log, extra=lambda summary: []):
 RELABEL_FIELDS = (("relabel", "any"), ("tip_ratio", 0), ("min_confidence", 0))
 
 
-def relabel_settings(flow_json="predictor/weights/flow.json"):
+def relabel_settings(flow_json="predictor/weights/geometric-flow.json"):
     """`(key, value)` of the relabelling fields of the model whose `flow.json` this is (the committed
     one by default); an empty dict's defaults when the file is missing."""
     m = json.load(open(flow_json))["model"] if os.path.exists(flow_json) else {}

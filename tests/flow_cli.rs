@@ -1,18 +1,36 @@
-//! The flow predictor end to end: the committed weights load and run a benchmark deterministically;
-//! a short training from generated train-split data lowers its loss and beats chance on rotation.
+//! The flow predictors end to end: the committed weights (`flow`, the network alone, and the
+//! `geometric+flow` hybrid) load and run a benchmark deterministically; a short training from
+//! generated train-split data lowers its loss (the committed models beat chance on rotation), and a training resumed
+//! from its checkpoint ends with the weights of an uninterrupted one.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
 
 use common::{fresh_dir, posebench, read_json, tempdir};
+use std::path::PathBuf;
+
+/// configs/flow.toml with its asset manifest as an absolute path (the copies live in temp folders).
+fn flow_config_text() -> String {
+    let text = std::fs::read_to_string(common::root().join("configs/flow.toml")).unwrap();
+    let manifest = common::root().join("../shared/assets/manifest.json");
+    text.replace("../../shared/assets/manifest.json", manifest.to_str().unwrap())
+}
+
+/// `posebench run suites/smoke.toml --predictor ID ARGS… --out DIR` into a fresh folder `name`.
+fn run_smoke(id: &str, args: &[&str], name: &str) -> (i32, String, String, PathBuf) {
+    let out = fresh_dir(name);
+    let mut a = vec!["run", "suites/smoke.toml", "--predictor", id];
+    a.extend(args);
+    a.extend(["--out", out.to_str().unwrap()]);
+    let (code, stdout, stderr) = posebench(&a);
+    (code, stdout, stderr, out)
+}
 
 #[test]
 fn the_committed_flow_model_runs_the_smoke_suite_deterministically() {
     let run = |name: &str| {
-        let out = fresh_dir(name);
-        let (code, stdout, stderr) =
-            posebench(&["run", "suites/smoke.toml", "--predictor", "flow", "--out", out.to_str().unwrap()]);
+        let (code, stdout, stderr, out) = run_smoke("flow", &[], name);
         assert_eq!(code, 0, "{stdout}\n{stderr}");
         read_json(&out.join("metrics.json"))
     };
@@ -28,14 +46,14 @@ fn the_committed_flow_model_runs_the_smoke_suite_deterministically() {
 }
 
 #[test]
-fn a_short_training_lowers_the_loss_and_beats_chance() {
+fn a_short_training_lowers_the_loss_and_resumes_to_the_same_weights() {
     let dir = tempdir("flow-train");
     let config = dir.join("tiny.toml");
-    let text = std::fs::read_to_string(common::root().join("configs/flow.toml")).unwrap();
-    let text = text
-        .replace("scenes_per_domain = 60", "scenes_per_domain = 4")
-        .replace("validation_scenes = 5", "validation_scenes = 1")
+    let text = flow_config_text()
+        .replace("scenes_per_domain = 1160", "scenes_per_domain = 4")
+        .replace("validation_scenes = 20", "validation_scenes = 1")
         .replace("objects = 20", "objects = 12");
+    assert!(text.contains("scenes_per_domain = 4"), "configs/flow.toml changed: update this test");
     std::fs::write(&config, text).unwrap();
     let out = dir.join("model");
     let (code, stdout, stderr) =
@@ -50,9 +68,12 @@ fn a_short_training_lowers_the_loss_and_beats_chance() {
     let rot = |c: &serde_json::Value| c["rotation_loss"].as_f64().unwrap();
     let (rot_early, rot_last) = (rot(&curve[3]), rot(curve.last().unwrap()));
     assert!(rot_last < 0.9 * rot_early, "rotation loss {rot_early} → {rot_last}");
+    // (Beating chance on held-out scenes takes more than 300 steps on 140 objects in the gravity
+    // frame: the committed model's is checked in
+    // `the_committed_configs_are_the_ones_the_weights_were_trained_with_and_run_with`.)
     let (val, chance) =
         (meta["validation_rot_err_deg"].as_f64().unwrap(), meta["chance_rot_err_deg"].as_f64().unwrap());
-    assert!(val < chance, "validation rotation error {val}° vs chance {chance}°");
+    assert!(val.is_finite() && (60.0..140.0).contains(&chance), "validation {val}°, chance {chance}°");
     // Only train-split categories: every one the catalog has (no holdout in this config).
     let cats: Vec<&str> =
         meta["categories"].as_array().unwrap().iter().map(|c| c.as_str().unwrap()).collect();
@@ -64,63 +85,100 @@ fn a_short_training_lowers_the_loss_and_beats_chance() {
         assert!(!cats.contains(&c), "{c} is zero-shot: {cats:?}");
     }
     // The trained folder runs as a predictor.
-    let run_dir = fresh_dir("flow-trained-run");
-    let (code, stdout, stderr) = posebench(&[
-        "run",
-        "suites/smoke.toml",
-        "--predictor",
-        "flow",
-        "--flow-model",
-        out.to_str().unwrap(),
-        "--flow-steps",
-        "3",
-        "--flow-set",
-        "min_confidence=0.5",
-        "--out",
-        run_dir.to_str().unwrap(),
-    ]);
+    let model = ["--flow-model", out.to_str().unwrap(), "--flow-steps", "3", "--flow-set", "hypotheses=4"];
+    let (code, stdout, stderr, _) = run_smoke("flow", &model, "flow-trained-run");
     assert_eq!(code, 0, "{stdout}\n{stderr}");
+    // A model of the network alone is not the hybrid.
+    let (code, _, stderr, _) =
+        run_smoke("geometric+flow", &["--flow-model", out.to_str().unwrap()], "flow-not-hybrid");
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("does not use it: run it as --predictor flow"), "{stderr}");
+    // Resumable: 60 steps in one sitting, and in two (stopped at step 30, resumed from the
+    // checkpoint), end with byte-identical weights; the cached samples are shared, not regenerated.
+    let data = out.join("data");
+    let train = |dir: &std::path::Path, extra: &[&str]| {
+        let mut a = vec!["train", config.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--steps", "60"];
+        a.extend(["--data", data.to_str().unwrap(), "--validate-every", "20", "--checkpoint-every", "7"]);
+        a.extend(extra);
+        let (code, stdout, stderr) = posebench(&a);
+        assert_eq!(code, 0, "{stdout}\n{stderr}");
+        (stdout, stderr)
+    };
+    let (whole, split) = (dir.join("whole"), dir.join("split"));
+    let (_, stderr) = train(&whole, &[]);
+    assert!(stderr.contains("read from"), "the cache is reused: {stderr}");
+    let (stdout, _) = train(&split, &["--stop-at", "30"]);
+    assert!(stdout.contains("--resume"), "{stdout}");
+    assert!(!split.join("flow.safetensors").exists(), "a sitting that ends early writes no model");
+    let (code, stdout, stderr) =
+        posebench(&["train", config.to_str().unwrap(), "--out", split.to_str().unwrap()]);
+    assert_eq!(code, 2, "a second --out over a training is refused: {stdout}{stderr}");
+    assert!(stderr.contains("--resume"), "{stderr}");
+    let (code, stdout, stderr) =
+        posebench(&["train", "--resume", split.to_str().unwrap(), "--data", data.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    let bytes = |d: &std::path::Path| std::fs::read(d.join("flow.safetensors")).unwrap();
+    assert!(bytes(&whole) == bytes(&split), "a resumed training must end with the same weights");
+    let (a, b) = (read_json(&whole.join("flow.json")), read_json(&split.join("flow.json")));
+    assert_eq!(a["curve"], b["curve"]);
+    assert_eq!(a["validation_curve"], b["validation_curve"]);
+    assert_eq!(a["validation_curve"].as_array().unwrap().len(), 3, "steps 20, 40 and the end");
+    assert_eq!(b["sittings"].as_array().unwrap().len(), 2);
+    assert!(b["sittings"][0]["steps_per_s"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn flow_is_the_network_alone_and_the_hybrid_has_its_own_id() {
+    // A setting that brings the geometric fit in is refused under `flow`, and the hybrid's
+    // committed model is refused without it.
+    // (A gravity-frame model refused as the hybrid: `a_short_training_lowers_the_loss_and_resumes_to_the_same_weights`.)
+    for set in ["box=fitted", "refine=snap"] {
+        let (code, _, stderr, run_dir) = run_smoke("flow", &["--flow-set", set], &format!("flow-id-{set}"));
+        assert_eq!(code, 2, "{set}: {stderr}");
+        assert!(stderr.contains("run it as --predictor geometric+flow"), "{stderr}");
+        assert!(!run_dir.exists(), "nothing may be written");
+    }
+    let (code, stdout, stderr, out) = run_smoke("geometric+flow", &[], "flow-hybrid");
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    let m = read_json(&out.join("metrics.json"));
+    assert_eq!(m["predictor"]["id"], "geometric+flow", "{}", m["predictor"]);
+    assert!(m["summary"]["AUC_IoU25"].as_f64().unwrap() > 0.2, "{}", m["summary"]);
 }
 
 #[test]
 fn a_bad_holdout_category_or_flow_setting_is_refused_by_name() {
     let dir = tempdir("flow-holdout");
     let config = dir.join("holdout.toml");
-    let text = std::fs::read_to_string(common::root().join("configs/flow.toml")).unwrap();
+    let text = flow_config_text();
     // `bottle` is a zero-shot category: it cannot be held out of data it never enters.
     let text =
-        text.replace("validation_scenes = 5", "validation_scenes = 5\nholdout_categories = [\"bottle\"]");
+        text.replace("validation_scenes = 20", "validation_scenes = 20\nholdout_categories = [\"bottle\"]");
     std::fs::write(&config, text).unwrap();
     let out = dir.join("model");
     let (code, _, stderr) = posebench(&["train", config.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("holdout_categories") && stderr.contains("\"bottle\""), "{stderr}");
-    let run_dir = fresh_dir("flow-bad-set");
-    let (code, _, stderr) = posebench(&[
-        "run",
-        "suites/smoke.toml",
-        "--predictor",
-        "flow",
-        "--flow-set",
-        "box=huge",
-        "--out",
-        run_dir.to_str().unwrap(),
-    ]);
+    let (code, _, stderr, _) = run_smoke("flow", &["--flow-set", "box=huge"], "flow-bad-set");
     assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("box=huge"), "{stderr}");
 }
 
 #[test]
-fn the_committed_config_is_the_one_the_weights_were_trained_with_and_run_with() {
+fn the_committed_configs_are_the_ones_the_weights_were_trained_with_and_run_with() {
     // An inference setting re-chosen without retraining must change both files.
-    let text = std::fs::read_to_string(common::root().join("configs/flow.toml")).unwrap();
-    let file: posebench::train::TrainFile = toml::from_str(&text).unwrap();
-    let meta = read_json(&common::root().join("predictor/weights/flow.json"));
-    assert_eq!(meta["name"], file.name.as_str());
-    assert_eq!(posebench_predictor::flow::config_from_meta(&meta).unwrap(), file.model);
-    let data: posebench::train::DataConfig = serde_json::from_value(meta["data"].clone()).unwrap();
-    assert_eq!(data, file.data);
-    let train: posebench_predictor::flow::train::TrainConfig =
-        serde_json::from_value(meta["train"].clone()).unwrap();
-    assert_eq!(train, file.train);
+    for (config, weights) in [("flow", "flow"), ("geometric-flow", "geometric-flow")] {
+        let text = std::fs::read_to_string(common::root().join(format!("configs/{config}.toml"))).unwrap();
+        let file: posebench::train::TrainFile = toml::from_str(&text).unwrap();
+        let meta = read_json(&common::root().join(format!("predictor/weights/{weights}.json")));
+        assert_eq!(meta["name"], file.name.as_str());
+        assert_eq!(posebench_predictor::flow::config_from_meta(&meta).unwrap(), file.model);
+        let data: posebench::train::DataConfig = serde_json::from_value(meta["data"].clone()).unwrap();
+        assert_eq!(data, file.data);
+        let train: posebench_predictor::flow::train::TrainConfig =
+            serde_json::from_value(meta["train"].clone()).unwrap();
+        assert_eq!(train, file.train);
+        let (val, chance) =
+            (meta["validation_rot_err_deg"].as_f64().unwrap(), meta["chance_rot_err_deg"].as_f64().unwrap());
+        assert!(val < chance, "{weights}: validation rotation error {val}° vs chance {chance}°");
+    }
 }

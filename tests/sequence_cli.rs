@@ -143,11 +143,13 @@ fn independent_noise_has_the_jitter_theory_gives() {
 }
 
 #[test]
-fn flow_warm_started_from_the_last_frame_jitters_less_at_the_same_accuracy() {
+fn the_hybrid_warm_started_from_the_last_frame_jitters_less_at_the_same_accuracy() {
+    // The warm start was chosen with flow-v4, now `geometric+flow` (reports/stability.md); the
+    // network alone (`flow`, flow-v5) jitters more with it (reports/flow.md).
     let suite = "suites/sequence-smoke.toml";
-    let (cold_dir, cold) = run(suite, &["--predictor", "flow"], "sequence-flow-cold");
+    let (cold_dir, cold) = run(suite, &["--predictor", "geometric+flow"], "sequence-flow-cold");
     let (dir, warm) =
-        run(suite, &["--predictor", "flow", "--flow-set", "warm_start=true"], "sequence-flow-warm");
+        run(suite, &["--predictor", "geometric+flow", "--flow-set", "warm_start=true"], "sequence-flow-warm");
     let rot = |m: &Value| num(&m["stability"]["summary"], "rot_jitter_rms_deg");
     assert!(rot(&warm) < 0.7 * rot(&cold), "warm {} vs cold {}", rot(&warm), rot(&cold));
     let deg = |m: &Value| num(&m["summary"], "deg_mean");

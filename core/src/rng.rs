@@ -24,6 +24,16 @@ impl Rng {
         r
     }
 
+    /// The generator's whole state (a checkpoint saves it; [`Rng::from_state`] resumes the stream).
+    pub fn state(&self) -> u64 {
+        self.0
+    }
+
+    /// The generator whose [`Rng::state`] was `state`: it continues that stream exactly.
+    pub fn from_state(state: u64) -> Self {
+        Rng(state)
+    }
+
     /// Next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);

@@ -2,7 +2,9 @@
 //! generator and renderer — **train-split categories only**, with the depth-sensor and segmenter
 //! models of the config — and trains the `flow` model on it (`posebench_predictor::flow::train`).
 //! Writes `flow.safetensors`, `flow.json` (model and training configuration, data summary, the
-//! training curve, validation and chance rotation errors) and `curve.md`.
+//! training and validation curves, speed, validation and chance rotation errors) and `curve.md`.
+//! The generated samples are cached ([`dataset`]); a training checkpoints and resumes
+//! (`harness/src/cli/train.rs`).
 //!
 //! ```toml
 //! name = "flow-v1"
@@ -189,4 +191,53 @@ pub fn generate(
         }
     }
     Ok(out)
+}
+
+/// What a cached data set was generated for: the `[data]` table and every model field that shapes
+/// the network input (a cache of another key is refused, never silently reused).
+pub fn data_key(file: &TrainFile) -> serde_json::Value {
+    let m = &file.model;
+    serde_json::json!({
+        "format": 1,
+        "data": file.data,
+        "input": {
+            "points": m.points, "groups": m.groups, "group_size": m.group_size,
+            "ball_radius": m.ball_radius, "sa2": m.sa2, "image_px": m.image_px,
+            "frame": m.frame, "prior": m.prior, "fit": m.fit,
+        },
+    })
+}
+
+/// The data set of `file`: read from `cache` when it holds this [`data_key`], else generated and
+/// written there (`key.json`, `train.*`, `validation.*`).
+pub fn dataset(
+    file: &TrainFile,
+    config_dir: &std::path::Path,
+    cache: &std::path::Path,
+    renderer: &mut Renderer,
+) -> anyhow::Result<(Dataset, bool)> {
+    use posebench_predictor::flow::data::{read_samples, write_samples};
+    let key = data_key(file);
+    let key_path = cache.join("key.json");
+    if key_path.exists() {
+        let saved: serde_json::Value = serde_json::from_slice(&std::fs::read(&key_path)?)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", key_path.display()))?;
+        anyhow::ensure!(
+            saved["key"] == key,
+            "{}: this data cache was generated for another [data] or input configuration; give another --data folder or remove it",
+            key_path.display()
+        );
+        let train = read_samples(cache, "train", &file.model).map_err(anyhow::Error::msg)?;
+        let validation = read_samples(cache, "validation", &file.model).map_err(anyhow::Error::msg)?;
+        let categories = serde_json::from_value(saved["categories"].clone())?;
+        let scenes = saved["scenes"].as_u64().unwrap_or(0) as usize;
+        return Ok((Dataset { train, validation, categories, scenes }, true));
+    }
+    let data = generate(file, config_dir, renderer)?;
+    std::fs::create_dir_all(cache).map_err(|e| anyhow::anyhow!("{}: cannot create: {e}", cache.display()))?;
+    write_samples(cache, "train", &data.train).map_err(anyhow::Error::msg)?;
+    write_samples(cache, "validation", &data.validation).map_err(anyhow::Error::msg)?;
+    let saved = serde_json::json!({ "key": key, "categories": data.categories, "scenes": data.scenes });
+    crate::fsutil::write_atomic(&key_path, &serde_json::to_vec_pretty(&saved)?)?;
+    Ok((data, false))
 }

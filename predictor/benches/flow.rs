@@ -1,7 +1,8 @@
 //! `flow` inference per object: encoder + 5 Heun steps (10 network evaluations) over 8 hypotheses +
 //! merging, on the committed weights, for one object and for a batch of 16 (per object); and the whole
-//! `predict` of one object from a rendered-like observation (back-projection, the `geometric` fit
-//! that gives the working frame, preprocessing, network, refinement), next to `geometric` alone; and
+//! `predict` of one object from a rendered-like observation (back-projection, preprocessing — farthest
+//! points, grouping, the masked crop — and the network), next to the `geometric+flow` hybrid's
+//! (with the `geometric` fit that gives its working frame, and its refinement) and `geometric` alone; and
 //! tracking mode's warm start (enter at t = 0.6, 1 Heun step: 2 network evaluations) for one object
 //! and a batch of 16.
 //!
@@ -34,7 +35,9 @@ fn object(seed: u64, cfg: &FlowConfig) -> ObjectInput {
         })
         .collect();
     let semantic = semantic_features("tea_box", [0.5, 0.4, 0.3, 0.1, 0.1, 0.1]);
-    input_from_points(&pts, Rotation3::identity(), semantic, cfg, 1).unwrap()
+    let mut input = input_from_points(&pts, Rotation3::identity(), semantic, cfg, 1).unwrap();
+    input.crop = vec![128; cfg.image_px.map_or(0, |p| p * p * 3)];
+    input
 }
 
 /// A 320 × 240 z-depth view of a 6 × 6 × 12 cm box standing on the floor (z up), ray-cast from a
@@ -90,7 +93,7 @@ fn observation() -> Observation {
 
 fn bench(c: &mut Criterion) {
     let p = FlowPredictor::committed().expect("committed weights load");
-    let cfg = FlowConfig::plain();
+    let cfg: FlowConfig = p.config().clone();
     let one = object(1, &cfg);
     let many: Vec<ObjectInput> = (0..16).map(|s| object(s, &cfg)).collect();
     let mut g = c.benchmark_group("flow_inference");
@@ -130,6 +133,11 @@ fn bench(c: &mut Criterion) {
     let mut flow = FlowPredictor::committed().expect("committed weights load");
     assert!(flow.predict(&obs)[0].is_ok(), "the committed model estimates the bench box");
     g.bench_function("predict_one_object_from_observation", |b| b.iter(|| flow.predict(black_box(&obs))));
+    let mut hybrid = FlowPredictor::committed_as("geometric+flow").expect("committed weights load");
+    assert!(hybrid.predict(&obs)[0].is_ok(), "the committed hybrid estimates the bench box");
+    g.bench_function("geometric_flow_predict_one_object_from_observation", |b| {
+        b.iter(|| hybrid.predict(black_box(&obs)))
+    });
     let mut geometric = Geometric::default();
     g.bench_function("geometric_predict_one_object", |b| b.iter(|| geometric.predict(black_box(&obs))));
     g.finish();

@@ -38,10 +38,20 @@ pub fn registry() -> BTreeMap<&'static str, Entry> {
     r.insert(
         "flow",
         Entry {
-            description: "OMNI-PoseX-style: PointNet++ geometry + text/colour semantics, FiLM, SO(3) flow matching (Heun, 5 steps, 8 hypotheses) in the geometric fit's frame, snapped to its axes, its standing/lying decision kept; committed weights",
+            description: "OMNI-PoseX-style network alone: PointNet++ (two set-abstraction levels) + text, colour and masked-crop semantics, FiLM, SO(3) flow matching (Heun, 5 steps, 8 hypotheses), centre and size from its heads; committed weights",
             oracle: false,
             build: Some(flow::build_committed),
             configure: Some(flow::configure),
+            settings_flag: Some("--flow-set"),
+        },
+    );
+    r.insert(
+        flow::HYBRID_ID,
+        Entry {
+            description: "hybrid: the geometric fit's box, relabelled standing/lying by a flow network working in the fit's frame when 6 of 8 hypotheses agree (flow-v4); committed weights",
+            oracle: false,
+            build: Some(flow::build_hybrid),
+            configure: Some(flow::configure_hybrid),
             settings_flag: Some("--flow-set"),
         },
     );

@@ -67,8 +67,9 @@ pub fn build_predictor(a: &PredictorArgs) -> anyhow::Result<BuiltPredictor> {
     let takes = entry.and_then(|e| e.settings_flag);
     for (flag, what, settings) in &families {
         if !settings.is_empty() && takes != Some(*flag) {
-            let owner = reg.iter().find(|(_, e)| e.settings_flag == Some(*flag)).map_or("", |(id, _)| *id);
-            anyhow::bail!("{what} to --predictor {owner} only, not to {:?}", a.id);
+            let owners: Vec<&str> =
+                reg.iter().filter(|(_, e)| e.settings_flag == Some(*flag)).map(|(id, _)| *id).collect();
+            anyhow::bail!("{what} to --predictor {} only, not to {:?}", owners.join(" or "), a.id);
         }
     }
     if a.oracle_noise.is_some() && !entry.is_some_and(|e| e.oracle) {
@@ -127,7 +128,7 @@ mod tests {
         let e = error(&PredictorArgs { geometric_set: vec!["max_tilt_deg=5".into()], ..args("flow") });
         assert!(e.contains("--geometric-set applies to --predictor geometric only"), "{e}");
         let e = error(&PredictorArgs { flow_steps: Some(3), ..args("geometric") });
-        assert!(e.contains("apply to --predictor flow only"), "{e}");
+        assert!(e.contains("apply to --predictor flow or geometric+flow only"), "{e}");
         let e = error(&PredictorArgs { oracle_noise: Some("1,0.01,0".into()), ..args("geometric") });
         assert!(e.contains("--oracle-noise applies to the oracle only"), "{e}");
         let e = error(&PredictorArgs { flow_hypotheses: Some(0), ..args("flow") });

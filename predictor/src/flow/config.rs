@@ -4,10 +4,16 @@
 use super::so3::PathKind;
 use serde::{Deserialize, Serialize};
 
-/// The weights and configuration committed with the project (`posebench train configs/flow.toml`).
+/// The weights of the committed `flow` model, the network alone (`posebench train configs/flow.toml`).
 pub const COMMITTED_WEIGHTS: &[u8] = include_bytes!("../../weights/flow.safetensors");
 /// Its configuration (JSON).
 pub const COMMITTED_CONFIG: &str = include_str!("../../weights/flow.json");
+/// The weights of the committed `geometric+flow` hybrid, flow-v4 (`posebench train
+/// configs/geometric-flow.toml`): a network in the geometric fit's frame whose standing/lying
+/// decision relabels the fitted box.
+pub const HYBRID_WEIGHTS: &[u8] = include_bytes!("../../weights/geometric-flow.safetensors");
+/// Its configuration (JSON).
+pub const HYBRID_CONFIG: &str = include_str!("../../weights/geometric-flow.json");
 
 /// Trigram buckets of the category text.
 pub const TEXT_BUCKETS: usize = 128;
@@ -71,6 +77,10 @@ pub enum BoxSource {
     /// As `fitted`, and an extent the heads predict larger (an occluded back) grows the box away from
     /// the camera; never smaller than what was observed, never along the support normal.
     Completed,
+    /// The heads' box, grown along the estimated rotation's axes until it covers the observed points
+    /// (their 2nd to 98th percentile along each axis): no fit, only the network's rotation and the
+    /// object's own depth points (the `flow` variant "extents refined against the points").
+    Cover,
 }
 
 /// Which of the network's relabellings of the fitted box `refine = "snap"` accepts.
@@ -181,6 +191,30 @@ pub struct FlowConfig {
     /// and takes `warm_steps` Heun steps to t = 1. Off when absent (each frame alone).
     #[serde(default)]
     pub warm_start: Option<WarmStart>,
+    /// A second local set-abstraction level between the first and the global one (PointNet++'s
+    /// two-level form): its groups are the first `groups` of the first level's centres (farthest
+    /// point order nests), each pooling the first level's features of up to `group_size` of them
+    /// within `ball_radius`. Absent (the flow-v4 form): one local level, then the global one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sa2: Option<SaLevel>,
+    /// The appearance stream: a small convolutional encoder of the object's masked RGB crop,
+    /// resized to `image_px` × `image_px`, trained with the rest and fused with the text and colour
+    /// features before FiLM. Absent: text and colour statistics only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub image_px: Option<usize>,
+}
+
+/// One local set-abstraction level: `groups` centres, up to `group_size` neighbours each within
+/// `ball_radius` (in units of the points' radius).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SaLevel {
+    /// Centres (the first of the previous level's, in farthest point order).
+    pub groups: usize,
+    /// Neighbours per centre.
+    pub group_size: usize,
+    /// Ball-query radius, in units of the points' radius.
+    pub ball_radius: f64,
 }
 
 /// The warm start of `flow` in tracking mode: `--flow-set warm_start=true` (the default below),
@@ -242,6 +276,23 @@ fn default_snap_deg() -> f64 {
 }
 
 impl FlowConfig {
+    /// What of the training-free `geometric` fit this configuration uses, if anything: its frame,
+    /// its box as a prior, the snap to its axes or its box at inference. `flow` runs only a
+    /// configuration that uses none (the network alone); `geometric+flow` only one that uses it.
+    pub fn uses_fit(&self) -> Option<&'static str> {
+        if self.frame == Frame::Geometric {
+            Some("frame = \"geometric\"")
+        } else if self.prior == Prior::Geometric {
+            Some("prior = \"geometric\"")
+        } else if self.refine != Refine::None {
+            Some("refine = \"snap\"")
+        } else if !matches!(self.box_source, BoxSource::Learned | BoxSource::Cover) {
+            Some("a box other than \"learned\"")
+        } else {
+            None
+        }
+    }
+
     /// Width of the semantic-stream input.
     pub fn semantic_dim(&self) -> usize {
         SEMANTIC_DIM + if self.prior == Prior::Geometric { PRIOR_DIM } else { 0 }
@@ -276,6 +327,8 @@ impl FlowConfig {
             fit: Default::default(),
             unseen_text: UnseenText::Keep,
             warm_start: None,
+            sa2: None,
+            image_px: None,
         }
     }
 }

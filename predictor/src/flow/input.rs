@@ -34,6 +34,13 @@ pub struct ObjectInput {
     pub grouped: Vec<f32>,
     /// Group centres `[M, 3]`.
     pub centres: Vec<f32>,
+    /// The second local level ([`FlowConfig::sa2`]; empty without it).
+    pub level2: Level2,
+    /// The sampled points in farthest point order, centred and divided by the radius, `[points, 3]`
+    /// (what the grouping is computed from: a cached sample is regrouped from these).
+    pub points: Vec<f32>,
+    /// The masked RGB crop, `[image_px, image_px, 3]` ([`FlowConfig::image_px`]; empty without it).
+    pub crop: Vec<u8>,
     /// Semantic features `[SEMANTIC_DIM]`.
     pub semantic: Vec<f32>,
     /// Centroid of the points in the working frame, m.
@@ -48,6 +55,17 @@ pub struct ObjectInput {
     /// Whether the working frame is the fitted box's (`frame = "geometric"` and the fit succeeded):
     /// `prior` is then that box, axes the identity.
     pub in_fitted_frame: bool,
+}
+
+/// The second set-abstraction level's grouping of one object ([`FlowConfig::sa2`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Level2 {
+    /// For each of its `M2` centres, `K2` indices of first-level centres, `[M2, K2]`.
+    pub index: Vec<u32>,
+    /// Their offsets from the centre, divided by its ball radius, `[M2, K2, 3]`.
+    pub offsets: Vec<f32>,
+    /// Its centres, `[M2, 3]`.
+    pub centres: Vec<f32>,
 }
 
 /// The gravity-aligned frame F of a camera: z = world up, x = the camera's horizontal view direction.
@@ -183,6 +201,9 @@ pub fn object_input(
         _ => f_from_camera(&obs.world_from_camera),
     };
     let mut input = input_from_points(&pts, f_from_cam, semantic, cfg, q.instance_id)?;
+    if let Some(px) = cfg.image_px {
+        input.crop = masked_crop(obs, q, px);
+    }
     // The fit in the working frame (in its own frame: centred at its centre, axes the identity).
     let fitted = fit.map(|e| PriorBox {
         centre_f_m: f_from_cam * e.camera_from_object.translation_m,
@@ -249,13 +270,45 @@ pub fn input_from_points(
     let radius = dist[(dist.len() * 95 / 100).min(dist.len() - 1)].max(0.01);
     let normed: Vec<Vector3<f64>> = pts.iter().map(|p| (p - centroid) / radius).collect();
     let order = farthest_points(&normed, cfg.points);
-    let sampled: Vec<Vector3<f64>> = order.iter().map(|&i| normed[i]).collect();
+    let points: Vec<f32> =
+        order.iter().flat_map(|&i| [normed[i].x as f32, normed[i].y as f32, normed[i].z as f32]).collect();
+    // A two-level model groups the f32 points (as a cached sample is regrouped); the one-level
+    // flow-v4 form the f64 ones it was trained with.
+    let sampled: Vec<Vector3<f64>> =
+        if cfg.sa2.is_some() { points_of(&points) } else { order.iter().map(|&i| normed[i]).collect() };
+    let (grouped, centres, level2) = group(&sampled, cfg);
+    Ok(ObjectInput {
+        grouped,
+        centres,
+        level2,
+        points,
+        crop: Vec::new(),
+        semantic,
+        centroid_f_m: centroid,
+        radius_m: radius,
+        f_from_camera: f_from_cam,
+        prior: PriorBox { centre_f_m: centroid, size_m: Vector3::repeat(radius), rotation_f: None },
+        in_fitted_frame: false,
+    })
+}
+
+/// Points stored as `[n, 3]` f32, as vectors.
+pub fn points_of(flat: &[f32]) -> Vec<Vector3<f64>> {
+    flat.chunks_exact(3).map(|p| Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]))).collect()
+}
+
+/// The set-abstraction grouping of points in farthest point order: the first `groups` are the first
+/// level's centres, each with the first `group_size` points within `ball_radius` (repeated when
+/// fewer), offsets divided by the radius; with [`FlowConfig::sa2`], the first of those centres group
+/// the first level's centres the same way.
+pub fn group(sampled: &[Vector3<f64>], cfg: &FlowConfig) -> (Vec<f32>, Vec<f32>, Level2) {
     let (m, kk) = (cfg.groups, cfg.group_size);
     let mut grouped = Vec::with_capacity(m * kk * 3);
     let mut centres = Vec::with_capacity(m * 3);
+    let mut nb: Vec<&Vector3<f64>> = Vec::with_capacity(kk);
     for c in sampled.iter().take(m) {
-        let mut nb: Vec<&Vector3<f64>> =
-            sampled.iter().filter(|p| (*p - c).norm() <= cfg.ball_radius).take(kk).collect();
+        nb.clear();
+        nb.extend(sampled.iter().filter(|p| (*p - c).norm() <= cfg.ball_radius).take(kk));
         if nb.is_empty() {
             nb.push(c);
         }
@@ -266,24 +319,72 @@ pub fn input_from_points(
         }
         centres.extend([c.x as f32, c.y as f32, c.z as f32]);
     }
-    Ok(ObjectInput {
-        grouped,
-        centres,
-        semantic,
-        centroid_f_m: centroid,
-        radius_m: radius,
-        f_from_camera: f_from_cam,
-        prior: PriorBox { centre_f_m: centroid, size_m: Vector3::repeat(radius), rotation_f: None },
-        in_fitted_frame: false,
-    })
+    let mut level2 = Level2::default();
+    if let Some(l) = cfg.sa2 {
+        let first = &sampled[..m.min(sampled.len())];
+        let mut nb: Vec<usize> = Vec::with_capacity(l.group_size);
+        for (ci, c) in first.iter().enumerate().take(l.groups) {
+            nb.clear();
+            nb.extend(
+                (0..first.len()).filter(|&j| (first[j] - c).norm() <= l.ball_radius).take(l.group_size),
+            );
+            if nb.is_empty() {
+                nb.push(ci);
+            }
+            for j in 0..l.group_size {
+                let p = nb[j % nb.len()];
+                let o = (first[p] - c) / l.ball_radius;
+                level2.index.push(p as u32);
+                level2.offsets.extend([o.x as f32, o.y as f32, o.z as f32]);
+            }
+            level2.centres.extend([c.x as f32, c.y as f32, c.z as f32]);
+        }
+    }
+    (grouped, centres, level2)
+}
+
+/// The object's RGB inside its mask (zero outside), in the square around its mask's bounding box,
+/// resampled (nearest pixel) to `px` × `px`, `[px, px, 3]`.
+pub fn masked_crop(obs: &Observation, q: &ObjectQuery, px: usize) -> Vec<u8> {
+    let w = obs.intrinsics.width_px as usize;
+    let h = obs.intrinsics.height_px as usize;
+    let [bx, by, bw, bh] = q.bbox_xywh.map(|v| v as f64);
+    let side = bw.max(bh).max(1.0);
+    let (x0, y0) = (bx + bw / 2.0 - side / 2.0, by + bh / 2.0 - side / 2.0);
+    let mut crop = vec![0u8; px * px * 3];
+    for r in 0..px {
+        let y = (y0 + (r as f64 + 0.5) * side / px as f64).floor();
+        for c in 0..px {
+            let x = (x0 + (c as f64 + 0.5) * side / px as f64).floor();
+            if x < 0.0 || y < 0.0 || x >= w as f64 || y >= h as f64 {
+                continue;
+            }
+            let i = y as usize * w + x as usize;
+            if q.mask_hxw.get(i).copied().unwrap_or(false) {
+                crop[3 * (r * px + c)..3 * (r * px + c) + 3]
+                    .copy_from_slice(&obs.rgb_hxwx3[3 * i..3 * i + 3]);
+            }
+        }
+    }
+    crop
 }
 
 /// Inputs of several objects as one encoder batch.
 pub fn batch(inputs: &[&ObjectInput]) -> net::EncoderBatch {
+    let m1 = inputs.first().map_or(0, |i| i.centres.len() / 3) as u32;
     net::EncoderBatch {
         n: inputs.len(),
         grouped: inputs.iter().flat_map(|i| i.grouped.iter().copied()).collect(),
         centres: inputs.iter().flat_map(|i| i.centres.iter().copied()).collect(),
+        // Level-2 indices into the batch's flattened first-level centres.
+        index2: inputs
+            .iter()
+            .enumerate()
+            .flat_map(|(b, i)| i.level2.index.iter().map(move |j| b as u32 * m1 + j))
+            .collect(),
+        offsets2: inputs.iter().flat_map(|i| i.level2.offsets.iter().copied()).collect(),
+        centres2: inputs.iter().flat_map(|i| i.level2.centres.iter().copied()).collect(),
+        crops: inputs.iter().flat_map(|i| i.crop.iter().map(|v| f32::from(*v) / 255.0)).collect(),
         semantic: inputs.iter().flat_map(|i| i.semantic.iter().copied()).collect(),
     }
 }

@@ -21,6 +21,7 @@
 //! (the predictor), [`train`] (the training loop).
 
 pub mod config;
+pub mod data;
 pub mod input;
 pub mod net;
 pub mod predictor;
@@ -128,6 +129,31 @@ mod tests {
         let (_, net) = train::fresh(&cfg, 5).unwrap();
         let p = FlowPredictor::from_net(net, cfg).with_vocabulary(vec!["tea_box".into(), "book".into()]);
         assert!(!p.is_unseen("tea_box") && p.is_unseen("teapot"));
+    }
+
+    #[test]
+    fn cover_grows_the_heads_box_to_the_points_along_the_estimated_axes() {
+        let cfg = FlowConfig { box_source: BoxSource::Cover, ..FlowConfig::plain() };
+        assert_eq!(cfg.uses_fit(), None, "cover uses no fit: it is a `flow` variant");
+        // The cube's points span ±3 cm about (0, 0, 0.8); the heads' box is 2 cm and off-centre in x.
+        let inp = input_from_points(&cube_points(), Rotation3::identity(), vec![0.0; SEMANTIC_DIM], &cfg, 1)
+            .unwrap();
+        let small = (Rotation3::identity(), 0.9, Vector3::new(0.01, 0.0, 0.8), Vector3::repeat(0.02));
+        let (_, _, t, s) = refine(&cfg, &inp, small);
+        for a in 0..3 {
+            assert!(s[a] > 0.05 && s[a] < 0.062, "axis {a}: {s}");
+            assert!(t[a] - s[a] / 2.0 <= -0.028 + [0.0, 0.0, 0.8][a], "covers the low side: {t} {s}");
+        }
+        // A box larger than the points stays as the heads gave it.
+        let big = (Rotation3::identity(), 0.9, Vector3::new(0.0, 0.0, 0.8), Vector3::repeat(0.2));
+        assert_eq!(refine(&cfg, &inp, big), big);
+        // Along a turned estimate, the extents are measured along its axes.
+        let turned = Rotation3::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_4);
+        let (_, _, _, s) =
+            refine(&cfg, &inp, (turned, 0.9, Vector3::new(0.0, 0.0, 0.8), Vector3::repeat(0.01)));
+        assert!(s.x > 0.062 && s.y > 0.062, "wider than the cube along its diagonals: {s}");
+        let learned = FlowConfig::plain();
+        assert_eq!(refine(&learned, &inp, small), small, "learned: the heads' box as it is");
     }
 
     #[test]

@@ -2,8 +2,8 @@
 //! integration of every hypothesis, merge, refinement), and its stand-in when it cannot load.
 
 use super::config::{
-    COMMITTED_CONFIG, COMMITTED_WEIGHTS, FlowConfig, Relabel, RotationHead, UnseenText, WarmStart,
-    config_from_meta,
+    COMMITTED_CONFIG, COMMITTED_WEIGHTS, FlowConfig, HYBRID_CONFIG, HYBRID_WEIGHTS, Relabel, RotationHead,
+    UnseenText, WarmStart, config_from_meta,
 };
 use super::input::{ObjectInput, batch, drop_text, flatten, object_input, rotation_from_6d};
 use super::refine::{EstimateF, refine, size_reference, up_axis_agreement};
@@ -19,7 +19,8 @@ use std::collections::BTreeMap;
 pub struct FlowPredictor {
     net: net::FlowNet,
     cfg: FlowConfig,
-    dev: Device,
+    /// The registry id it runs under (`flow`, or `geometric+flow` for the hybrid).
+    id: String,
     /// The categories the model was trained on (`flow.json`'s `categories`; empty: not known, every
     /// name counts as unseen for `unseen_text`).
     vocabulary: Vec<String>,
@@ -35,12 +36,31 @@ struct Track {
 }
 
 impl FlowPredictor {
-    /// The committed model.
+    /// The committed model of a registry id: `flow` (the network alone) or `geometric+flow`.
+    pub fn committed_as(id: &str) -> Result<Self, String> {
+        let (weights, config, file) = match id {
+            HYBRID_ID => (HYBRID_WEIGHTS, HYBRID_CONFIG, "weights/geometric-flow.json"),
+            _ => (COMMITTED_WEIGHTS, COMMITTED_CONFIG, "weights/flow.json"),
+        };
+        let meta: serde_json::Value = serde_json::from_str(config).map_err(|e| format!("{file}: {e}"))?;
+        let cfg = config_from_meta(&meta).map_err(|e| format!("{file}: {e}"))?;
+        Ok(Self::from_bytes(weights.to_vec(), cfg)?.with_vocabulary(vocabulary(&meta)).with_id(id))
+    }
+
+    /// The committed `flow` model.
     pub fn committed() -> Result<Self, String> {
-        let meta: serde_json::Value =
-            serde_json::from_str(COMMITTED_CONFIG).map_err(|e| format!("weights/flow.json: {e}"))?;
-        let cfg = config_from_meta(&meta).map_err(|e| format!("weights/flow.json: {e}"))?;
-        Ok(Self::from_bytes(COMMITTED_WEIGHTS.to_vec(), cfg)?.with_vocabulary(vocabulary(&meta)))
+        Self::committed_as("flow")
+    }
+
+    /// The same model under another registry id.
+    pub fn with_id(mut self, id: &str) -> Self {
+        self.id = id.to_owned();
+        self
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &FlowConfig {
+        &self.cfg
     }
 
     /// The same model knowing the categories it was trained on (for `unseen_text`).
@@ -61,12 +81,12 @@ impl FlowPredictor {
             .map_err(|e| e.to_string())?;
         let net =
             net::FlowNet::new(&cfg, vb).map_err(|e| format!("weights do not fit the configuration: {e}"))?;
-        Ok(FlowPredictor { net, cfg, dev, vocabulary: Vec::new(), track: None })
+        Ok(FlowPredictor { net, cfg, id: "flow".into(), vocabulary: Vec::new(), track: None })
     }
 
     /// A model around an already built network (training evaluates through this).
     pub fn from_net(net: net::FlowNet, cfg: FlowConfig) -> Self {
-        FlowPredictor { net, cfg, dev: Device::Cpu, vocabulary: Vec::new(), track: None }
+        FlowPredictor { net, cfg, id: "flow".into(), vocabulary: Vec::new(), track: None }
     }
 
     /// The configuration (inference settings such as `steps` may be changed).
@@ -83,18 +103,32 @@ impl FlowPredictor {
         rngs: &mut [Rng],
         warm: Option<(WarmStart, &[Rotation3<f64>])>,
     ) -> candle_core::Result<Vec<EstimateF>> {
+        estimate_f(&self.net, &self.cfg, inputs, rngs, warm)
+    }
+}
+
+/// [`FlowPredictor::estimate_f`] of a network and configuration (what training validates with).
+pub fn estimate_f(
+    net: &net::FlowNet,
+    cfg: &FlowConfig,
+    inputs: &[&ObjectInput],
+    rngs: &mut [Rng],
+    warm: Option<(WarmStart, &[Rotation3<f64>])>,
+) -> candle_core::Result<Vec<EstimateF>> {
+    let dev = Device::Cpu;
+    {
         let n = inputs.len();
-        let z = self.net.encode(&batch(inputs), &self.dev)?;
-        let (dt, ls) = self.net.box_heads(&z)?;
+        let z = net.encode(&batch(inputs), &dev)?;
+        let (dt, ls) = net.box_heads(&z)?;
         let (dt, ls) = (net::rows(&dt)?, net::rows(&ls)?);
-        let rotations: Vec<(Rotation3<f64>, f64)> = match self.cfg.rotation {
+        let rotations: Vec<(Rotation3<f64>, f64)> = match cfg.rotation {
             RotationHead::Regression6d => {
-                net::rows(&self.net.rotation_6d(&z)?)?.iter().map(|v| (rotation_from_6d(v), 1.0)).collect()
+                net::rows(&net.rotation_6d(&z)?)?.iter().map(|v| (rotation_from_6d(v), 1.0)).collect()
             }
             RotationHead::Flow => {
-                let k = self.cfg.hypotheses.max(1);
+                let k = cfg.hypotheses.max(1);
                 let idx: Vec<u32> = (0..n as u32).flat_map(|i| std::iter::repeat_n(i, k)).collect();
-                let zr = z.index_select(&Tensor::from_vec(idx, n * k, &self.dev)?, 0)?;
+                let zr = z.index_select(&Tensor::from_vec(idx, n * k, &dev)?, 0)?;
                 let mut rs: Vec<Rotation3<f64>> = rngs
                     .iter_mut()
                     .enumerate()
@@ -103,7 +137,7 @@ impl FlowPredictor {
                             .map(|_| {
                                 let r0 = so3::uniform(rng);
                                 match warm {
-                                    Some((w, from)) => so3::path_point(self.cfg.path, &r0, &from[i], w.t).0,
+                                    Some((w, from)) => so3::path_point(cfg.path, &r0, &from[i], w.t).0,
                                     None => r0,
                                 }
                             })
@@ -112,15 +146,13 @@ impl FlowPredictor {
                     .collect();
                 let (t0, steps) = match warm {
                     Some((w, _)) => (w.t, w.steps.max(1)),
-                    None => (0.0, self.cfg.steps.max(1)),
+                    None => (0.0, cfg.steps.max(1)),
                 };
                 let h = (1.0 - t0) / steps as f64;
                 let mut err = None;
                 let mut field = |batch: &[Rotation3<f64>], t: f64| -> Vec<Vector3<f64>> {
-                    let out = flatten(batch, &self.dev)
-                        .and_then(|r| {
-                            self.net.velocity(&zr, &r, &Tensor::full(t as f32, batch.len(), &self.dev)?)
-                        })
+                    let out = flatten(batch, &dev)
+                        .and_then(|r| net.velocity(&zr, &r, &Tensor::full(t as f32, batch.len(), &dev)?))
                         .and_then(|v| net::rows(&v));
                     match out {
                         Ok(rows) => rows
@@ -139,7 +171,7 @@ impl FlowPredictor {
                 if let Some(e) = err {
                     return Err(e);
                 }
-                let up_axis = self.cfg.relabel == Relabel::UpAxis;
+                let up_axis = cfg.relabel == Relabel::UpAxis;
                 rs.chunks(k)
                     .map(|c| {
                         let (r, conf) = so3::merge(c, 15f64.to_radians());
@@ -158,18 +190,22 @@ impl FlowPredictor {
                 let s = Vector3::new(f64::from(ls[i][0]), f64::from(ls[i][1]), f64::from(ls[i][2]))
                     .map(|x| x.clamp(-5.0, 5.0).exp())
                     .component_mul(&size_reference(inp));
-                refine(&self.cfg, inp, (rotations[i].0, rotations[i].1, t, s))
+                refine(cfg, inp, (rotations[i].0, rotations[i].1, t, s))
             })
             .collect())
     }
 }
 
-/// Stands in for `flow` when its weights cannot be loaded: every object fails with the reason.
-pub struct Unavailable(pub String);
+/// The registry id of the hybrid.
+pub const HYBRID_ID: &str = "geometric+flow";
+
+/// Stands in for `flow` (or `geometric+flow`) when its weights cannot be loaded: every object fails
+/// with the reason.
+pub struct Unavailable(pub String, pub &'static str);
 
 impl PosePredictor for Unavailable {
     fn id(&self) -> &str {
-        "flow"
+        self.1
     }
 
     fn predict(&mut self, obs: &Observation) -> Vec<Prediction> {
@@ -189,21 +225,55 @@ impl PosePredictor for Unavailable {
 pub fn build_committed() -> Box<dyn PosePredictor> {
     match FlowPredictor::committed() {
         Ok(p) => Box::new(p),
-        Err(e) => Box::new(Unavailable(e)),
+        Err(e) => Box::new(Unavailable(e, "flow")),
+    }
+}
+
+/// The registry's `geometric+flow`: the committed hybrid, or [`Unavailable`] with the reason.
+pub fn build_hybrid() -> Box<dyn PosePredictor> {
+    match FlowPredictor::committed_as(HYBRID_ID) {
+        Ok(p) => Box::new(p),
+        Err(e) => Box::new(Unavailable(e, HYBRID_ID)),
     }
 }
 
 /// The registry's `flow` with settings: the model of `model_dir` (else the committed one) with each
-/// `--flow-set` applied in order.
+/// `--flow-set` applied in order. A configuration that uses the geometric fit is refused: it runs
+/// as `geometric+flow`.
 pub fn configure(settings: &crate::settings::Settings) -> Result<Box<dyn PosePredictor>, String> {
+    configure_as("flow", settings)
+}
+
+/// The registry's `geometric+flow` with settings; a configuration that does not use the fit is
+/// refused (it is the network alone: `flow`).
+pub fn configure_hybrid(settings: &crate::settings::Settings) -> Result<Box<dyn PosePredictor>, String> {
+    configure_as(HYBRID_ID, settings)
+}
+
+fn configure_as(
+    id: &'static str,
+    settings: &crate::settings::Settings,
+) -> Result<Box<dyn PosePredictor>, String> {
     let mut p = match &settings.model_dir {
-        Some(dir) => load_dir(dir)?,
-        None => FlowPredictor::committed()?,
+        Some(dir) => load_dir(dir)?.with_id(id),
+        None => FlowPredictor::committed_as(id)?,
     };
     for kv in &settings.set {
         p.config_mut().set_inference(kv)?;
     }
-    Ok(Box::new(p))
+    let what = settings
+        .model_dir
+        .as_ref()
+        .map_or_else(|| "the committed model".to_owned(), |d| d.display().to_string());
+    match (id, p.config().uses_fit()) {
+        ("flow", Some(uses)) => Err(format!(
+            "--predictor flow is the network alone, but {what} (with its settings) uses the geometric fit ({uses}): run it as --predictor {HYBRID_ID}"
+        )),
+        (HYBRID_ID, None) => Err(format!(
+            "--predictor {HYBRID_ID} refines the geometric fit, but {what} (with its settings) does not use it: run it as --predictor flow"
+        )),
+        _ => Ok(Box::new(p)),
+    }
 }
 
 /// A model trained by `posebench train` (`DIR/flow.safetensors` and `DIR/flow.json`).
@@ -230,7 +300,7 @@ fn vocabulary(meta: &serde_json::Value) -> Vec<String> {
 
 impl PosePredictor for FlowPredictor {
     fn id(&self) -> &str {
-        "flow"
+        &self.id
     }
 
     fn predict(&mut self, obs: &Observation) -> Vec<Prediction> {

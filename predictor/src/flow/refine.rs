@@ -43,6 +43,34 @@ pub fn size_reference(inp: &ObjectInput) -> Vector3<f64> {
 /// The inference refinement ([`Refine`], [`BoxSource`]) of one estimate in the working frame (`s`:
 /// the size head's output, along the fitted box's axes when the input is in its frame).
 pub fn refine(cfg: &FlowConfig, inp: &ObjectInput, est: EstimateF) -> EstimateF {
+    let out = refine_fitted(cfg, inp, est);
+    if cfg.box_source == BoxSource::Cover { cover(inp, out) } else { out }
+}
+
+/// The box of `est` grown along its rotation's axes to cover the input's points between their 2nd
+/// and 98th percentile along each axis (the points: farthest point samples in the working frame).
+pub fn cover(inp: &ObjectInput, est: EstimateF) -> EstimateF {
+    let (r, conf, t, s) = est;
+    let pts = super::input::points_of(&inp.points);
+    if pts.len() < 10 {
+        return est;
+    }
+    let inv = r.inverse();
+    let local: Vec<Vector3<f64>> =
+        pts.iter().map(|p| inv * (inp.centroid_f_m + p * inp.radius_m - t)).collect();
+    let mut lo = -s / 2.0;
+    let mut hi = s / 2.0;
+    for a in 0..3 {
+        let mut v: Vec<f64> = local.iter().map(|p| p[a]).collect();
+        v.sort_by(f64::total_cmp);
+        let q = |f: f64| v[((v.len() - 1) as f64 * f).round() as usize];
+        lo[a] = lo[a].min(q(0.02));
+        hi[a] = hi[a].max(q(0.98));
+    }
+    (r, conf, t + r * ((lo + hi) / 2.0), hi - lo)
+}
+
+fn refine_fitted(cfg: &FlowConfig, inp: &ObjectInput, est: EstimateF) -> EstimateF {
     let (r, conf, t, s) = est;
     if !inp.in_fitted_frame {
         return (r, conf, t, s);
@@ -68,7 +96,7 @@ pub fn refine(cfg: &FlowConfig, inp: &ObjectInput, est: EstimateF) -> EstimateF 
         _ => return (r, conf, t, relabel(&s, &nearest)),
     };
     match cfg.box_source {
-        BoxSource::Learned => (snapped, conf, t, relabel(&s, &snapped)),
+        BoxSource::Learned | BoxSource::Cover => (snapped, conf, t, relabel(&s, &snapped)),
         BoxSource::Fitted => (snapped, conf, inp.prior.centre_f_m, relabel(&inp.prior.size_m, &snapped)),
         BoxSource::Centre => (snapped, conf, t, relabel(&inp.prior.size_m, &snapped)),
         BoxSource::Completed => {
