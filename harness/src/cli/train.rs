@@ -269,7 +269,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         file.train.steps as f64 / total_train_s.max(1e-9),
     );
     let every = (file.train.steps / 40).max(100).next_multiple_of(100);
-    for c in state.curve.iter().filter(|c| c.step.is_multiple_of(every) || c.step == file.train.steps) {
+    let validated = |step: usize| validation.iter().any(|v| v.step == step);
+    for c in state.curve.iter().filter(|c| c.step.is_multiple_of(every) || validated(c.step)) {
         let v = validation
             .iter()
             .find(|v| v.step == c.step)
