@@ -60,6 +60,8 @@ fn a_short_training_lowers_the_loss_and_resumes_to_the_same_weights() {
         posebench(&["train", config.to_str().unwrap(), "--out", out.to_str().unwrap(), "--steps", "300"]);
     assert_eq!(code, 0, "{stdout}\n{stderr}");
     let meta = read_json(&out.join("flow.json"));
+    let command = meta["command"].as_str().unwrap();
+    assert!(command.starts_with("posebench train ") && command.ends_with("--steps 300"), "{command}");
     let curve = meta["curve"].as_array().unwrap();
     let (first, last) = (curve[0]["loss"].as_f64().unwrap(), curve.last().unwrap()["loss"].as_f64().unwrap());
     assert!(last < 0.8 * first, "loss {first} → {last}");
@@ -124,6 +126,7 @@ fn a_short_training_lowers_the_loss_and_resumes_to_the_same_weights() {
     assert_eq!(a["validation_curve"], b["validation_curve"]);
     assert_eq!(a["validation_curve"].as_array().unwrap().len(), 3, "steps 20, 40 and the end");
     assert_eq!(b["sittings"].as_array().unwrap().len(), 2);
+    assert!(b["command"].as_str().unwrap().contains("--stop-at 30"), "the command that started it");
     assert!(b["sittings"][0]["steps_per_s"].as_f64().unwrap() > 0.0);
 }
 

@@ -2,13 +2,13 @@
 //! generated data, in one sitting or several.
 //!
 //! `DIR` holds the training: `config.toml` (the configuration as resolved), `config_dir.txt` (the
-//! folder its relative paths start from), `validate_every.txt` (the validation curve's schedule,
-//! kept by `--resume`), `checkpoint/` (the variables, both Adam moments and the `TrainState`,
-//! written every `--checkpoint-every` steps and when a sitting ends), `sittings.json` (each
-//! sitting's steps, seconds, steps/s and profile) and, once every step is done, `flow.safetensors`,
-//! `flow.json` and `curve.md`. The samples are cached in `--data` (default `DIR/data`). A resumed
-//! training continues from its checkpoint with the same batches, draws and learning rate, so its
-//! weights are byte-identical to an uninterrupted one.
+//! folder its relative paths start from), `command.txt` (the command that started it),
+//! `validate_every.txt` (the validation curve's schedule, kept by `--resume`), `checkpoint/` (the
+//! variables, both Adam moments and the `TrainState`, written every `--checkpoint-every` steps and
+//! when a sitting ends), `sittings.json` (each sitting's steps, seconds, steps/s and profile) and,
+//! once every step is done, `flow.safetensors`, `flow.json` and `curve.md`. The samples are cached
+//! in `--data` (default `DIR/data`). A resumed training continues from its checkpoint with the same
+//! batches, draws and learning rate, so its weights are byte-identical to an uninterrupted one.
 
 use anyhow::Context;
 use posebench::train::{TrainFile, dataset};
@@ -119,6 +119,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             write(&out.join("config.toml"), toml::to_string(&f)?.as_bytes())?;
             let abs = std::fs::canonicalize(&config_dir).unwrap_or(config_dir);
             write(&out.join("config_dir.txt"), abs.to_string_lossy().as_bytes())?;
+            // The command that started it, for flow.json (a resumed sitting adds nothing to it).
+            let command: Vec<String> =
+                std::iter::once("posebench".to_owned()).chain(std::env::args().skip(1)).collect();
+            write(&out.join("command.txt"), command.join(" ").as_bytes())?;
             (out.clone(), f, abs)
         }
         (None, _, None) => anyhow::bail!("posebench train: give CONFIG.toml with --out, or --resume DIR"),
@@ -252,7 +256,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         "train_s": total_train_s,
         "steps_per_s": file.train.steps as f64 / total_train_s.max(1e-9),
         "sittings": sittings,
-        "command": format!("posebench train CONFIG.toml --out DIR{}", args.steps.map(|s| format!(" --steps {s}")).unwrap_or_default()),
+        "command": std::fs::read_to_string(dir.join("command.txt")).unwrap_or_default(),
         "curve": state.curve,
         "validation_curve": validation,
     });
