@@ -116,84 +116,81 @@ pub fn estimate_f(
     warm: Option<(WarmStart, &[Rotation3<f64>])>,
 ) -> candle_core::Result<Vec<EstimateF>> {
     let dev = Device::Cpu;
-    {
-        let n = inputs.len();
-        let z = net.encode(&batch(inputs), &dev)?;
-        let (dt, ls) = net.box_heads(&z)?;
-        let (dt, ls) = (net::rows(&dt)?, net::rows(&ls)?);
-        let rotations: Vec<(Rotation3<f64>, f64)> = match cfg.rotation {
-            RotationHead::Regression6d => {
-                net::rows(&net.rotation_6d(&z)?)?.iter().map(|v| (rotation_from_6d(v), 1.0)).collect()
-            }
-            RotationHead::Flow => {
-                let k = cfg.hypotheses.max(1);
-                let idx: Vec<u32> = (0..n as u32).flat_map(|i| std::iter::repeat_n(i, k)).collect();
-                let zr = z.index_select(&Tensor::from_vec(idx, n * k, &dev)?, 0)?;
-                let mut rs: Vec<Rotation3<f64>> = rngs
-                    .iter_mut()
-                    .enumerate()
-                    .flat_map(|(i, rng)| {
-                        (0..k)
-                            .map(|_| {
-                                let r0 = so3::uniform(rng);
-                                match warm {
-                                    Some((w, from)) => so3::path_point(cfg.path, &r0, &from[i], w.t).0,
-                                    None => r0,
-                                }
-                            })
-                            .collect::<Vec<_>>()
-                    })
-                    .collect();
-                let (t0, steps) = match warm {
-                    Some((w, _)) => (w.t, w.steps.max(1)),
-                    None => (0.0, cfg.steps.max(1)),
-                };
-                let h = (1.0 - t0) / steps as f64;
-                let mut err = None;
-                let mut field = |batch: &[Rotation3<f64>], t: f64| -> Vec<Vector3<f64>> {
-                    let out = flatten(batch, &dev)
-                        .and_then(|r| net.velocity(&zr, &r, &Tensor::full(t as f32, batch.len(), &dev)?))
-                        .and_then(|v| net::rows(&v));
-                    match out {
-                        Ok(rows) => rows
-                            .iter()
-                            .map(|v| Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])))
-                            .collect(),
-                        Err(e) => {
-                            err = Some(e);
-                            vec![Vector3::zeros(); batch.len()]
-                        }
+    let n = inputs.len();
+    let z = net.encode(&batch(inputs), &dev)?;
+    let (dt, ls) = net.box_heads(&z)?;
+    let (dt, ls) = (net::rows(&dt)?, net::rows(&ls)?);
+    let rotations: Vec<(Rotation3<f64>, f64)> = match cfg.rotation {
+        RotationHead::Regression6d => {
+            net::rows(&net.rotation_6d(&z)?)?.iter().map(|v| (rotation_from_6d(v), 1.0)).collect()
+        }
+        RotationHead::Flow => {
+            let k = cfg.hypotheses.max(1);
+            let idx: Vec<u32> = (0..n as u32).flat_map(|i| std::iter::repeat_n(i, k)).collect();
+            let zr = z.index_select(&Tensor::from_vec(idx, n * k, &dev)?, 0)?;
+            let mut rs: Vec<Rotation3<f64>> = rngs
+                .iter_mut()
+                .enumerate()
+                .flat_map(|(i, rng)| {
+                    (0..k)
+                        .map(|_| {
+                            let r0 = so3::uniform(rng);
+                            match warm {
+                                Some((w, from)) => so3::path_point(cfg.path, &r0, &from[i], w.t).0,
+                                None => r0,
+                            }
+                        })
+                        .collect::<Vec<_>>()
+                })
+                .collect();
+            let (t0, steps) = match warm {
+                Some((w, _)) => (w.t, w.steps.max(1)),
+                None => (0.0, cfg.steps.max(1)),
+            };
+            let h = (1.0 - t0) / steps as f64;
+            let mut err = None;
+            let mut field = |batch: &[Rotation3<f64>], t: f64| -> Vec<Vector3<f64>> {
+                let out = flatten(batch, &dev)
+                    .and_then(|r| net.velocity(&zr, &r, &Tensor::full(t as f32, batch.len(), &dev)?))
+                    .and_then(|v| net::rows(&v));
+                match out {
+                    Ok(rows) => rows
+                        .iter()
+                        .map(|v| Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])))
+                        .collect(),
+                    Err(e) => {
+                        err = Some(e);
+                        vec![Vector3::zeros(); batch.len()]
                     }
-                };
-                for s in 0..steps {
-                    rs = so3::heun_steps(&rs, t0 + s as f64 * h, h, &mut field);
                 }
-                if let Some(e) = err {
-                    return Err(e);
-                }
-                let up_axis = cfg.relabel == Relabel::UpAxis;
-                rs.chunks(k)
-                    .map(|c| {
-                        let (r, conf) = so3::merge(c, 15f64.to_radians());
-                        (r, if up_axis { up_axis_agreement(c, &r) } else { conf })
-                    })
-                    .collect()
+            };
+            for s in 0..steps {
+                rs = so3::heun_steps(&rs, t0 + s as f64 * h, h, &mut field);
             }
-        };
-        Ok((0..n)
-            .map(|i| {
-                let inp = inputs[i];
-                // The heads regress residuals of the prior box's centre (what training targets).
-                let t = inp.prior.centre_f_m
-                    + Vector3::new(f64::from(dt[i][0]), f64::from(dt[i][1]), f64::from(dt[i][2]))
-                        * inp.radius_m;
-                let s = Vector3::new(f64::from(ls[i][0]), f64::from(ls[i][1]), f64::from(ls[i][2]))
-                    .map(|x| x.clamp(-5.0, 5.0).exp())
-                    .component_mul(&size_reference(inp));
-                refine(cfg, inp, (rotations[i].0, rotations[i].1, t, s))
-            })
-            .collect())
-    }
+            if let Some(e) = err {
+                return Err(e);
+            }
+            let up_axis = cfg.relabel == Relabel::UpAxis;
+            rs.chunks(k)
+                .map(|c| {
+                    let (r, conf) = so3::merge(c, 15f64.to_radians());
+                    (r, if up_axis { up_axis_agreement(c, &r) } else { conf })
+                })
+                .collect()
+        }
+    };
+    Ok((0..n)
+        .map(|i| {
+            let inp = inputs[i];
+            // The heads regress residuals of the prior box's centre (what training targets).
+            let t = inp.prior.centre_f_m
+                + Vector3::new(f64::from(dt[i][0]), f64::from(dt[i][1]), f64::from(dt[i][2])) * inp.radius_m;
+            let s = Vector3::new(f64::from(ls[i][0]), f64::from(ls[i][1]), f64::from(ls[i][2]))
+                .map(|x| x.clamp(-5.0, 5.0).exp())
+                .component_mul(&size_reference(inp));
+            refine(cfg, inp, (rotations[i].0, rotations[i].1, t, s))
+        })
+        .collect())
 }
 
 /// The registry id of the hybrid.
