@@ -1,6 +1,7 @@
 //! Grasp trials end to end: with oracle poses on zero-shot-20, tier-1 success is at least 88 % over at
 //! least 80 trials on graspable objects; more oracle noise grasps worse, step by step; the same run
-//! twice gives the same outcomes; the report and metrics carry the grasp section.
+//! twice gives the same outcomes; the report and metrics carry the grasp section; `--gripper auto`
+//! covers most objects with the three grippers, every tier binned per gripper.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -102,4 +103,48 @@ fn grasp_run_with(extra: &[&str], name: &str) -> (std::path::PathBuf, Value) {
     assert_eq!(code, 0, "{stdout}\n{stderr}");
     let m = read_json(&out.join("metrics.json"));
     (out, m)
+}
+
+#[test]
+fn auto_grippers_cover_the_scene_and_every_tier_is_binned_per_gripper() {
+    let out = fresh_dir("grasp-auto");
+    let mut args =
+        vec!["run", "suites/zero-shot-20.toml", "--predictor", "oracle", "--grasp", "--gripper", "auto"];
+    args.extend(["--out", out.to_str().unwrap()]);
+    args.extend(common::IDEAL_SENSORS);
+    let (code, stdout, stderr) = posebench(&args);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    let g = &read_json(&out.join("metrics.json"))["grasp"];
+    let n = g["n_trials"].as_u64().unwrap() as f64;
+    let listed = g["ungraspable"].as_array().unwrap().len() as f64;
+    // With the wide gripper and the cup, most evaluated objects get a trial (franka alone: about a
+    // quarter); measured 86.8 % (446 of 514), this bound leaves room for scene changes.
+    assert!(n / (n + listed) >= 0.8, "auto covers {n} of {} objects", n + listed);
+    let per = g["per_gripper"].as_object().unwrap();
+    for kind in ["franka", "wide", "suction"] {
+        assert!(per[kind]["n_trials"].as_u64().unwrap() > 10, "{kind}: {}", per[kind]);
+    }
+    // The tiers nest, overall and per gripper, and every bin carries every tier.
+    let tiers = ["lifted", "held", "survived_tug", "transported", "placed_upright"];
+    for t in [&g["tiers"]].into_iter().chain(per.values().map(|p| &p["tiers"])) {
+        let k: Vec<u64> = tiers.iter().map(|x| t[x]["n_success"].as_u64().unwrap()).collect();
+        assert!(k.windows(2).all(|w| w[0] >= w[1]), "{k:?}");
+    }
+    assert!(g["tiers"]["placed_upright"]["n_success"].as_u64().unwrap() > 0);
+    for b in g["by_rot_err_deg"].as_array().unwrap() {
+        assert!(tiers.iter().all(|x| b["tiers"].get(x).is_some()), "{b}");
+    }
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("Gripper suction") && html.contains("placed upright"), "per-gripper plots");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("| suction") && md.contains("placed_upright"), "{md}");
+}
+
+#[test]
+fn an_unknown_gripper_is_refused_before_anything_runs() {
+    let out = fresh_dir("grasp-bad-gripper");
+    let args = ["run", "suites/smoke.toml", "--predictor", "oracle", "--grasp", "--gripper", "pincer"];
+    let (code, _, stderr) = posebench(&[&args[..], &["--out", out.to_str().unwrap()]].concat());
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("pincer") && stderr.contains("franka, wide, suction, auto"), "{stderr}");
 }

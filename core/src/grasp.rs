@@ -1,9 +1,14 @@
-//! Parallel-jaw grasps: the gripper's geometry, a planned grasp, and what became of it.
+//! Grasps: the grippers' geometry (two parallel-jaw hands and a suction cup), a planned grasp, and
+//! what became of it.
 //!
-//! **TCP frame** (as the Franka hand's): `z` is the approach direction (from the palm towards the
-//! object), `y` the closing direction (the fingers move along ±y), `x = y × z` across the finger
-//! width. The origin is the centre of the finger pads, halfway between the fingers. Fingers span
-//! `z ∈ [−finger_depth/2, +finger_depth/2]`; the palm lies behind them, `z < −finger_depth/2`.
+//! **TCP frame** of a parallel-jaw hand (as the Franka hand's): `z` is the approach direction (from
+//! the palm towards the object), `y` the closing direction (the fingers move along ±y), `x = y × z`
+//! across the finger width. The origin is the centre of the finger pads, halfway between the
+//! fingers. Fingers span `z ∈ [−finger_depth/2, +finger_depth/2]`; the palm lies behind them,
+//! `z < −finger_depth/2`.
+//!
+//! **TCP frame** of the suction cup: `z` is the cup's axis, pointing from the tool into the surface;
+//! the origin is the centre of the cup's lip. The rigid tool lies behind it, `z < −bellows_m`.
 
 use crate::Pose;
 use serde::{Deserialize, Serialize};
@@ -48,6 +53,202 @@ impl Default for GripperSpec {
     }
 }
 
+impl GripperSpec {
+    /// The Franka Emika Panda hand (the default).
+    pub fn franka() -> Self {
+        GripperSpec::default()
+    }
+
+    /// A wide parallel gripper of the Robotiq 2F-140 class: 140 mm stroke, 125 N grip force, pads
+    /// 27 mm wide and about 55 mm long, a body about 75 × 210 × 120 mm behind the pads (the
+    /// linkage of the open fingers included), 150 mm/s per finger.
+    pub fn wide() -> Self {
+        GripperSpec {
+            max_opening_m: 0.14,
+            finger_depth_m: 0.055,
+            finger_width_m: 0.027,
+            finger_thickness_m: 0.015,
+            palm_size_m: [0.075, 0.21, 0.12],
+            max_force_n: 125.0,
+            closing_speed_mps: 0.15,
+            pad_friction: 1.0,
+            finger_mass_kg: 0.15,
+        }
+    }
+}
+
+/// A vacuum suction cup on a rigid tool. The seal is judged on the true geometry under the cup; the
+/// hold is the vacuum's pull over the sealed area against weight and inertia, and shear by friction
+/// of the lip (see `posebench_scenes::grasp`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SuctionSpec {
+    /// Radius of the cup's lip, m. Default 0.02 (a 40 mm bellows cup).
+    pub cup_radius_m: f64,
+    /// Pressure difference the vacuum generator holds under a sealed cup, Pa. Default 60 000
+    /// (−0.6 bar, a common ejector).
+    pub vacuum_pa: f64,
+    /// Stroke of the bellows, m: how far the lip conforms to a tilted surface before the rigid tool
+    /// touches it. Default 0.015.
+    pub bellows_m: f64,
+    /// Largest deviation of the surface under the lip from a plane for a seal, m. Default 0.0015.
+    pub seal_flatness_m: f64,
+    /// Largest angle between the cup's axis and the surface normal for a seal, degrees. Default 20.
+    pub seal_max_tilt_deg: f64,
+    /// Friction of the lip on the surface. Default 0.5.
+    pub lip_friction: f64,
+    /// Radius of the rigid tool behind the cup, m. Default 0.025.
+    pub tool_radius_m: f64,
+    /// Length of the rigid tool, m. Default 0.15.
+    pub tool_length_m: f64,
+    /// Drift of the object from where the cup took it (at the lip) that breaks the seal, m.
+    /// Default 0.005.
+    pub seal_break_m: f64,
+    /// Tilt of the object from where the cup took it that breaks the seal, degrees. Default 8.
+    pub seal_break_deg: f64,
+}
+
+impl Default for SuctionSpec {
+    fn default() -> Self {
+        SuctionSpec {
+            cup_radius_m: 0.02,
+            vacuum_pa: 60_000.0,
+            bellows_m: 0.015,
+            seal_flatness_m: 0.0015,
+            seal_max_tilt_deg: 20.0,
+            lip_friction: 0.5,
+            tool_radius_m: 0.025,
+            tool_length_m: 0.15,
+            seal_break_m: 0.005,
+            seal_break_deg: 8.0,
+        }
+    }
+}
+
+impl SuctionSpec {
+    /// The vacuum's pull over the whole sealed cup, N.
+    pub fn max_pull_n(&self) -> f64 {
+        self.vacuum_pa * std::f64::consts::PI * self.cup_radius_m * self.cup_radius_m
+    }
+}
+
+/// Which gripper a grasp is for.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GripperKind {
+    /// The Franka hand ([`GripperSpec::franka`]).
+    #[default]
+    Franka,
+    /// The wide parallel gripper ([`GripperSpec::wide`]).
+    Wide,
+    /// The suction cup ([`SuctionSpec`]).
+    Suction,
+}
+
+impl GripperKind {
+    /// Every kind, in the order `auto` tries them.
+    pub const ALL: [GripperKind; 3] = [GripperKind::Franka, GripperKind::Wide, GripperKind::Suction];
+
+    /// The name used on the command line, in suites and in results.
+    pub fn name(self) -> &'static str {
+        match self {
+            GripperKind::Franka => "franka",
+            GripperKind::Wide => "wide",
+            GripperKind::Suction => "suction",
+        }
+    }
+}
+
+impl std::fmt::Display for GripperKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The gripper of a run: one of the three, or `auto` (chosen per object from its prediction).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GripperChoice {
+    /// The Franka hand.
+    #[default]
+    Franka,
+    /// The wide parallel gripper.
+    Wide,
+    /// The suction cup.
+    Suction,
+    /// Per object, the first of franka, wide, suction whose planner finds a feasible grasp from the
+    /// prediction.
+    Auto,
+}
+
+impl GripperChoice {
+    /// The kinds this choice may use, in the order they are tried.
+    pub fn kinds(self) -> &'static [GripperKind] {
+        match self {
+            GripperChoice::Franka => &GripperKind::ALL[0..1],
+            GripperChoice::Wide => &GripperKind::ALL[1..2],
+            GripperChoice::Suction => &GripperKind::ALL[2..3],
+            GripperChoice::Auto => &GripperKind::ALL,
+        }
+    }
+}
+
+impl std::str::FromStr for GripperChoice {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "franka" => Ok(GripperChoice::Franka),
+            "wide" => Ok(GripperChoice::Wide),
+            "suction" => Ok(GripperChoice::Suction),
+            "auto" => Ok(GripperChoice::Auto),
+            other => Err(format!("unknown gripper {other:?}; expected one of: franka, wide, suction, auto")),
+        }
+    }
+}
+
+impl std::fmt::Display for GripperChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            GripperChoice::Franka => "franka",
+            GripperChoice::Wide => "wide",
+            GripperChoice::Suction => "suction",
+            GripperChoice::Auto => "auto",
+        })
+    }
+}
+
+/// The three grippers' specifications.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct GripperSet {
+    /// The Franka hand.
+    pub franka: GripperSpec,
+    /// The wide parallel gripper.
+    #[serde(default = "GripperSpec::wide")]
+    pub wide: GripperSpec,
+    /// The suction cup.
+    #[serde(default)]
+    pub suction: SuctionSpec,
+}
+
+impl GripperSet {
+    /// The standard set: [`GripperSpec::franka`], [`GripperSpec::wide`], [`SuctionSpec::default`].
+    pub fn standard() -> Self {
+        GripperSet {
+            franka: GripperSpec::franka(),
+            wide: GripperSpec::wide(),
+            suction: SuctionSpec::default(),
+        }
+    }
+
+    /// The parallel-jaw hand of a kind (`None` for the suction cup).
+    pub fn jaw(&self, kind: GripperKind) -> Option<&GripperSpec> {
+        match kind {
+            GripperKind::Franka => Some(&self.franka),
+            GripperKind::Wide => Some(&self.wide),
+            GripperKind::Suction => None,
+        }
+    }
+}
+
 /// How a grasp approaches.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -56,6 +257,10 @@ pub enum Approach {
     TopDown,
     /// Horizontally, for tall objects and shelves.
     Side,
+    /// A suction cup along the normal of an upward-facing face of the predicted box.
+    SuctionTop,
+    /// A suction cup along the normal of a sideways face (shelves, stacked cartons).
+    SuctionSide,
 }
 
 /// A planned grasp.
@@ -69,9 +274,30 @@ pub struct Grasp {
     pub width_m: f64,
     /// The planner's ranking score (higher is better).
     pub score: f64,
+    /// The gripper it is planned for.
+    #[serde(default)]
+    pub gripper: GripperKind,
+    /// The object in the TCP frame at the grasp as the planner believes it (from the prediction):
+    /// what the place stage moves by. `None`: no place stage.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tcp_from_object: Option<Pose>,
+    /// The predicted box, full sides, m (with `tcp_from_object`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub object_size_m: Option<nalgebra::Vector3<f64>>,
 }
 
-/// What one executed grasp did. The tiers nest: `held` implies `lifted`, `survived_tug` implies `held`.
+/// What the place stage did.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PlaceOutcome {
+    /// Angle between the object's up axis (y, or −y where a symmetry flips it) and world up after it
+    /// settled, degrees.
+    pub upright_err_deg: f64,
+    /// Horizontal distance of the object's centre from the spot the plan set it down on, cm.
+    pub target_err_cm: f64,
+}
+
+/// What one executed grasp did. The tiers nest: each implies the one before (`lifted`, `held`,
+/// `survived_tug`, `transported`, `placed_upright`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct GraspOutcome {
     /// After the 10 cm lift: the object rose with the hand, touches a finger, and the fingers are more
@@ -81,7 +307,16 @@ pub struct GraspOutcome {
     pub held: bool,
     /// Still so after the tug stage.
     pub survived_tug: bool,
-    /// Finger opening after the lift, m.
+    /// Still so after the transport move (30 cm with a 90° turn).
+    #[serde(default)]
+    pub transported: bool,
+    /// Set down on the place table upright (within 10°) and on target (within 2 cm).
+    #[serde(default)]
+    pub placed_upright: bool,
+    /// The place stage's errors, when it ran to the end.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub place: Option<PlaceOutcome>,
+    /// Finger opening after the lift, m (0 for the suction cup).
     pub opening_after_lift_m: f64,
     /// How far the object rose, m.
     pub object_rise_m: f64,

@@ -14,7 +14,10 @@ pub mod scene;
 pub mod symmetry;
 
 pub use camera::CameraIntrinsics;
-pub use grasp::{Approach, Grasp, GraspOutcome, GripperSpec, wilson_ci95};
+pub use grasp::{
+    Approach, Grasp, GraspOutcome, GripperChoice, GripperKind, GripperSet, GripperSpec, PlaceOutcome,
+    SuctionSpec, wilson_ci95,
+};
 pub use mesh::{Finish, Material, MeshError, TriMesh};
 pub use observation::{ObjectQuery, Observation, PoseEstimate, SequenceFrame};
 pub use pose::{OrientedBox, Pose, RotationCheckError, check_rotation};

@@ -15,10 +15,30 @@
 //! than [`COLLISION_POINTS`] observed points (3 mm margin). The rest are ranked by
 //! `score = base + 0.4·(1 − width / max_opening) + 0.2·min(1, overlap / finger_depth)`, with
 //! base 1.0 for top-down and 0.6 for side grasps: prefer grasps from above, with room in the hand and
-//! a deep hold. The best candidate is the one executed.
+//! a deep hold. The best candidate is the one executed. The wide gripper is planned the same way
+//! with its own geometry.
+//!
+//! Suction candidates ([`plan_suction`]): the cup on the centre of each face of the predicted box
+//! whose outward normal is within 30° of up (approach along the normal, `SuctionTop`) or within 20°
+//! of horizontal (`SuctionSide`, for shelves and stacked cartons). A face is rejected when it is
+//! narrower than the cup's diameter plus 5 mm each side, or when the tool, swept from the
+//! pre-grasp to the face (a cylinder of the tool's radius plus 3 mm, from 1.5 cm in front of the face
+//! back), would contain more than [`COLLISION_POINTS`] observed points. Ranked by
+//! `score = base + 0.2·min(1, width / 4r) + 0.2·cos(tilt)`, base 1.0 for top faces and 0.6 for side
+//! faces.
+//!
+//! **`auto`** ([`plan_choice`]): per object, the first of franka, wide, suction whose planner finds a
+//! feasible grasp from the prediction — the small hand first (it fits between neighbours and
+//! squeezes hardest per gram of hand), the wide one for what the small one cannot span, the cup for
+//! what no jaw spans.
+//!
+//! Every planned grasp carries the planner's belief (`tcp_from_object`, `object_size_m`: the
+//! predicted box in the TCP frame), from which the place stage turns the object upright.
 
 use nalgebra::{Rotation3, Vector3};
-use posebench_core::{Approach, Grasp, GripperSpec, ObjectInstance, Pose};
+use posebench_core::{
+    Approach, Grasp, GripperChoice, GripperKind, GripperSet, GripperSpec, ObjectInstance, Pose, SuctionSpec,
+};
 
 /// Clearance between a pad and the box on each side, m.
 pub const WIDTH_CLEARANCE_M: f64 = 0.003;
@@ -153,7 +173,15 @@ pub fn plan(
         }
         let base = if approach == Approach::TopDown { 1.0 } else { 0.6 };
         let score = base + 0.4 * (1.0 - width / g.max_opening_m) + 0.2 * (overlap / d).min(1.0);
-        out.grasps.push(Grasp { world_from_tcp: tcp, approach, width_m: width, score });
+        out.grasps.push(Grasp {
+            world_from_tcp: tcp,
+            approach,
+            width_m: width,
+            score,
+            gripper: GripperKind::Franka,
+            tcp_from_object: Some(tcp.inverse().compose(world_from_object)),
+            object_size_m: Some(*size_m),
+        });
     };
     // Top-down: the TCP as low as the palm (5 mm above the top) and the tips (1 cm above the bottom) allow.
     let tcp_z = (top - d / 2.0 + 0.005).max(bottom + 0.01 + d / 2.0);
@@ -194,6 +222,187 @@ pub fn plan(
     }
     out.grasps.sort_by(|x, y| y.score.total_cmp(&x.score));
     out
+}
+
+/// Edge margin between the cup's lip and a face's border, m.
+pub const CUP_EDGE_MARGIN_M: f64 = 0.005;
+
+/// Observed points inside the suction tool swept from the pre-grasp to the face (TCP at the face).
+fn points_in_tool(tcp: &Pose, cloud: &[Vector3<f64>], s: &SuctionSpec, pre_grasp_m: f64) -> usize {
+    let inv = tcp.inverse();
+    let radius = s.tool_radius_m.max(s.cup_radius_m) + COLLISION_MARGIN_M;
+    let back = pre_grasp_m + s.bellows_m + s.tool_length_m;
+    cloud
+        .iter()
+        .filter(|p| {
+            let q = inv.transform_point(&(**p).into()).coords;
+            q.z <= -0.015 && q.z >= -back && q.xy().norm() <= radius
+        })
+        .count()
+}
+
+/// Plans suction grasps of a box at `world_from_object` with full sides `size_m` (both predicted),
+/// against the observed points `cloud_world`.
+pub fn plan_suction(
+    world_from_object: &Pose,
+    size_m: &Vector3<f64>,
+    cloud_world: &[Vector3<f64>],
+    s: &SuctionSpec,
+    pre_grasp_m: f64,
+) -> Plan {
+    let r = &world_from_object.rotation;
+    let c = world_from_object.translation_m;
+    let reach = size_m.norm() / 2.0 + pre_grasp_m + s.tool_length_m + 0.05;
+    let near: Vec<Vector3<f64>> = cloud_world.iter().filter(|p| (*p - c).norm() <= reach).copied().collect();
+    let need = 2.0 * (s.cup_radius_m + CUP_EDGE_MARGIN_M);
+    let mut out = Plan::default();
+    for k in 0..3 {
+        for sign in [1.0, -1.0] {
+            let n = r.matrix().column(k) * sign;
+            let up = n.z;
+            let approach = if up >= 30f64.to_radians().cos() {
+                Approach::SuctionTop
+            } else if up.abs() <= 20f64.to_radians().sin() {
+                Approach::SuctionSide
+            } else {
+                continue;
+            };
+            let name = format!("cup on face {}{}", if sign > 0.0 { "+" } else { "-" }, ['x', 'y', 'z'][k]);
+            let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+            let width = size_m[a].min(size_m[b]);
+            if width < need {
+                out.rejected.push(format!(
+                    "{name}: face {:.1} cm wide, the cup needs {:.1} cm",
+                    width * 100.0,
+                    need * 100.0
+                ));
+                continue;
+            }
+            let face = c + n * (size_m[k] / 2.0);
+            let z = -n.into_owned();
+            let across = if z.z.abs() < 0.9 { z.cross(&Vector3::z()) } else { z.cross(&Vector3::x()) };
+            let x = across.normalize();
+            let y = z.cross(&x);
+            let tcp = Pose::new(
+                Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[x, y, z])),
+                face,
+            );
+            let hits = points_in_tool(&tcp, &near, s, pre_grasp_m);
+            if hits > COLLISION_POINTS {
+                out.rejected.push(format!("{name}: the tool would collide with {hits} observed points"));
+                continue;
+            }
+            let base = if approach == Approach::SuctionTop { 1.0 } else { 0.6 };
+            let score = base + 0.2 * (width / (4.0 * s.cup_radius_m)).min(1.0) + 0.2 * up.abs();
+            out.grasps.push(Grasp {
+                world_from_tcp: tcp,
+                approach,
+                width_m: width,
+                score,
+                gripper: GripperKind::Suction,
+                tcp_from_object: Some(tcp.inverse().compose(world_from_object)),
+                object_size_m: Some(*size_m),
+            });
+        }
+    }
+    out.grasps.sort_by(|x, y| y.score.total_cmp(&x.score));
+    out
+}
+
+/// Plans grasps of one gripper kind.
+pub fn plan_kind(
+    kind: GripperKind,
+    set: &GripperSet,
+    world_from_object: &Pose,
+    size_m: &Vector3<f64>,
+    cloud_world: &[Vector3<f64>],
+    pre_grasp_m: f64,
+) -> Plan {
+    match set.jaw(kind) {
+        Some(g) => {
+            let mut p = plan(world_from_object, size_m, cloud_world, g, pre_grasp_m);
+            for x in &mut p.grasps {
+                x.gripper = kind;
+            }
+            p
+        }
+        None => plan_suction(world_from_object, size_m, cloud_world, &set.suction, pre_grasp_m),
+    }
+}
+
+/// Plans with a run's gripper choice: the first kind of `choice` (in its order) with a feasible
+/// grasp gives the plan; with none, the rejections of every kind tried, each named.
+pub fn plan_choice(
+    choice: GripperChoice,
+    set: &GripperSet,
+    world_from_object: &Pose,
+    size_m: &Vector3<f64>,
+    cloud_world: &[Vector3<f64>],
+    pre_grasp_m: f64,
+) -> Plan {
+    let mut rejected = Vec::new();
+    for &kind in choice.kinds() {
+        let p = plan_kind(kind, set, world_from_object, size_m, cloud_world, pre_grasp_m);
+        if !p.grasps.is_empty() {
+            return p;
+        }
+        if choice.kinds().len() == 1 {
+            return p;
+        }
+        rejected.extend(p.rejected.into_iter().map(|r| format!("{kind}: {r}")));
+    }
+    Plan { grasps: Vec::new(), rejected }
+}
+
+/// Why no grasp of a run's gripper choice can take the object, judged from its true box: `None` when
+/// one of its kinds can; otherwise each kind's reason (one kind: its reason alone).
+pub fn ungraspable_choice(
+    choice: GripperChoice,
+    set: &GripperSet,
+    o: &ObjectInstance,
+    cloud_world: &[Vector3<f64>],
+    pre_grasp_m: f64,
+) -> Option<String> {
+    let mut reasons = Vec::new();
+    for &kind in choice.kinds() {
+        let why = match set.jaw(kind) {
+            Some(g) => ungraspable(o, g, cloud_world, pre_grasp_m),
+            None => ungraspable_suction(o, &set.suction, cloud_world, pre_grasp_m),
+        };
+        match why {
+            None => return None,
+            Some(w) if choice.kinds().len() == 1 => return Some(w),
+            Some(w) => reasons.push(format!("{kind}: {w}")),
+        }
+    }
+    Some(reasons.join("; "))
+}
+
+/// Why the suction cup cannot take the object, judged from its true box and the observed points.
+pub fn ungraspable_suction(
+    o: &ObjectInstance,
+    s: &SuctionSpec,
+    cloud_world: &[Vector3<f64>],
+    pre_grasp_m: f64,
+) -> Option<String> {
+    let from_truth = plan_suction(&o.world_from_object, &o.size_m, cloud_world, s, pre_grasp_m);
+    if !from_truth.grasps.is_empty() {
+        return None;
+    }
+    if from_truth.rejected.is_empty() {
+        return Some("no face turned up or sideways for the cup".into());
+    }
+    if from_truth.rejected.iter().all(|r| r.contains("wide, the cup needs")) {
+        return Some(format!(
+            "too small for the cup: no face of it {:.1} cm wide",
+            2.0 * (s.cup_radius_m + CUP_EDGE_MARGIN_M) * 100.0
+        ));
+    }
+    let colliding = from_truth.rejected.iter().filter(|r| r.contains("collide")).count();
+    Some(format!(
+        "blocked: no collision-free cup placement even from the true box ({colliding} of {} faces hit observed points)",
+        from_truth.rejected.len()
+    ))
 }
 
 /// Why no grasp of this gripper can take the object, judged from its true box (an evaluation-side
@@ -300,5 +509,56 @@ mod tests {
         assert!(!blocked.grasps.is_empty() && blocked.grasps.len() < free.grasps.len());
         assert!(blocked.grasps.iter().all(|x| x.world_from_tcp != best.world_from_tcp));
         assert!(blocked.rejected.iter().any(|r| r.contains("collide")), "{:?}", blocked.rejected);
+    }
+
+    #[test]
+    fn auto_takes_the_small_hand_then_the_wide_one_then_the_cup() {
+        let set = GripperSet::standard();
+        let pick = |size: Vector3<f64>| {
+            let pose = upright(0.0, Vector3::new(0.0, 0.0, size.y / 2.0));
+            let p = plan_choice(GripperChoice::Auto, &set, &pose, &size, &[], 0.1);
+            p.grasps.first().map(|g| (g.gripper, g.approach))
+        };
+        // A can, a 11 cm box, a 30 cm carton.
+        assert_eq!(pick(Vector3::new(0.06, 0.12, 0.06)).map(|x| x.0), Some(GripperKind::Franka));
+        assert_eq!(pick(Vector3::new(0.11, 0.15, 0.11)).map(|x| x.0), Some(GripperKind::Wide));
+        assert_eq!(pick(Vector3::new(0.30, 0.20, 0.30)), Some((GripperKind::Suction, Approach::SuctionTop)));
+        // Each planned grasp carries the belief it was planned from.
+        let pose = upright(0.0, Vector3::new(0.0, 0.0, 0.1));
+        let size = Vector3::new(0.30, 0.20, 0.30);
+        let g = plan_choice(GripperChoice::Auto, &set, &pose, &size, &[], 0.1).grasps.remove(0);
+        let back = g.world_from_tcp.compose(&g.tcp_from_object.unwrap());
+        assert!((back.translation_m - pose.translation_m).norm() < 1e-12);
+        assert_eq!(g.object_size_m, Some(size));
+        // The cup sits on the top face's centre, its axis down.
+        assert!((g.world_from_tcp.translation_m.z - 0.2).abs() < 1e-12);
+        assert!((g.world_from_tcp.rotation * Vector3::z() + Vector3::z()).norm() < 1e-12);
+    }
+
+    #[test]
+    fn a_carton_is_ungraspable_for_the_hands_but_not_for_auto() {
+        let set = GripperSet::standard();
+        let o = ObjectInstance {
+            instance_id: 1,
+            category: "shipping_box".into(),
+            model_id: "m".into(),
+            world_from_object: upright(0.0, Vector3::new(0.0, 0.0, 0.1)),
+            size_m: Vector3::new(0.30, 0.20, 0.30),
+            symmetry: Default::default(),
+            split: posebench_core::Split::ZeroShot,
+            material: Default::default(),
+            mass_kg: 1.0,
+            settle: Default::default(),
+        };
+        let franka = ungraspable_choice(GripperChoice::Franka, &set, &o, &[], 0.1).unwrap();
+        assert!(franka.starts_with("too wide"), "{franka}");
+        let wide = ungraspable_choice(GripperChoice::Wide, &set, &o, &[], 0.1).unwrap();
+        assert!(wide.starts_with("too wide"), "{wide}");
+        assert_eq!(ungraspable_choice(GripperChoice::Auto, &set, &o, &[], 0.1), None);
+        // A 3 cm cube: too small for the cup, and auto says why for each kind.
+        let tiny = ObjectInstance { size_m: Vector3::new(0.03, 0.03, 0.03), ..o };
+        let why = ungraspable_choice(GripperChoice::Suction, &set, &tiny, &[], 0.1).unwrap();
+        assert!(why.starts_with("too small for the cup"), "{why}");
+        assert_eq!(ungraspable_choice(GripperChoice::Auto, &set, &tiny, &[], 0.1), None, "the hands take it");
     }
 }

@@ -28,11 +28,15 @@ fn top_down(o: &ObjectInstance) -> Option<Grasp> {
     let m = Matrix3::from_columns(&[closing.cross(&approach), closing, approach]);
     let c = o.world_from_object.translation_m;
     let top = c.z + o.size_m.y / 2.0;
+    let world_from_tcp = Pose::new(Rotation3::from_matrix_unchecked(m), Vector3::new(c.x, c.y, top - 0.02));
     Some(Grasp {
-        world_from_tcp: Pose::new(Rotation3::from_matrix_unchecked(m), Vector3::new(c.x, c.y, top - 0.02)),
+        world_from_tcp,
         approach: Approach::TopDown,
         width_m: width,
         score: 1.0,
+        gripper: posebench_core::GripperKind::Franka,
+        tcp_from_object: Some(world_from_tcp.inverse().compose(&o.world_from_object)),
+        object_size_m: Some(o.size_m),
     })
 }
 

@@ -1,18 +1,49 @@
-//! Executes a planned parallel-jaw grasp in the **true** settled scene with rapier.
+//! Executes a planned grasp in the **true** settled scene with rapier: a parallel-jaw hand (the
+//! Franka hand or the wide gripper) or a suction cup.
 //!
-//! The hand is a kinematic (position-driven) palm; the two fingers are dynamic bodies on prismatic
-//! joints, closed by velocity motors whose force is capped at the gripper's force limit (70 N for the
-//! Franka hand), so the squeeze is force-limited as on the real hand. Stages, each checked before the
-//! next one runs:
+//! **Parallel jaw.** The hand is a kinematic (position-driven) palm; the two fingers are dynamic
+//! bodies on prismatic joints, closed by velocity motors whose force is capped at the gripper's force
+//! limit (70 N for the Franka hand), so the squeeze is force-limited as on the real hand. *Holding*:
+//! the object touches a finger and the fingers are more than 10 % open (VGN).
+//!
+//! **Suction cup.** The tool is a kinematic rigid cylinder behind the cup's bellows. At the end of
+//! the approach the cup stops where its axis meets the true surface, and the **seal** is judged on
+//! the true geometry under the lip: 19 rays along the axis (12 on the lip, 6 at half its radius, the
+//! centre) must all meet the target first, the surface they meet must fit a plane within
+//! `seal_flatness_m`, tilted at most `seal_max_tilt_deg` from the axis and within the bellows'
+//! stroke. A sealed cup holds the object at the lip by a stiff spring (25 Hz, critically damped)
+//! whose force is limited as the vacuum limits it: the pull towards the tool to `ΔP·πr²`, the shear
+//! to `μ·N` with `N = ΔP·πr² − pull` the lip's load on the surface, the twist to `μ·N·⅔r` and the
+//! peeling moment to `N·r/2`. A load beyond these lets the object drift; a drift of `seal_break_m` at
+//! the lip or a tilt of `seal_break_deg` breaks the seal, and the object falls. *Holding*: the seal
+//! is intact.
+//!
+//! Stages, each checked before the next one runs (the tiers nest):
 //!
 //! 1. **approach**: the open hand moves from the pre-grasp (`pre_grasp_m` back along the approach
-//!    axis) to the grasp pose;
-//! 2. **close**: the fingers close until they stop, then squeeze for a short settle time;
+//!    axis) to the grasp pose (the cup: to the true surface);
+//! 2. **close**: the fingers close until they stop, then squeeze for a short settle time (the cup:
+//!    seal, or fail with the reason);
 //! 3. **lift** by `lift_m` (10 cm) straight up — tier 1, *lifted*: the object rose with the hand by at
-//!    least half the lift, still touches a finger, and the fingers are more than 10 % open (VGN);
+//!    least half the lift and is held;
 //! 4. **hold** for `hold_s` (1 s) — tier 2, *held*, by the same test;
 //! 5. **tug**: a force of m·g on the object along +x, −x, +y, −y and −z of the world, in turn, for
-//!    `tug_s` each — tier 3, *survived the tug*.
+//!    `tug_s` each — tier 3, *survived the tug*;
+//! 6. **transport**: the hand moves `transport_m` (30 cm) along +x of the world and turns by
+//!    `transport_turn_deg` (90°) about the vertical through the TCP, on one minimum-jerk profile of
+//!    `transport_s` (1 s: peak 1.7 m/s², 2.4 rad/s) — tier 4, *transported*. From here on the rest of
+//!    the scene is out of the world (the tier measures the hold under a realistic move, not path
+//!    planning);
+//! 7. **place upright** (when the grasp carries the planner's belief, `tcp_from_object`): a place
+//!    table (60 × 60 cm) appears under the hand with its top at the height of the support the object
+//!    was taken from (the workcell is known to the robot; the object's pose is not). From the belief
+//!    alone, the hand turns the object about its believed centre so that its believed up axis
+//!    (object y) points up (raised so that its believed bottom clears the table by 3 cm), lowers it
+//!    until its believed bottom is `place_clearance_m` above the table, releases (fingers open, or
+//!    vacuum off), retreats 10 cm and the object settles for `place_settle_s` — tier 5, *placed
+//!    upright*: it rests with its up axis (or −y, where a symmetry of x or z flips y) within
+//!    `upright_tol_deg` (10°) of vertical and its centre within `place_tol_m` (2 cm) horizontally of
+//!    the spot the plan set it down on.
 //!
 //! Only objects near the target (and every fixture) take part: far objects cannot touch the hand
 //! within 10 cm of lift, and leaving them out keeps a trial fast. Deterministic: a fresh world per
@@ -21,10 +52,13 @@
 use crate::Catalog;
 use crate::physics::{
     BodyInput, FixtureInput, JointInput, SettleParams, from_rapier, insert_bodies, insert_fixtures,
-    new_world, to_rapier,
+    new_world, to_rapier, vec3,
 };
 use nalgebra::Vector3;
-use posebench_core::{Grasp, GraspOutcome, GripperSpec, Pose, Scene};
+use posebench_core::{
+    AxisSymmetry, Grasp, GraspOutcome, GripperKind, GripperSet, GripperSpec, PlaceOutcome, Pose, Scene,
+    SuctionSpec, SymLabel,
+};
 use rapier3d::prelude::*;
 use std::collections::BTreeMap;
 
@@ -49,6 +83,32 @@ pub struct GraspParams {
     pub hold_s: f64,
     /// Duration of each of the five tugs, s. Default 0.2.
     pub tug_s: f64,
+    /// Transport distance along +x of the world, m. Default 0.30.
+    pub transport_m: f64,
+    /// Turn about the vertical during the transport, degrees. Default 90.
+    pub transport_turn_deg: f64,
+    /// Transport duration (one minimum-jerk profile), s. Default 1.0.
+    pub transport_s: f64,
+    /// Run the place stage (when the grasp carries the planner's belief). Default true.
+    pub place: bool,
+    /// Turning the object upright, s. Default 0.8.
+    pub place_turn_s: f64,
+    /// Lowering it onto the table, s. Default 0.6.
+    pub place_lower_s: f64,
+    /// Gap between the believed bottom and the table at release, m. Default 0.005.
+    pub place_clearance_m: f64,
+    /// Opening the fingers or venting the cup, s. Default 0.3.
+    pub release_s: f64,
+    /// Retreat of the hand after release (back along its approach axis), m. Default 0.10.
+    pub retreat_m: f64,
+    /// Retreat duration, s. Default 0.4.
+    pub retreat_s: f64,
+    /// Settling after the retreat, s. Default 1.0.
+    pub place_settle_s: f64,
+    /// Largest angle of the up axis from vertical for *placed upright*, degrees. Default 10.
+    pub upright_tol_deg: f64,
+    /// Largest horizontal distance from the planned spot for *placed upright*, m. Default 0.02.
+    pub place_tol_m: f64,
     /// Natural frequency of contacts, Hz. Default 240.
     pub contact_hz: f32,
     /// Damping ratio of contacts. Default 1.
@@ -73,6 +133,19 @@ impl Default for GraspParams {
             hold_s: 1.0,
             tug_s: 0.2,
             neighbourhood_m: 0.30,
+            transport_m: 0.30,
+            transport_turn_deg: 90.0,
+            transport_s: 1.0,
+            place: true,
+            place_turn_s: 0.8,
+            place_lower_s: 0.6,
+            place_clearance_m: 0.005,
+            release_s: 0.3,
+            retreat_m: 0.10,
+            retreat_s: 0.4,
+            place_settle_s: 1.0,
+            upright_tol_deg: 10.0,
+            place_tol_m: 0.02,
             contact_hz: 240.0,
             contact_damping_ratio: 1.0,
             solver_iterations: 8,
@@ -86,6 +159,27 @@ pub struct GraspWorld {
     bodies: Vec<BodyInput>,
     instance_ids: Vec<u32>,
     sizes_m: Vec<Vector3<f64>>,
+    symmetry: Vec<SymLabel>,
+}
+
+/// The tool a trial runs with.
+#[derive(Clone, Copy, Debug)]
+pub enum Tool<'a> {
+    /// A parallel-jaw hand.
+    Jaw(&'a GripperSpec),
+    /// A suction cup.
+    Suction(&'a SuctionSpec),
+}
+
+impl<'a> Tool<'a> {
+    /// The tool of a grasp's gripper kind.
+    pub fn of(kind: GripperKind, set: &'a GripperSet) -> Tool<'a> {
+        match kind {
+            GripperKind::Franka => Tool::Jaw(&set.franka),
+            GripperKind::Wide => Tool::Jaw(&set.wide),
+            GripperKind::Suction => Tool::Suction(&set.suction),
+        }
+    }
 }
 
 /// Why a trial could not be simulated.
@@ -161,10 +255,11 @@ impl GraspWorld {
             bodies,
             instance_ids: scene.objects.iter().map(|o| o.instance_id).collect(),
             sizes_m: scene.objects.iter().map(|o| o.size_m).collect(),
+            symmetry: scene.objects.iter().map(|o| o.symmetry).collect(),
         })
     }
 
-    /// Simulates one grasp of `instance_id`, planned elsewhere, in this world.
+    /// Simulates one parallel-jaw grasp of `instance_id`, planned elsewhere, in this world.
     pub fn execute(
         &self,
         instance_id: u32,
@@ -172,7 +267,18 @@ impl GraspWorld {
         gripper: &GripperSpec,
         params: &GraspParams,
     ) -> Result<GraspOutcome, GraspError> {
-        self.execute_with_poses(instance_id, grasp, gripper, params).map(|(o, _)| o)
+        self.execute_with_poses(instance_id, grasp, Tool::Jaw(gripper), params).map(|(o, _)| o)
+    }
+
+    /// Simulates one grasp with the gripper it was planned for (`grasp.gripper`).
+    pub fn execute_with(
+        &self,
+        instance_id: u32,
+        grasp: &Grasp,
+        grippers: &GripperSet,
+        params: &GraspParams,
+    ) -> Result<GraspOutcome, GraspError> {
+        self.execute_with_poses(instance_id, grasp, Tool::of(grasp.gripper, grippers), params).map(|(o, _)| o)
     }
 
     /// As [`GraspWorld::execute`], and the final pose of every object that took part (by instance
@@ -181,7 +287,7 @@ impl GraspWorld {
         &self,
         instance_id: u32,
         grasp: &Grasp,
-        gripper: &GripperSpec,
+        tool: Tool<'_>,
         params: &GraspParams,
     ) -> Result<(GraspOutcome, Vec<(u32, Pose)>), GraspError> {
         let target = self
@@ -204,7 +310,8 @@ impl GraspWorld {
             })
             .collect();
         let target_local = chosen.iter().position(|&i| i == target).unwrap_or(0);
-        let (outcome, poses) = simulate(&self.fixtures, &subset, target_local, grasp, gripper, params);
+        let (outcome, poses) =
+            simulate(&self.fixtures, &subset, target_local, self.symmetry[target], grasp, tool, params);
         Ok((outcome, chosen.iter().zip(poses).map(|(&i, p)| (self.instance_ids[i], p)).collect()))
     }
 }
@@ -322,17 +429,279 @@ fn touches(world: &PhysicsWorld, hand: &Hand, target: ColliderHandle) -> bool {
         .any(|&f| world.narrow_phase.contact_pair(f, target).is_some_and(|p| p.has_any_active_contact()))
 }
 
+/// Drives the finger motors: closing (`close`) or opening, at the gripper's speed and force limit.
+fn drive_fingers(world: &mut PhysicsWorld, hand: &Hand, g: &GripperSpec, close: bool) {
+    for (k, &j) in hand.joints.iter().enumerate() {
+        let side = if (k == 0) == close { -1.0 } else { 1.0 };
+        if let Some(joint) = world.impulse_joints.get_mut(j, true) {
+            joint.data.set_motor_velocity(JointAxis::LinX, side * g.closing_speed_mps as f32, 2_000.0);
+            joint.data.set_motor_max_force(JointAxis::LinX, g.max_force_n as f32);
+        }
+    }
+}
+
 fn smoothstep(x: f64) -> f64 {
     let x = x.clamp(0.0, 1.0);
     x * x * (3.0 - 2.0 * x)
 }
 
+/// Sets a kinematic body's next pose, with the quaternion on the same side as its current one: a
+/// sign flip between steps (a TCP pointing down sits near `w = 0`) would read as a full turn in one
+/// step and fling whatever the body holds.
+fn set_kinematic(world: &mut PhysicsWorld, body: RigidBodyHandle, pose: &Pose) {
+    let mut next = to_rapier(pose);
+    let now = world.bodies[body].position().rotation;
+    if now.dot(next.rotation) < 0.0 {
+        next.rotation = -next.rotation;
+    }
+    world.bodies[body].set_next_kinematic_position(next);
+}
+
+/// The minimum-jerk profile `10τ³ − 15τ⁴ + 6τ⁵` (peak acceleration 5.77·D/T² over a move D in T).
+fn min_jerk(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * x * (10.0 + x * (-15.0 + 6.0 * x))
+}
+
+/// The rotation vector (axis × angle) of a rotation, rad.
+fn rotvec(r: &nalgebra::Rotation3<f64>) -> Vector3<f64> {
+    nalgebra::UnitQuaternion::from_rotation_matrix(r).scaled_axis()
+}
+
+fn v64(v: Vector) -> Vector3<f64> {
+    Vector3::new(f64::from(v.x), f64::from(v.y), f64::from(v.z))
+}
+
+/// A suction cup: its kinematic tool and, once sealed, the spring that holds the object at the lip.
+struct Cup {
+    tool: RigidBodyHandle,
+    spec: SuctionSpec,
+    /// The attachment: the lip's point on the object (object frame) and the object in the cup's
+    /// frame, set when the cup seals.
+    attached: Option<(Vector3<f64>, Pose)>,
+    /// Why the seal broke.
+    broken: Option<String>,
+    /// The cup's pose commanded for the previous step (for its velocity).
+    previous: Pose,
+}
+
+fn build_cup(world: &mut PhysicsWorld, world_from_tcp: &Pose, s: &SuctionSpec) -> Cup {
+    let tool =
+        world.bodies.insert(RigidBodyBuilder::kinematic_position_based().pose(to_rapier(world_from_tcp)));
+    let half = (s.tool_length_m / 2.0) as f32;
+    // A cylinder along the TCP z axis, behind the bellows.
+    let collider = ColliderBuilder::cylinder(half, s.tool_radius_m as f32)
+        .rotation(Vector::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0))
+        .translation(Vector::new(0.0, 0.0, -(s.bellows_m as f32 + half)))
+        .friction(0.5);
+    world.colliders.insert_with_parent(collider.build(), tool, &mut world.bodies);
+    Cup { tool, spec: s.clone(), attached: None, broken: None, previous: *world_from_tcp }
+}
+
+/// Judges the seal of a cup at `cup` (the lip's centre, axis z into the surface) on the true geometry:
+/// `Ok(d)` with the surface's distance at the centre along the axis, or why it does not seal.
+fn seal_test(world: &PhysicsWorld, cup: &Cup, at: &Pose, target: ColliderHandle) -> Result<f64, String> {
+    let s = &cup.spec;
+    let back = 0.05;
+    let reach = back + s.bellows_m + 0.02;
+    let axis = at.rotation * Vector3::z();
+    let filter = QueryFilter::default().exclude_rigid_body(cup.tool);
+    let mut points: Vec<[f64; 3]> = Vec::new();
+    let mut rim = vec![(0.0, 0.0)];
+    for k in 0..12 {
+        let a = f64::from(k) * std::f64::consts::TAU / 12.0;
+        rim.push((s.cup_radius_m * a.cos(), s.cup_radius_m * a.sin()));
+    }
+    for k in 0..6 {
+        let a = (f64::from(k) + 0.5) * std::f64::consts::TAU / 6.0;
+        rim.push((0.5 * s.cup_radius_m * a.cos(), 0.5 * s.cup_radius_m * a.sin()));
+    }
+    let mut other = 0;
+    let mut miss = 0;
+    for (x, y) in rim {
+        let origin = at.transform_point(&nalgebra::Point3::new(x, y, -back)).coords;
+        let ray = Ray::new(vec3(&origin), vec3(&axis));
+        match world.cast_ray(&ray, reach as f32, true, filter) {
+            Some((h, toi)) if h == target => points.push([x, y, f64::from(toi) - back]),
+            Some(_) => other += 1,
+            None => miss += 1,
+        }
+    }
+    if other > 0 {
+        return Err(format!("{other} of 19 points under the cup lie on another body"));
+    }
+    if miss > 0 {
+        return Err(format!("{miss} of 19 points under the cup meet no surface within the bellows' reach"));
+    }
+    // Least-squares plane z = a·x + b·y + c through the points (cup frame).
+    let mut ata = nalgebra::Matrix3::<f64>::zeros();
+    let mut atb = Vector3::<f64>::zeros();
+    for p in &points {
+        let row = Vector3::new(p[0], p[1], 1.0);
+        ata += row * row.transpose();
+        atb += row * p[2];
+    }
+    let Some(coef) = ata.lu().solve(&atb) else { return Err("degenerate surface under the cup".into()) };
+    let residual =
+        points.iter().map(|p| (p[2] - (coef.x * p[0] + coef.y * p[1] + coef.z)).abs()).fold(0.0, f64::max);
+    let tilt_deg = coef.xy().norm().atan().to_degrees();
+    let span = points.iter().map(|p| p[2]).fold(f64::MIN, f64::max)
+        - points.iter().map(|p| p[2]).fold(f64::MAX, f64::min);
+    if residual > s.seal_flatness_m {
+        return Err(format!(
+            "surface under the cup not flat: {:.1} mm from a plane (seal needs ≤ {:.1} mm)",
+            residual * 1e3,
+            s.seal_flatness_m * 1e3
+        ));
+    }
+    if tilt_deg > s.seal_max_tilt_deg {
+        return Err(format!(
+            "surface tilted {tilt_deg:.0}° from the cup's axis (seal needs ≤ {:.0}°)",
+            s.seal_max_tilt_deg
+        ));
+    }
+    if span > s.bellows_m {
+        return Err(format!("lip would have to conform over {:.1} mm, beyond the bellows", span * 1e3));
+    }
+    Ok(coef.z)
+}
+
+/// The sealed cup's force and torque on the object for the next step, limited as the vacuum limits
+/// them (module docs); breaks the seal on too large a drift. The spring pulls the object's centre of
+/// mass and orientation towards where the cup took it (stable whatever the lip's lever); the limits
+/// apply to the wrench this makes at the lip.
+fn cup_forces(world: &mut PhysicsWorld, cup: &mut Cup, target: RigidBodyHandle, now: &Pose, dt: f64) {
+    let Some((lip_on_object, cup_from_object)) = cup.attached else { return };
+    let body = &world.bodies[target];
+    let x = from_rapier(body.position());
+    let mass = f64::from(body.mass());
+    let inertia = v64(body.mass_properties().local_mprops.principal_inertia());
+    let i_min = inertia.x.min(inertia.y).min(inertia.z).max(1e-9);
+    let com = v64(body.center_of_mass());
+    let local_com = v64(body.local_center_of_mass());
+    let (v, w) = (v64(body.linvel()), v64(body.angvel()));
+    let s = &cup.spec;
+    let a = x.transform_point(&lip_on_object.into()).coords;
+    let drift = (now.translation_m - a).norm();
+    let desired = now.compose(&cup_from_object);
+    let theta = rotvec(&(desired.rotation * x.rotation.inverse()));
+    if drift > s.seal_break_m || theta.norm().to_degrees() > s.seal_break_deg {
+        cup.broken = Some(format!(
+            "seal broke: the object drifted {:.1} mm and tilted {:.1}° at the lip",
+            drift * 1e3,
+            theta.norm().to_degrees()
+        ));
+        cup.attached = None;
+        return;
+    }
+    let omega = 2.0 * std::f64::consts::PI * 25.0;
+    let v_cup = (now.translation_m - cup.previous.translation_m) / dt;
+    let w_cup = rotvec(&(now.rotation * cup.previous.rotation.inverse())) / dt;
+    let com_desired = desired.transform_point(&local_com.into()).coords;
+    let v_com_desired = v_cup + w_cup.cross(&(com_desired - now.translation_m));
+    let mut f = mass * omega * omega * (com_desired - com) + 2.0 * mass * omega * (v_com_desired - v);
+    let tau = i_min * omega * omega * theta + 2.0 * i_min * omega * (w_cup - w);
+    // The wrench at the lip, limited in the cup's frame (z into the surface: a pull is −z).
+    let lever = com - a;
+    let moment = tau + lever.cross(&f);
+    let n = now.rotation * Vector3::z();
+    let f_vac = s.max_pull_n();
+    let f_axial = f.dot(&n);
+    let pull = (-f_axial).clamp(-2.0 * f_vac, f_vac);
+    let load = f_vac - pull;
+    let mut shear = f - f_axial * n;
+    let shear_max = s.lip_friction * load;
+    if shear.norm() > shear_max {
+        shear *= shear_max / shear.norm();
+    }
+    f = shear - pull * n;
+    let twist = moment.dot(&n);
+    let twist_max = s.lip_friction * load * 2.0 / 3.0 * s.cup_radius_m;
+    let mut peel = moment - twist * n;
+    let peel_max = load * s.cup_radius_m / 2.0;
+    if peel.norm() > peel_max {
+        peel *= peel_max / peel.norm();
+    }
+    let moment = peel + twist.clamp(-twist_max, twist_max) * n;
+    let tau = moment - lever.cross(&f);
+    let body = &mut world.bodies[target];
+    body.reset_forces(true);
+    body.reset_torques(true);
+    body.add_force(vec3(&f), true);
+    body.add_torque(vec3(&tau), true);
+}
+
+/// The tool of a running trial.
+enum Effector {
+    Jaw(Hand, GripperSpec),
+    Suction(Cup),
+}
+
+impl Effector {
+    fn body(&self) -> RigidBodyHandle {
+        match self {
+            Effector::Jaw(h, _) => h.palm,
+            Effector::Suction(c) => c.tool,
+        }
+    }
+
+    /// Whether it holds the target (touches it with more than 10 % open fingers, or is sealed), and
+    /// a description for a failure message.
+    fn holds(&self, world: &PhysicsWorld, target: ColliderHandle) -> (bool, String) {
+        match self {
+            Effector::Jaw(hand, g) => {
+                let open = opening(world, hand, g);
+                let contact = touches(world, hand, target);
+                (
+                    contact && open > 0.1 * g.max_opening_m,
+                    format!("fingers {:.1} mm open, contact {contact}", open * 1e3),
+                )
+            }
+            Effector::Suction(cup) => (
+                cup.attached.is_some(),
+                cup.broken.clone().unwrap_or_else(|| {
+                    if cup.attached.is_some() { "sealed".into() } else { "not sealed".into() }
+                }),
+            ),
+        }
+    }
+}
+
+/// Whether a symmetry of the object maps its up axis (y) to −y.
+fn flips_up(sym: &SymLabel) -> bool {
+    sym.any || sym.x != AxisSymmetry::None || sym.z != AxisSymmetry::None
+}
+
+/// The rotation that turns `u` onto world up; `fallback` is the axis used when `u` points down.
+fn to_up(u: &Vector3<f64>, fallback: &Vector3<f64>) -> nalgebra::Rotation3<f64> {
+    let z = Vector3::z();
+    let u = u.normalize();
+    let axis = u.cross(&z);
+    if axis.norm() > 1e-6 {
+        let angle = u.dot(&z).clamp(-1.0, 1.0).acos();
+        return nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle);
+    }
+    if u.z > 0.0 {
+        return nalgebra::Rotation3::identity();
+    }
+    let h = Vector3::new(fallback.x, fallback.y, 0.0);
+    let h = if h.norm() > 1e-6 { h } else { Vector3::x() };
+    nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(h), std::f64::consts::PI)
+}
+
+/// Half the extent along world z of a box of full sides `size` at rotation `r`.
+fn half_height(r: &nalgebra::Rotation3<f64>, size: &Vector3<f64>) -> f64 {
+    (0..3).map(|k| r.matrix()[(2, k)].abs() * size[k] / 2.0).sum()
+}
+
+#[allow(clippy::too_many_lines)]
 fn simulate(
     fixtures: &[FixtureInput],
     bodies: &[BodyInput],
     target: usize,
+    symmetry: SymLabel,
     grasp: &Grasp,
-    g: &GripperSpec,
+    tool: Tool<'_>,
     p: &GraspParams,
 ) -> (GraspOutcome, Vec<Pose>) {
     let settle = SettleParams::default();
@@ -342,124 +711,286 @@ fn simulate(
     world.integration_parameters.contact_softness =
         SpringCoefficients::new(p.contact_hz, p.contact_damping_ratio);
     world.integration_parameters.num_solver_iterations = p.solver_iterations;
-    insert_fixtures(&mut world, fixtures, false);
+    let fixture_handles = insert_fixtures(&mut world, fixtures, false);
     let handles = insert_bodies(&mut world, bodies, &settle);
     let target_body = handles[target];
     world.bodies[target_body].wake_up(true);
     let target_collider = world.bodies[target_body].colliders()[0];
     let mass = f64::from(world.bodies[target_body].mass());
+    let true_start = from_rapier(world.bodies[target_body].position());
+    let true_bottom =
+        true_start.translation_m.z - crate::grasp::lowest_below_centre(&world, target_collider, &true_start);
 
     let world_from_tcp = grasp.world_from_tcp;
     let approach_axis = world_from_tcp.rotation * Vector3::z();
     let pre =
         Pose::new(world_from_tcp.rotation, world_from_tcp.translation_m - approach_axis * p.pre_grasp_m);
-    let hand = build_hand(&mut world, &pre, g);
+    let mut effector = match tool {
+        Tool::Jaw(g) => Effector::Jaw(build_hand(&mut world, &pre, g), g.clone()),
+        Tool::Suction(s) => Effector::Suction(build_cup(&mut world, &pre, s)),
+    };
+    let tool_body = effector.body();
     let dt = f64::from(p.dt_s);
     let steps_for = |s: f64| (s / dt).round().max(1.0) as u32;
     let mut out = GraspOutcome::default();
-    let step = |world: &mut PhysicsWorld, palm_pose: Option<Pose>, out: &mut GraspOutcome| {
-        if let Some(pose) = palm_pose {
-            world.bodies[hand.palm].set_next_kinematic_position(to_rapier(&pose));
-        }
-        world.step();
-        out.steps += 1;
+    let step =
+        |world: &mut PhysicsWorld, effector: &mut Effector, pose: Option<Pose>, out: &mut GraspOutcome| {
+            if let Some(pose) = pose {
+                set_kinematic(world, tool_body, &pose);
+                if let Effector::Suction(cup) = effector {
+                    cup_forces(world, cup, target_body, &pose, dt);
+                    cup.previous = pose;
+                }
+            }
+            world.step();
+            out.steps += 1;
+        };
+    let poses = |world: &PhysicsWorld| -> Vec<Pose> {
+        handles.iter().map(|h| from_rapier(world.bodies[*h].position())).collect()
     };
 
-    // 1. Approach.
+    // 1. Approach (the cup: to where its axis meets the true surface, within the bellows' reach).
+    let mut grasp_pose = world_from_tcp;
+    if let Effector::Suction(cup) = &effector {
+        world.step();
+        out.steps += 1;
+        let filter = QueryFilter::default().exclude_rigid_body(cup.tool);
+        let reach = p.pre_grasp_m + cup.spec.bellows_m;
+        let ray = Ray::new(vec3(&pre.translation_m), vec3(&approach_axis));
+        if let Some((_, toi)) = world.cast_ray(&ray, reach as f32, true, filter) {
+            grasp_pose =
+                Pose::new(world_from_tcp.rotation, pre.translation_m + approach_axis * f64::from(toi));
+        } else {
+            grasp_pose = Pose::new(
+                world_from_tcp.rotation,
+                world_from_tcp.translation_m + approach_axis * cup.spec.bellows_m,
+            );
+        }
+    }
+    let travel = (grasp_pose.translation_m - pre.translation_m).dot(&approach_axis);
     let n = steps_for(p.approach_s);
     for k in 1..=n {
         let s = smoothstep(f64::from(k) / f64::from(n));
-        let pose =
-            Pose::new(world_from_tcp.rotation, pre.translation_m + approach_axis * (p.pre_grasp_m * s));
-        step(&mut world, Some(pose), &mut out);
+        let pose = Pose::new(world_from_tcp.rotation, pre.translation_m + approach_axis * (travel * s));
+        step(&mut world, &mut effector, Some(pose), &mut out);
     }
-    // 2. Close with force-limited velocity motors, until the fingers stop; then squeeze.
-    for (k, &j) in hand.joints.iter().enumerate() {
-        let side = if k == 0 { -1.0 } else { 1.0 };
-        if let Some(joint) = world.impulse_joints.get_mut(j, true) {
-            joint.data.set_motor_velocity(JointAxis::LinX, side * g.closing_speed_mps as f32, 2_000.0);
-            joint.data.set_motor_max_force(JointAxis::LinX, g.max_force_n as f32);
+    // 2. Close (force-limited velocity motors until the fingers stop, then squeeze) or seal.
+    match &mut effector {
+        Effector::Jaw(hand, g) => {
+            let (hand, g) = (&*hand, g.clone());
+            drive_fingers(&mut world, hand, &g, true);
+            let fingers = hand.fingers;
+            let palm = hand.palm;
+            let mut still = 0;
+            let min_close = steps_for(0.05);
+            for k in 0..steps_for(p.close_max_s) {
+                set_kinematic(&mut world, palm, &grasp_pose);
+                world.step();
+                out.steps += 1;
+                let speed = fingers
+                    .iter()
+                    .map(|&f| {
+                        let v = world.bodies[f].linvel() - world.bodies[palm].linvel();
+                        f64::from(v.length())
+                    })
+                    .fold(0.0, f64::max);
+                still = if speed < 0.002 { still + 1 } else { 0 };
+                if k >= min_close && still >= 5 {
+                    break;
+                }
+            }
         }
-    }
-    let mut still = 0;
-    let min_close = steps_for(0.05);
-    for k in 0..steps_for(p.close_max_s) {
-        step(&mut world, Some(world_from_tcp), &mut out);
-        let speed = hand
-            .fingers
-            .iter()
-            .map(|&f| {
-                let v = world.bodies[f].linvel() - world.bodies[hand.palm].linvel();
-                f64::from(v.length())
-            })
-            .fold(0.0, f64::max);
-        still = if speed < 0.002 { still + 1 } else { 0 };
-        if k >= min_close && still >= 5 {
-            break;
-        }
+        Effector::Suction(cup) => match seal_test(&world, cup, &grasp_pose, target_collider) {
+            Ok(d) => {
+                let x = from_rapier(world.bodies[target_body].position());
+                let lip = grasp_pose.translation_m + approach_axis * d;
+                let lip_on_object = x.inverse().transform_point(&lip.into()).coords;
+                // The lip's point, not the tool, is what the spring holds at the cup's pose.
+                grasp_pose = Pose::new(grasp_pose.rotation, lip);
+                cup.attached = Some((lip_on_object, grasp_pose.inverse().compose(&x)));
+                cup.previous = grasp_pose;
+            }
+            Err(why) => {
+                out.failure = Some(format!("lift: no seal: {why}"));
+                return (out, poses(&world));
+            }
+        },
     }
     for _ in 0..steps_for(p.squeeze_s) {
-        step(&mut world, Some(world_from_tcp), &mut out);
+        step(&mut world, &mut effector, Some(grasp_pose), &mut out);
     }
     let z0 = f64::from(world.bodies[target_body].translation().z);
-    // The tier test: rose with the hand, touches a finger, fingers more than 10 % open.
-    let check = |world: &PhysicsWorld, out: &mut GraspOutcome, stage: &str| -> bool {
+    // The tier test: rose with the hand and is held.
+    let check = |world: &PhysicsWorld, effector: &Effector, out: &mut GraspOutcome, stage: &str| -> bool {
         let rise = f64::from(world.bodies[target_body].translation().z) - z0;
-        let open = opening(world, &hand, g);
-        let ok =
-            rise >= p.lift_m / 2.0 && touches(world, &hand, target_collider) && open > 0.1 * g.max_opening_m;
+        let (holds, how) = effector.holds(world, target_collider);
+        let ok = rise >= p.lift_m / 2.0 && holds;
         if !ok && out.failure.is_none() {
-            out.failure = Some(format!(
-                "{stage}: object rose {:.1} cm, fingers {:.1} mm open, contact {}",
-                rise * 100.0,
-                open * 1e3,
-                touches(world, &hand, target_collider)
-            ));
+            out.failure = Some(format!("{stage}: object rose {:.1} cm, {how}", rise * 100.0));
         }
         ok
     };
     // 3. Lift.
     let n = steps_for(p.lift_s);
-    let mut lifted_pose = world_from_tcp;
+    let mut lifted_pose = grasp_pose;
     for k in 1..=n {
         let s = smoothstep(f64::from(k) / f64::from(n));
         lifted_pose =
-            Pose::new(world_from_tcp.rotation, world_from_tcp.translation_m + Vector3::z() * (p.lift_m * s));
-        step(&mut world, Some(lifted_pose), &mut out);
+            Pose::new(grasp_pose.rotation, grasp_pose.translation_m + Vector3::z() * (p.lift_m * s));
+        step(&mut world, &mut effector, Some(lifted_pose), &mut out);
     }
-    out.opening_after_lift_m = opening(&world, &hand, g);
+    if let Effector::Jaw(hand, g) = &effector {
+        out.opening_after_lift_m = opening(&world, hand, g);
+    }
     out.object_rise_m = f64::from(world.bodies[target_body].translation().z) - z0;
-    let poses = |world: &PhysicsWorld| -> Vec<Pose> {
-        handles.iter().map(|h| from_rapier(world.bodies[*h].position())).collect()
-    };
-    out.lifted = check(&world, &mut out, "lift");
+    out.lifted = check(&world, &effector, &mut out, "lift");
     if !out.lifted {
         return (out, poses(&world));
     }
     // 4. Hold.
     for _ in 0..steps_for(p.hold_s) {
-        step(&mut world, Some(lifted_pose), &mut out);
+        step(&mut world, &mut effector, Some(lifted_pose), &mut out);
     }
-    out.held = check(&world, &mut out, "hold");
+    out.held = check(&world, &effector, &mut out, "hold");
     if !out.held {
         return (out, poses(&world));
     }
-    // 5. Tug: m·g along five directions in turn.
+    // 5. Tug: m·g along five directions in turn (the cup's spring resets forces each step, so the tug
+    // is added after it).
     let weight = (mass * 9.81) as f32;
     let directions = [Vector::X, -Vector::X, Vector::Y, -Vector::Y, -Vector::Z];
     let names = ["+x", "-x", "+y", "-y", "-z"];
     for (dir, name) in directions.iter().zip(names) {
         for _ in 0..steps_for(p.tug_s) {
-            let body = &mut world.bodies[target_body];
-            body.reset_forces(true);
-            body.add_force(*dir * weight, true);
-            step(&mut world, Some(lifted_pose), &mut out);
+            set_kinematic(&mut world, tool_body, &lifted_pose);
+            match &mut effector {
+                Effector::Suction(cup) => {
+                    cup_forces(&mut world, cup, target_body, &lifted_pose, dt);
+                    cup.previous = lifted_pose;
+                }
+                Effector::Jaw(..) => world.bodies[target_body].reset_forces(true),
+            }
+            world.bodies[target_body].add_force(*dir * weight, true);
+            world.step();
+            out.steps += 1;
         }
         world.bodies[target_body].reset_forces(true);
-        if !check(&world, &mut out, &format!("tug {name}")) {
+        world.bodies[target_body].reset_torques(true);
+        if !check(&world, &effector, &mut out, &format!("tug {name}")) {
             return (out, poses(&world));
         }
     }
     out.survived_tug = true;
+    // 6. Transport, alone with the object: the rest of the scene leaves the world.
+    for (k, h) in handles.iter().enumerate() {
+        if k != target {
+            world.bodies[*h].set_enabled(false);
+        }
+    }
+    for h in &fixture_handles {
+        world.bodies[*h].set_enabled(false);
+    }
+    let n = steps_for(p.transport_s);
+    let mut carried = lifted_pose;
+    for k in 1..=n {
+        let s = min_jerk(f64::from(k) / f64::from(n));
+        let yaw =
+            nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), p.transport_turn_deg.to_radians() * s);
+        carried = Pose::new(
+            yaw * lifted_pose.rotation,
+            lifted_pose.translation_m + Vector3::x() * (p.transport_m * s),
+        );
+        step(&mut world, &mut effector, Some(carried), &mut out);
+    }
+    out.transported = check(&world, &effector, &mut out, "transport");
+    if !out.transported {
+        return (out, poses(&world));
+    }
+    // 7. Place upright, from the planner's belief only.
+    let (Some(tcp_from_object), Some(size)) = (grasp.tcp_from_object, grasp.object_size_m) else {
+        return (out, poses(&world));
+    };
+    if !p.place {
+        return (out, poses(&world));
+    }
+    let believed = carried.compose(&tcp_from_object);
+    let centre = believed.translation_m;
+    let up = to_up(&(believed.rotation * Vector3::y()), &(carried.rotation * Vector3::x()));
+    let half_up = size.y / 2.0;
+    let table_top = true_bottom;
+    let table = world.bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(
+        centre.x as f32,
+        centre.y as f32,
+        (table_top - 0.025) as f32,
+    )));
+    world.colliders.insert_with_parent(
+        ColliderBuilder::cuboid(0.3, 0.3, 0.025).friction(0.7).build(),
+        table,
+        &mut world.bodies,
+    );
+    let raised = Vector3::new(
+        centre.x,
+        centre.y,
+        centre.z.max(table_top + 0.03 + half_up.max(half_height(&believed.rotation, &size))),
+    );
+    let hand_at = |r: &nalgebra::Rotation3<f64>, c: &Vector3<f64>| {
+        Pose::new(r * carried.rotation, c + r * (carried.translation_m - centre))
+    };
+    let n = steps_for(p.place_turn_s);
+    let (axis, angle) = up.axis_angle().map_or((Vector3::z_axis(), 0.0), |(a, t)| (a, t));
+    let mut held_pose = carried;
+    for k in 1..=n {
+        let s = smoothstep(f64::from(k) / f64::from(n));
+        let r = nalgebra::Rotation3::from_axis_angle(&axis, angle * s);
+        held_pose = hand_at(&r, &(centre + (raised - centre) * s));
+        step(&mut world, &mut effector, Some(held_pose), &mut out);
+    }
+    let spot = Vector3::new(raised.x, raised.y, table_top + half_up + p.place_clearance_m);
+    let n = steps_for(p.place_lower_s);
+    for k in 1..=n {
+        let s = smoothstep(f64::from(k) / f64::from(n));
+        held_pose = hand_at(&up, &(raised + (spot - raised) * s));
+        step(&mut world, &mut effector, Some(held_pose), &mut out);
+    }
+    match &mut effector {
+        Effector::Jaw(hand, g) => drive_fingers(&mut world, hand, g, false),
+        Effector::Suction(cup) => cup.attached = None,
+    }
+    for _ in 0..steps_for(p.release_s) {
+        step(&mut world, &mut effector, Some(held_pose), &mut out);
+    }
+    let back = held_pose.rotation * Vector3::z();
+    let n = steps_for(p.retreat_s);
+    for k in 1..=n {
+        let s = smoothstep(f64::from(k) / f64::from(n));
+        let pose = Pose::new(held_pose.rotation, held_pose.translation_m - back * (p.retreat_m * s));
+        step(&mut world, &mut effector, Some(pose), &mut out);
+    }
+    let retreated = Pose::new(held_pose.rotation, held_pose.translation_m - back * p.retreat_m);
+    for _ in 0..steps_for(p.place_settle_s) {
+        step(&mut world, &mut effector, Some(retreated), &mut out);
+    }
+    let fin = from_rapier(world.bodies[target_body].position());
+    let u = fin.rotation * Vector3::y();
+    let mut err = u.z.clamp(-1.0, 1.0).acos().to_degrees();
+    if flips_up(&symmetry) {
+        err = err.min((-u.z).clamp(-1.0, 1.0).acos().to_degrees());
+    }
+    if symmetry.group() == posebench_core::SymmetryGroup::Any {
+        err = 0.0;
+    }
+    let off = (fin.translation_m - spot).xy().norm();
+    out.place = Some(PlaceOutcome { upright_err_deg: err, target_err_cm: off * 100.0 });
+    out.placed_upright = err <= p.upright_tol_deg && off <= p.place_tol_m;
+    if !out.placed_upright && out.failure.is_none() {
+        out.failure =
+            Some(format!("place: rests {err:.1}° from upright, {:.1} cm from the spot", off * 100.0));
+    }
     (out, poses(&world))
+}
+
+/// How far the lowest point of a collider lies below its body's origin along world z, m.
+pub(crate) fn lowest_below_centre(world: &PhysicsWorld, collider: ColliderHandle, at: &Pose) -> f64 {
+    let aabb = world.colliders[collider].compute_aabb();
+    at.translation_m.z - f64::from(aabb.mins.z)
 }

@@ -4,9 +4,12 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
-use posebench_core::{Approach, Domain, Fixture, Grasp, GripperSpec, ObjectInstance, Pose, Scene};
+use posebench_core::{
+    Approach, Domain, Fixture, Grasp, GripperKind, GripperSet, GripperSpec, ObjectInstance, Pose, Scene,
+    SuctionSpec,
+};
 use posebench_scenes::Catalog;
-use posebench_scenes::grasp::{GraspParams, GraspWorld};
+use posebench_scenes::grasp::{GraspParams, GraspWorld, Tool};
 use posebench_scenes::layout::upright;
 
 const TABLE_TOP_M: f64 = 0.75;
@@ -65,11 +68,34 @@ fn top_down(scene: &Scene, offset: Vector3<f64>, depth_m: f64) -> Grasp {
     } else {
         Matrix3::from_columns(&[-Vector3::x(), Vector3::y(), -Vector3::z()])
     };
+    let world_from_tcp =
+        Pose::new(Rotation3::from_matrix_unchecked(m), Vector3::new(c.x, c.y, top - depth_m));
     Grasp {
-        world_from_tcp: Pose::new(Rotation3::from_matrix_unchecked(m), Vector3::new(c.x, c.y, top - depth_m)),
+        world_from_tcp,
         approach: Approach::TopDown,
         width_m: if across_x { o.size_m.x } else { o.size_m.z },
         score: 1.0,
+        gripper: GripperKind::Franka,
+        // The oracle's belief: the true box.
+        tcp_from_object: Some(world_from_tcp.inverse().compose(&o.world_from_object)),
+        object_size_m: Some(o.size_m),
+    }
+}
+
+/// A suction grasp on the centre of the object's top face (TCP z down), with the oracle's belief.
+fn cup_on_top(scene: &Scene) -> Grasp {
+    let o = &scene.objects[0];
+    let top = o.world_from_object.translation_m + Vector3::z() * o.size_m.y / 2.0;
+    let m = Matrix3::from_columns(&[Vector3::x(), -Vector3::y(), -Vector3::z()]);
+    let world_from_tcp = Pose::new(Rotation3::from_matrix_unchecked(m), top);
+    Grasp {
+        world_from_tcp,
+        approach: Approach::SuctionTop,
+        width_m: o.size_m.x.min(o.size_m.z),
+        score: 1.0,
+        gripper: GripperKind::Suction,
+        tcp_from_object: Some(world_from_tcp.inverse().compose(&o.world_from_object)),
+        object_size_m: Some(o.size_m),
     }
 }
 
@@ -153,4 +179,135 @@ fn an_unknown_instance_is_an_error() {
         &GraspParams::default(),
     );
     assert_eq!(err.unwrap_err().to_string(), "instance 9 is not in the scene");
+}
+
+#[test]
+fn a_centred_grasp_carries_the_object_and_places_it_upright_on_target() {
+    let catalog = catalog();
+    for category in ["can", "tea_box"] {
+        let scene = lone_object(&catalog, category);
+        let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
+        let out = world
+            .execute(
+                1,
+                &top_down(&scene, Vector3::zeros(), 0.02),
+                &GripperSpec::franka(),
+                &GraspParams::default(),
+            )
+            .unwrap();
+        assert!(out.transported && out.placed_upright, "{category}: {out:?}");
+        let place = out.place.clone().unwrap();
+        assert!(place.upright_err_deg < 10.0 && place.target_err_cm < 2.0, "{category}: {place:?}");
+        // Without the planner's belief there is no place stage: the tiers stop at the transport.
+        let mut blind = top_down(&scene, Vector3::zeros(), 0.02);
+        blind.tcp_from_object = None;
+        let out = world.execute(1, &blind, &GripperSpec::franka(), &GraspParams::default()).unwrap();
+        assert!(out.transported && !out.placed_upright && out.place.is_none(), "{category}: {out:?}");
+    }
+}
+
+#[test]
+fn a_can_lying_on_its_side_is_turned_upright_from_the_belief() {
+    let catalog = catalog();
+    let mut scene = lone_object(&catalog, "can");
+    let o = &mut scene.objects[0];
+    // Object y (its axis) along world x; the can rests on its side.
+    let lying =
+        Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[Vector3::z(), Vector3::x(), Vector3::y()]));
+    let radius = o.size_m.x / 2.0;
+    o.world_from_object = Pose::new(lying, Vector3::new(0.0, 0.0, TABLE_TOP_M + radius));
+    let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
+    let o = &scene.objects[0];
+    let c = o.world_from_object.translation_m;
+    // Top-down, closing across the can (world y), the pads 2 cm over its middle.
+    let m = Matrix3::from_columns(&[-Vector3::x(), Vector3::y(), -Vector3::z()]);
+    let world_from_tcp =
+        Pose::new(Rotation3::from_matrix_unchecked(m), Vector3::new(c.x, c.y, c.z + radius - 0.02));
+    let grasp = Grasp {
+        world_from_tcp,
+        approach: Approach::TopDown,
+        width_m: 2.0 * radius,
+        score: 1.0,
+        gripper: GripperKind::Franka,
+        tcp_from_object: Some(world_from_tcp.inverse().compose(&o.world_from_object)),
+        object_size_m: Some(o.size_m),
+    };
+    let out = world.execute(1, &grasp, &GripperSpec::franka(), &GraspParams::default()).unwrap();
+    assert!(out.placed_upright, "{out:?}");
+    // A belief that has the can standing already: the hand does not turn it, and the can, set down
+    // as it lies, is not upright.
+    let mut wrong = grasp.clone();
+    let standing = Pose::new(posebench_scenes::layout::upright(0.0), c);
+    wrong.tcp_from_object = Some(world_from_tcp.inverse().compose(&standing));
+    let out = world.execute(1, &wrong, &GripperSpec::franka(), &GraspParams::default()).unwrap();
+    assert!(out.transported && !out.placed_upright, "{out:?}");
+    assert!(out.place.as_ref().unwrap().upright_err_deg > 60.0, "{out:?}");
+}
+
+#[test]
+fn the_wide_gripper_spans_what_the_franka_hand_cannot() {
+    let catalog = catalog();
+    // A procedural box between the hands' openings: 8 cm < narrowest side < 13 cm.
+    let category = catalog
+        .categories()
+        .iter()
+        .map(|c| c.name.to_owned())
+        .find(|name| {
+            name.contains("box")
+                && catalog.model(name, 0).is_ok_and(|m| {
+                    let w = m.size_m[0].min(m.size_m[2]);
+                    (0.085..0.13).contains(&w) && m.size_m[1] > 0.05
+                })
+        })
+        .expect("a box 8.5–13 cm wide");
+    let scene = lone_object(&catalog, &category);
+    let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
+    let mut grasp = top_down(&scene, Vector3::zeros(), 0.03);
+    grasp.gripper = GripperKind::Wide;
+    let set = GripperSet::standard();
+    let wide = world.execute_with(1, &grasp, &set, &GraspParams::default()).unwrap();
+    assert!(wide.lifted && wide.held, "{category} with the wide gripper: {wide:?}");
+    grasp.gripper = GripperKind::Franka;
+    let franka = world.execute_with(1, &grasp, &set, &GraspParams::default()).unwrap();
+    assert!(!franka.lifted, "{category} is wider than the Franka hand opens: {franka:?}");
+}
+
+#[test]
+fn a_suction_cup_lifts_a_carton_by_its_top_and_a_weak_vacuum_does_not() {
+    let catalog = catalog();
+    let scene = lone_object(&catalog, "shipping_box");
+    let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
+    let grasp = cup_on_top(&scene);
+    let cup = SuctionSpec::default();
+    let out = world.execute_with_poses(1, &grasp, Tool::Suction(&cup), &GraspParams::default()).unwrap().0;
+    assert!(out.lifted && out.held, "{out:?}");
+    assert_eq!(out.opening_after_lift_m, 0.0);
+    // 1 kPa over a 40 mm cup is 1.3 N: it seals, but cannot lift the carton.
+    let weak = SuctionSpec { vacuum_pa: 1_000.0, ..SuctionSpec::default() };
+    let out = world.execute_with_poses(1, &grasp, Tool::Suction(&weak), &GraspParams::default()).unwrap().0;
+    assert!(!out.lifted, "{out:?}");
+    assert!(out.failure.as_deref().unwrap().contains("seal broke"), "{out:?}");
+    // The same suction trial twice: the same outcome.
+    let a = world.execute_with_poses(1, &grasp, Tool::Suction(&cup), &GraspParams::default()).unwrap();
+    let b = world.execute_with_poses(1, &grasp, Tool::Suction(&cup), &GraspParams::default()).unwrap();
+    assert_eq!(a, b);
+}
+
+#[test]
+fn a_suction_cup_does_not_seal_on_a_ball_and_says_why() {
+    let catalog = catalog();
+    let scene = lone_object(&catalog, "ball");
+    let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
+    let out = world
+        .execute_with_poses(
+            1,
+            &cup_on_top(&scene),
+            Tool::Suction(&SuctionSpec::default()),
+            &GraspParams::default(),
+        )
+        .unwrap()
+        .0;
+    assert!(!out.lifted, "{out:?}");
+    let why = out.failure.unwrap();
+    assert!(why.starts_with("lift: no seal: surface under the cup not flat"), "{why}");
 }

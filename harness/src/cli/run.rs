@@ -84,10 +84,16 @@ pub struct Args {
     /// Keep the scenes an interrupted run into the same `--out` already finished.
     #[arg(long)]
     resume: bool,
-    /// Simulate a parallel-jaw grasp of every evaluated object, planned from its predicted pose and
-    /// executed in the true scene (also enabled by the suite's `[grasp] enabled = true`).
+    /// Simulate a grasp of every evaluated object, planned from its predicted pose and executed in
+    /// the true scene: lift, hold, tug, transport and place upright (also enabled by the suite's
+    /// `[grasp] enabled = true`).
     #[arg(long)]
     grasp: bool,
+    /// With grasps: the gripper — the Franka hand, a wide 140 mm parallel gripper, a suction cup,
+    /// or `auto` (per object, the first of those three whose planner finds a feasible grasp from the
+    /// prediction). Default: the suite's `[grasp] gripper`, else franka.
+    #[arg(long, value_name = "franka|wide|suction|auto")]
+    gripper: Option<posebench_core::GripperChoice>,
     /// With grasps: also clutter rounds (observe, predict, grasp the best candidate, take out what was
     /// lifted, settle again, until cleared or two failures in a row) and report percent cleared.
     #[arg(long)]
@@ -239,6 +245,10 @@ pub fn run_cmd(args: Args, quiet: bool) -> anyhow::Result<ExitCode> {
         grasp: (args.grasp || args.grasp_clutter || plan.config.grasp.as_ref().is_some_and(|g| g.enabled))
             .then(|| posebench::run::options::GraspSettings {
                 clutter: args.grasp_clutter || plan.config.grasp.as_ref().is_some_and(|g| g.clutter),
+                choice: args
+                    .gripper
+                    .or_else(|| plan.config.grasp.as_ref().and_then(|g| g.gripper))
+                    .unwrap_or_default(),
                 ..Default::default()
             }),
         stop,

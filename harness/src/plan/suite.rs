@@ -25,6 +25,7 @@
 //! [grasp]                             # optional: grasp trials in every run of this suite
 //! enabled = true                      # (`posebench run --grasp` enables them for one run)
 //! clutter = true                      # also clutter rounds (`--grasp-clutter`)
+//! gripper = "auto"                    # franka | wide | suction | auto (`--gripper`; default franka)
 //!
 //! [balance]                           # optional: category-balanced draws
 //! per_category = 40                   # placements each category of the pool is owed, spread over
@@ -270,6 +271,9 @@ pub struct GraspConfig {
     /// Also run clutter rounds (VGN-style clearing, with percent cleared).
     #[serde(default)]
     pub clutter: bool,
+    /// The gripper (`--gripper` overrides it); default franka.
+    #[serde(default)]
+    pub gripper: Option<posebench_core::GripperChoice>,
 }
 
 /// A bad suite.

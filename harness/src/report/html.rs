@@ -157,8 +157,8 @@ fn grasp_bins_svg(title: &str, unit: &str, bins: &[GraspBin]) -> String {
     let (w, h, l, b) = (420.0, 220.0, 40.0, 40.0);
     let n = bins.len().max(1) as f64;
     let slot = (w - l - 10.0) / n;
-    let plot_h = h - b - 24.0;
-    let y_of = |r: f64| 24.0 + plot_h * (1.0 - r);
+    let plot_h = h - b - 36.0;
+    let y_of = |r: f64| 36.0 + plot_h * (1.0 - r);
     let mut s = format!(r#"<svg width="{w}" height="{h}" role="img"><title>{}</title>"#, esc(title));
     let _ = write!(s, r#"<text x="10" y="14" font-size="13">{}</text>"#, esc(title));
     for r in [0.0, 0.5, 1.0] {
@@ -202,6 +202,39 @@ fn grasp_bins_svg(title: &str, unit: &str, bins: &[GraspBin]) -> String {
             esc(&label),
             x + slot / 2.0,
             h - b + 26.0
+        );
+    }
+    // The later tiers as lines over the bars (lifted), one colour each, with a legend.
+    let colours = [
+        ("held", "#7a4fb0"),
+        ("survived_tug", "#d4833b"),
+        ("transported", "#2a9d5b"),
+        ("placed_upright", "#c43b3b"),
+    ];
+    for (k, (tier, colour)) in colours.iter().enumerate() {
+        let points: Vec<String> = bins
+            .iter()
+            .enumerate()
+            .filter(|(_, bin)| bin.n_trials > 0)
+            .filter_map(|(i, bin)| {
+                bin.tiers
+                    .get(*tier)
+                    .map(|t| format!("{:.1},{:.1}", l + (i as f64 + 0.5) * slot, y_of(t.rate)))
+            })
+            .collect();
+        if !points.is_empty() {
+            let _ = write!(
+                s,
+                r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="2"/>"#,
+                points.join(" ")
+            );
+        }
+        let _ = write!(
+            s,
+            r#"<rect x="{:.1}" y="19" width="8" height="8" fill="{colour}"/><text x="{:.1}" y="27" font-size="9">{}</text>"#,
+            l + k as f64 * 80.0,
+            l + 10.0 + k as f64 * 80.0,
+            esc(&tier.replace('_', " "))
         );
     }
     let _ = write!(
@@ -390,16 +423,30 @@ pub fn report_html(
             esc(grasp_line(g).trim())
         );
         s.push_str(&grasp_bins_svg(
-            "Lifted, by rotation error",
+            "Every tier, by rotation error (bars: lifted)",
             "rotation error (degrees)",
             &g.by_rot_err_deg,
         ));
         s.push_str(&grasp_bins_svg(
-            "Lifted, by translation error",
+            "Every tier, by translation error (bars: lifted)",
             "translation error (cm)",
             &g.by_trans_err_cm,
         ));
         s.push_str("</div>");
+        for (name, x) in g.per_gripper.iter().filter(|_| g.per_gripper.len() > 1) {
+            let _ = write!(s, "<h3>Gripper {} ({} trials)</h3><div>", esc(name), x.n_trials);
+            s.push_str(&grasp_bins_svg(
+                &format!("{name}: every tier, by rotation error"),
+                "rotation error (degrees)",
+                &x.by_rot_err_deg,
+            ));
+            s.push_str(&grasp_bins_svg(
+                &format!("{name}: every tier, by translation error"),
+                "translation error (cm)",
+                &x.by_trans_err_cm,
+            ));
+            s.push_str("</div>");
+        }
     } else {
         s.push_str("<p>Grasp simulation has not run for this report (no grasp section in metrics.json; run with <code>--grasp</code>).</p>");
     }

@@ -1,7 +1,7 @@
 //! The run's Markdown: headline rows in the paper's column order (each number with its interval)
 //! and the grasp section, shared by `report.md`, `report.html` and the printed table.
 
-use crate::report::metrics::{GraspSection, Headline};
+use crate::report::metrics::{GraspBin, GraspSection, Headline, TIER_NAMES, Tier, Tiers};
 use crate::report::table::render;
 
 /// Categories with fewer evaluated objects are flagged (†) in every table and chart.
@@ -62,30 +62,50 @@ fn json_number(x: f64) -> String {
     serde_json::Value::from(x).to_string()
 }
 
-/// One line: grasp success with its interval, and percent cleared.
+/// One line: grasp success with its interval, the later tiers, and percent cleared.
 pub fn grasp_line(g: &GraspSection) -> String {
     format!(
-        "\nGrasp success (lifted) {} % [95 % CI {}, {}] over {} trials; held {} %; survived the tug {} %; {} ungraspable objects listed; percent cleared {}.\n",
+        "\nGrasp success (lifted) {} % [95 % CI {}, {}] over {} trials; held {} %; survived the tug {} %; transported {} %; placed upright {} % ({} % of those transported); {} ungraspable objects listed; percent cleared {}.\n",
         pct(Some(g.success_rate)),
         pct(Some(g.success_rate_ci95[0])),
         pct(Some(g.success_rate_ci95[1])),
         g.n_trials,
         pct(Some(g.tiers.held.rate)),
         pct(Some(g.tiers.survived_tug.rate)),
+        pct(Some(g.tiers.transported.rate)),
+        pct(Some(g.tiers.placed_upright.rate)),
+        pct(Some(g.placed_given_transported.rate)),
         g.ungraspable.len(),
         g.percent_cleared
             .map_or("— (clutter rounds off: --grasp-clutter)".to_owned(), |x| format!("{x:.1} %")),
     )
 }
 
-/// The report's grasp section: tiers, success against pose error, failures, ungraspable objects.
+fn tier_rows(tiers: &Tiers) -> [(&'static str, &Tier); 5] {
+    [
+        ("lifted", &tiers.lifted),
+        ("held", &tiers.held),
+        ("survived_tug", &tiers.survived_tug),
+        ("transported", &tiers.transported),
+        ("placed_upright", &tiers.placed_upright),
+    ]
+}
+
+/// A bin's range as the tables write it.
+pub fn bin_range(b: &GraspBin) -> String {
+    match b.to {
+        Some(to) => format!("{}–{to}", json_number(b.from)),
+        None => format!("≥ {}", json_number(b.from)),
+    }
+}
+
+/// The report's grasp section: tiers, each gripper, success of every tier against pose error,
+/// failures, ungraspable objects.
 pub fn grasp_markdown(g: &GraspSection) -> String {
     let mut s = String::from("\n## Grasps\n");
     s.push_str(&grasp_line(g));
     let mut rows = vec![["tier", "successes", "rate (%)", "95 % CI (%)"].map(String::from).to_vec()];
-    for (t, x) in
-        [("lifted", &g.tiers.lifted), ("held", &g.tiers.held), ("survived_tug", &g.tiers.survived_tug)]
-    {
+    for (t, x) in tier_rows(&g.tiers) {
         rows.push(vec![
             t.to_owned(),
             format!("{}", x.n_success),
@@ -95,16 +115,32 @@ pub fn grasp_markdown(g: &GraspSection) -> String {
     }
     s.push('\n');
     s.push_str(&render(&rows));
+    if !g.per_gripper.is_empty() {
+        let mut rows = vec![["gripper", "trials"].map(String::from).to_vec()];
+        rows[0].extend(TIER_NAMES.iter().map(|t| format!("{t} (%)")));
+        for (name, x) in &g.per_gripper {
+            let mut row = vec![name.clone(), format!("{}", x.n_trials)];
+            row.extend(tier_rows(&x.tiers).iter().map(|(_, t)| pct(Some(t.rate))));
+            rows.push(row);
+        }
+        s.push('\n');
+        s.push_str(&render(&rows));
+    }
     for (bins, unit) in
         [(&g.by_rot_err_deg, "rotation error (°)"), (&g.by_trans_err_cm, "translation error (cm)")]
     {
-        let mut rows = vec![vec![unit.to_owned(), "trials".into(), "lifted".into(), "rate (%)".into()]];
+        let mut rows = vec![vec![unit.to_owned(), "trials".into()]];
+        rows[0].extend(TIER_NAMES.iter().map(|t| format!("{t} (%)")));
         for b in bins {
-            let range = match b.to {
-                Some(to) => format!("{}–{to}", json_number(b.from)),
-                None => format!("≥ {}", json_number(b.from)),
-            };
-            rows.push(vec![range, format!("{}", b.n_trials), format!("{}", b.lifted), pct(b.rate)]);
+            let mut row = vec![bin_range(b), format!("{}", b.n_trials)];
+            row.extend(TIER_NAMES.iter().map(|t| {
+                pct(b.tiers.get(*t).filter(|_| b.n_trials > 0).map(|x| x.rate).or(if *t == "lifted" {
+                    b.rate
+                } else {
+                    None
+                }))
+            }));
+            rows.push(row);
         }
         s.push('\n');
         s.push_str(&render(&rows));
@@ -117,7 +153,7 @@ pub fn grasp_markdown(g: &GraspSection) -> String {
     let u = &g.ungraspable;
     if !u.is_empty() {
         s.push_str(&format!(
-            "\n{} objects no grasp of this gripper can take (not counted as trials):\n",
+            "\n{} objects no grasp of the run's grippers can take (not counted as trials):\n",
             u.len()
         ));
         for x in u.iter().take(30) {

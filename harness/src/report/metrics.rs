@@ -180,13 +180,20 @@ pub struct GraspSection {
     pub by_trans_err_cm: Vec<GraspBin>,
     /// Trials and lifts per category.
     pub per_category: BTreeMap<String, CategoryGrasps>,
+    /// *Placed upright* among the trials that were *transported* (the place task on its own).
+    #[serde(default)]
+    pub placed_given_transported: Tier,
+    /// Each gripper's trials (by the gripper of the executed grasp; trials without a grasp are
+    /// under `none`): tiers and the error bins.
+    #[serde(default)]
+    pub per_gripper: BTreeMap<String, GripperGrasps>,
     /// Clutter rounds, when they ran.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub clutter: Option<ClutterSummary>,
 }
 
-/// The three tiers.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// The five tiers (each implies the one before).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Tiers {
     /// Tier 1.
     pub lifted: Tier,
@@ -194,10 +201,32 @@ pub struct Tiers {
     pub held: Tier,
     /// Tier 3.
     pub survived_tug: Tier,
+    /// Tier 4: the transport move.
+    #[serde(default)]
+    pub transported: Tier,
+    /// Tier 5: placed upright on target.
+    #[serde(default)]
+    pub placed_upright: Tier,
 }
 
-/// Successes of one tier.
+/// One gripper's trials.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GripperGrasps {
+    /// Trials.
+    pub n_trials: usize,
+    /// Each tier.
+    pub tiers: Tiers,
+    /// Success of every tier by rotation-error bin.
+    pub by_rot_err_deg: Vec<GraspBin>,
+    /// Success of every tier by translation-error bin.
+    pub by_trans_err_cm: Vec<GraspBin>,
+}
+
+/// The tiers' names, in order.
+pub const TIER_NAMES: [&str; 5] = ["lifted", "held", "survived_tug", "transported", "placed_upright"];
+
+/// Successes of one tier.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Tier {
     /// Successes.
     pub n_success: usize,
@@ -235,6 +264,9 @@ pub struct GraspBin {
     pub rate: Option<f64>,
     /// Wilson 95 % interval.
     pub ci95: [f64; 2],
+    /// Every tier's successes in this bin (by [`TIER_NAMES`]).
+    #[serde(default)]
+    pub tiers: BTreeMap<String, Tier>,
 }
 
 /// Trials and lifts of one category.
@@ -396,36 +428,79 @@ pub const GRASP_ROT_BINS_DEG: [f64; 6] = [0.0, 5.0, 10.0, 20.0, 45.0, 90.0];
 /// Translation-error bin edges, cm (the last bin is open).
 pub const GRASP_TRANS_BINS_CM: [f64; 6] = [0.0, 1.0, 2.0, 3.0, 5.0, 10.0];
 
+fn rate(k: usize, n: usize) -> f64 {
+    if n > 0 { k as f64 / n as f64 } else { 0.0 }
+}
+
+fn tier_of(trials: &[&GraspTrial], f: &dyn Fn(&GraspTrial) -> bool) -> Tier {
+    let n = trials.len();
+    let k = trials.iter().filter(|t| f(t)).count();
+    Tier { n_success: k, rate: rate(k, n), ci95: wilson_ci95(k, n) }
+}
+
+fn tiers_of(trials: &[&GraspTrial]) -> Tiers {
+    Tiers {
+        lifted: tier_of(trials, &|t| t.lifted()),
+        held: tier_of(trials, &|t| t.held()),
+        survived_tug: tier_of(trials, &|t| t.survived_tug()),
+        transported: tier_of(trials, &|t| t.transported()),
+        placed_upright: tier_of(trials, &|t| t.placed_upright()),
+    }
+}
+
+/// Every tier's success in each bin of `edges` of a trial's `value` (trials without one are left out).
+fn binned(
+    trials: &[&GraspTrial],
+    edges: &[f64],
+    value: &dyn Fn(&GraspTrial) -> Option<f64>,
+) -> Vec<GraspBin> {
+    let mut rows = Vec::new();
+    for (i, lo) in edges.iter().enumerate() {
+        let hi = edges.get(i + 1).copied();
+        let in_bin: Vec<&GraspTrial> = trials
+            .iter()
+            .copied()
+            .filter(|t| value(t).is_some_and(|v| v >= *lo && hi.is_none_or(|h| v < h)))
+            .collect();
+        let k = in_bin.iter().filter(|t| t.lifted()).count();
+        rows.push(GraspBin {
+            from: *lo,
+            to: hi,
+            n_trials: in_bin.len(),
+            lifted: k,
+            rate: (!in_bin.is_empty()).then(|| k as f64 / in_bin.len() as f64),
+            ci95: wilson_ci95(k, in_bin.len()),
+            tiers: TIER_NAMES
+                .iter()
+                .map(|&name| ((*name).to_owned(), tier_of(&in_bin, &|t| t.passed(name))))
+                .collect(),
+        });
+    }
+    rows
+}
+
 /// The grasp section of a run's trials (clutter rounds are added by [`metrics_file`]).
 pub fn grasp_section(trials: &[GraspTrial]) -> GraspSection {
     let counted: Vec<&GraspTrial> = trials.iter().filter(|t| t.ungraspable.is_none()).collect();
     let n = counted.len();
-    let rate = |k: usize, n: usize| if n > 0 { k as f64 / n as f64 } else { 0.0 };
-    let tier = |f: &dyn Fn(&GraspTrial) -> bool| {
-        let k = counted.iter().filter(|t| f(t)).count();
-        Tier { n_success: k, rate: rate(k, n), ci95: wilson_ci95(k, n) }
-    };
     let lifted = counted.iter().filter(|t| t.lifted()).count();
-    let binned = |edges: &[f64], value: &dyn Fn(&GraspTrial) -> Option<f64>| {
-        let mut rows = Vec::new();
-        for (i, lo) in edges.iter().enumerate() {
-            let hi = edges.get(i + 1).copied();
-            let in_bin: Vec<&&GraspTrial> = counted
-                .iter()
-                .filter(|t| value(t).is_some_and(|v| v >= *lo && hi.is_none_or(|h| v < h)))
-                .collect();
-            let k = in_bin.iter().filter(|t| t.lifted()).count();
-            rows.push(GraspBin {
-                from: *lo,
-                to: hi,
-                n_trials: in_bin.len(),
-                lifted: k,
-                rate: (!in_bin.is_empty()).then(|| k as f64 / in_bin.len() as f64),
-                ci95: wilson_ci95(k, in_bin.len()),
-            });
-        }
-        rows
-    };
+    let transported: Vec<&GraspTrial> = counted.iter().copied().filter(|t| t.transported()).collect();
+    let mut by_gripper: BTreeMap<String, Vec<&GraspTrial>> = BTreeMap::new();
+    for t in &counted {
+        by_gripper.entry(t.gripper().map_or("none".to_owned(), |g| g.to_string())).or_default().push(t);
+    }
+    let per_gripper = by_gripper
+        .into_iter()
+        .map(|(name, ts)| {
+            let g = GripperGrasps {
+                n_trials: ts.len(),
+                tiers: tiers_of(&ts),
+                by_rot_err_deg: binned(&ts, &GRASP_ROT_BINS_DEG, &|t| t.rot_err_deg),
+                by_trans_err_cm: binned(&ts, &GRASP_TRANS_BINS_CM, &|t| t.trans_err_cm),
+            };
+            (name, g)
+        })
+        .collect();
     let mut per_category: BTreeMap<String, CategoryGrasps> = BTreeMap::new();
     for t in &counted {
         let e = per_category.entry(t.category.clone()).or_insert(CategoryGrasps { n_trials: 0, lifted: 0 });
@@ -437,10 +512,13 @@ pub fn grasp_section(trials: &[GraspTrial]) -> GraspSection {
         let stage = match (&t.failure, &t.outcome) {
             (Some(f), _) if f.starts_with("no feasible grasp") => "no feasible grasp",
             (Some(_), _) => "no prediction",
-            (None, Some(o)) => match o.failure.as_deref().and_then(|f| f.split(':').next()) {
-                Some(stage) => match stage {
+            (None, Some(o)) => match o.failure.as_deref() {
+                Some(f) if f.starts_with("lift: no seal") => "no seal",
+                Some(f) => match f.split(':').next().unwrap_or_default() {
                     "lift" => "dropped at lift",
                     "hold" => "dropped while holding",
+                    "transport" => "dropped in transport",
+                    "place" => "not placed upright",
                     _ => "pulled out by the tug",
                 },
                 None => continue,
@@ -453,11 +531,7 @@ pub fn grasp_section(trials: &[GraspTrial]) -> GraspSection {
         n_trials: n,
         success_rate: rate(lifted, n),
         success_rate_ci95: wilson_ci95(lifted, n),
-        tiers: Tiers {
-            lifted: tier(&|t| t.lifted()),
-            held: tier(&|t| t.held()),
-            survived_tug: tier(&|t| t.survived_tug()),
-        },
+        tiers: tiers_of(&counted),
         percent_cleared: None,
         failures,
         ungraspable: trials
@@ -471,9 +545,11 @@ pub fn grasp_section(trials: &[GraspTrial]) -> GraspSection {
                 })
             })
             .collect(),
-        by_rot_err_deg: binned(&GRASP_ROT_BINS_DEG, &|t| t.rot_err_deg),
-        by_trans_err_cm: binned(&GRASP_TRANS_BINS_CM, &|t| t.trans_err_cm),
+        by_rot_err_deg: binned(&counted, &GRASP_ROT_BINS_DEG, &|t| t.rot_err_deg),
+        by_trans_err_cm: binned(&counted, &GRASP_TRANS_BINS_CM, &|t| t.trans_err_cm),
         per_category,
+        placed_given_transported: tier_of(&transported, &|t| t.placed_upright()),
+        per_gripper,
         clutter: None,
     }
 }
@@ -616,6 +692,9 @@ mod tests {
                 lifted,
                 held,
                 survived_tug,
+                transported: survived_tug,
+                placed_upright: survived_tug && rot < 5.0,
+                place: None,
                 opening_after_lift_m: 0.03,
                 object_rise_m: 0.1,
                 failure: f.map(str::to_owned),

@@ -9,7 +9,7 @@ use crate::run::result::{ClutterResult, ClutterRound, GraspTrial, ObjectResult};
 use posebench_core::Scene;
 use posebench_predictor::validate;
 use posebench_render::{RenderParams, Renderer};
-use posebench_scenes::grasp::GraspWorld;
+use posebench_scenes::grasp::{GraspWorld, Tool};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 
@@ -25,11 +25,13 @@ pub fn clutter_rounds(
     scene: &Scene,
     settings: &GraspSettings,
 ) -> ClutterResult {
-    let g = &settings.gripper;
+    let (set, choice) = (&settings.grippers, settings.choice);
     let graspable = |s: &Scene| -> Vec<u32> {
         s.objects
             .iter()
-            .filter(|o| crate::grasp::ungraspable(o, g, &[], settings.params.pre_grasp_m).is_none())
+            .filter(|o| {
+                crate::grasp::ungraspable_choice(choice, set, o, &[], settings.params.pre_grasp_m).is_none()
+            })
             .map(|o| o.instance_id)
             .collect()
     };
@@ -72,8 +74,14 @@ pub fn clutter_rounds(
         for (q, p) in observation.objects.iter().zip(predictions) {
             let Ok(e) = p.and_then(|e| validate(&e).map(|()| e)) else { continue };
             let world_from_object = v.camera.world_from_camera.compose(&e.camera_from_object);
-            let planned =
-                crate::grasp::plan(&world_from_object, &e.size_m, &cloud, g, settings.params.pre_grasp_m);
+            let planned = crate::grasp::plan_choice(
+                choice,
+                set,
+                &world_from_object,
+                &e.size_m,
+                &cloud,
+                settings.params.pre_grasp_m,
+            );
             if let Some(top) = planned.grasps.into_iter().next()
                 && best.as_ref().is_none_or(|(_, b)| top.score > b.score)
             {
@@ -86,7 +94,7 @@ pub fn clutter_rounds(
         };
         let category = current.objects.iter().find(|o| o.instance_id == id).map(|o| o.category.clone());
         let executed = GraspWorld::from_scene(&current, &plan.catalog)
-            .and_then(|w| w.execute_with_poses(id, &grasp, g, &settings.params));
+            .and_then(|w| w.execute_with_poses(id, &grasp, Tool::of(grasp.gripper, set), &settings.params));
         let (outcome, moved) = match executed {
             Ok(x) => x,
             Err(e) => {
@@ -170,8 +178,13 @@ pub fn grasp_trials(
             // Judged from the true box, against the cloud of the view the prediction comes from (or
             // the first view when there is no prediction).
             let cloud = &clouds[input.map_or(0, |i| i.view_index)];
-            trial.ungraspable =
-                crate::grasp::ungraspable(o, &settings.gripper, cloud, settings.params.pre_grasp_m);
+            trial.ungraspable = crate::grasp::ungraspable_choice(
+                settings.choice,
+                &settings.grippers,
+                o,
+                cloud,
+                settings.params.pre_grasp_m,
+            );
             if trial.ungraspable.is_some() {
                 return trial;
             }
@@ -179,11 +192,12 @@ pub fn grasp_trials(
                 trial.failure = Some("no valid prediction in any view".into());
                 return trial;
             };
-            let planned = crate::grasp::plan(
+            let planned = crate::grasp::plan_choice(
+                settings.choice,
+                &settings.grippers,
                 &input.world_from_object,
                 &input.size_m,
                 &clouds[input.view_index],
-                &settings.gripper,
                 settings.params.pre_grasp_m,
             );
             let Some(best) = planned.grasps.first() else {
@@ -192,7 +206,8 @@ pub fn grasp_trials(
             };
             trial.grasp = Some(best.clone());
             match world.as_ref().map_err(|e| e.to_string()).and_then(|w| {
-                w.execute(o.instance_id, best, &settings.gripper, &settings.params).map_err(|e| e.to_string())
+                w.execute_with(o.instance_id, best, &settings.grippers, &settings.params)
+                    .map_err(|e| e.to_string())
             }) {
                 Ok(outcome) => trial.outcome = Some(outcome),
                 Err(e) => trial.failure = Some(e),

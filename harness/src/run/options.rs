@@ -62,15 +62,28 @@ pub struct RunOptions {
 }
 
 /// How grasp trials run.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct GraspSettings {
-    /// The gripper.
-    pub gripper: posebench_core::GripperSpec,
+    /// The grippers' specifications.
+    pub grippers: posebench_core::GripperSet,
+    /// Which of them the trials use (`auto`: per object, from its prediction).
+    pub choice: posebench_core::GripperChoice,
     /// The simulation of each trial.
     pub params: GraspParams,
     /// Also run clutter rounds (VGN): observe, predict, grasp the best candidate, take out what was
     /// lifted, settle again, until the scene is cleared or two grasps fail in a row.
     pub clutter: bool,
+}
+
+impl Default for GraspSettings {
+    fn default() -> Self {
+        GraspSettings {
+            grippers: posebench_core::GripperSet::standard(),
+            choice: posebench_core::GripperChoice::default(),
+            params: GraspParams::default(),
+            clutter: false,
+        }
+    }
 }
 
 /// Progress of a run, reported by stage. Every method defaults to nothing (`&()` observes nothing); the

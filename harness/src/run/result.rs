@@ -93,6 +93,30 @@ impl GraspTrial {
     pub fn survived_tug(&self) -> bool {
         self.outcome.as_ref().is_some_and(|o| o.survived_tug)
     }
+    /// Tier 4 success.
+    pub fn transported(&self) -> bool {
+        self.outcome.as_ref().is_some_and(|o| o.transported)
+    }
+    /// Tier 5 success.
+    pub fn placed_upright(&self) -> bool {
+        self.outcome.as_ref().is_some_and(|o| o.placed_upright)
+    }
+    /// The gripper of the executed (or planned) grasp.
+    pub fn gripper(&self) -> Option<posebench_core::GripperKind> {
+        self.grasp.as_ref().map(|g| g.gripper)
+    }
+    /// Whether the trial passed a tier by name (`lifted`, `held`, `survived_tug`, `transported`,
+    /// `placed_upright`).
+    pub fn passed(&self, tier: &str) -> bool {
+        match tier {
+            "lifted" => self.lifted(),
+            "held" => self.held(),
+            "survived_tug" => self.survived_tug(),
+            "transported" => self.transported(),
+            "placed_upright" => self.placed_upright(),
+            _ => false,
+        }
+    }
 }
 
 /// What one scene produced, saved as `scenes/<id>/result.json` as soon as the scene is done, so that
