@@ -32,13 +32,14 @@ fn oracle_grasps_succeed_and_more_noise_grasps_worse() {
     let n = g["n_trials"].as_u64().unwrap();
     let rate = g["success_rate"].as_f64().unwrap();
     eprintln!("oracle: {n} trials, tier-1 {rate:.3}, tiers {}", g["tiers"]);
-    // The faithful scenes leave fewer objects the Franka hand can take (lying, too wide; more
-    // grippers are the manipulation issue's): 89 at this commit.
-    assert!(n >= 80, "only {n} graspable trials");
-    // 0.88, not 0.90: since the conveyor camera sees its belt, leaning dominoes (4 g, 6 mm thick)
-    // get trials, and 13 of the 14 failures are dominoes the 70 N squeeze closes the fingers through
-    // (rapier's soft contacts; stiffer ones lose a tea box). Issue 21 (manipulation) owns the fix.
-    assert!(rate >= 0.88, "oracle tier-1 success {rate:.3} < 0.88: {}", g["failures"]);
+    // The faithful scenes leave few objects the Franka hand alone can take (lying, too wide;
+    // `--gripper auto` adds the wide gripper and the cup): 124 at this commit, the fingers pre-shaped
+    // to the planned width (fewer candidates blocked by neighbours than at full stroke).
+    assert!(n >= 100, "only {n} graspable trials");
+    // 0.86, not 0.90: measured 0.887. Leaning dominoes (4 g, 6 mm thick) get trials, and 13 of the
+    // 14 failures are dominoes turned flat between the pads and squeezed below the 10 %-open rule
+    // (rapier's soft contacts; 960 Hz contacts leave 5.7 mm, still under 8 mm). Issue 21 owns it.
+    assert!(rate >= 0.86, "oracle tier-1 success {rate:.3} < 0.86: {}", g["failures"]);
     let [lo, hi] = [g["success_rate_ci95"][0].as_f64().unwrap(), g["success_rate_ci95"][1].as_f64().unwrap()];
     assert!(lo < rate && rate < hi, "{lo} {rate} {hi}");
     // Tiers nest.

@@ -53,7 +53,17 @@ impl Default for GripperSpec {
     }
 }
 
+/// Room left on each side when a hand is pre-shaped to a grasp, m: the fingers open to the planned
+/// width plus this on each side (at most fully), as a commanded gripper width does, instead of the
+/// full stroke that would sweep the neighbours.
+pub const PRESHAPE_CLEARANCE_M: f64 = 0.01;
+
 impl GripperSpec {
+    /// How far the fingers open before closing on a grasp of planned width `width_m`, m.
+    pub fn preshape_m(&self, width_m: f64) -> f64 {
+        (width_m + 2.0 * PRESHAPE_CLEARANCE_M).min(self.max_opening_m)
+    }
+
     /// The Franka Emika Panda hand (the default).
     pub fn franka() -> Self {
         GripperSpec::default()
@@ -90,8 +100,11 @@ pub struct SuctionSpec {
     /// Stroke of the bellows, m: how far the lip conforms to a tilted surface before the rigid tool
     /// touches it. Default 0.015.
     pub bellows_m: f64,
-    /// Largest deviation of the surface under the lip from a plane for a seal, m. Default 0.0015.
+    /// Largest deviation of the surface under the lip's circle from a plane for a seal, m.
+    /// Default 0.0015.
     pub seal_flatness_m: f64,
+    /// Depth of the cup inside its lip, m: how far the surface inside may rise into it. Default 0.008.
+    pub cup_depth_m: f64,
     /// Largest angle between the cup's axis and the surface normal for a seal, degrees. Default 20.
     pub seal_max_tilt_deg: f64,
     /// Friction of the lip on the surface. Default 0.5.
@@ -114,6 +127,7 @@ impl Default for SuctionSpec {
             vacuum_pa: 60_000.0,
             bellows_m: 0.015,
             seal_flatness_m: 0.0015,
+            cup_depth_m: 0.008,
             seal_max_tilt_deg: 20.0,
             lip_friction: 0.5,
             tool_radius_m: 0.025,

@@ -11,7 +11,8 @@
 //!
 //! A candidate is rejected when the box is wider across the closing axis than the opening allows
 //! (5 mm clearance each side), when the pads would overlap the object by less than 1 cm (too flat),
-//! or when the open fingers or the palm, swept from the pre-grasp to the grasp, would contain more
+//! or when the open fingers (pre-shaped to the width plus 1 cm each side,
+//! `GripperSpec::preshape_m`) or the palm, swept from the pre-grasp to the grasp, would contain more
 //! than [`COLLISION_POINTS`] observed points (3 mm margin). The rest are ranked by
 //! `score = base + 0.4·(1 − width / max_opening) + 0.2·min(1, overlap / finger_depth)`, with
 //! base 1.0 for top-down and 0.6 for side grasps: prefer grasps from above, with room in the hand and
@@ -103,10 +104,16 @@ fn tcp_frame(closing: Vector3<f64>, approach: Vector3<f64>, origin: Vector3<f64>
 }
 
 /// Observed points inside the hand (open, swept from the pre-grasp to the grasp).
-fn points_in_hand(tcp: &Pose, cloud: &[Vector3<f64>], g: &GripperSpec, pre_grasp_m: f64) -> usize {
+fn points_in_hand(
+    tcp: &Pose,
+    cloud: &[Vector3<f64>],
+    g: &GripperSpec,
+    pre_grasp_m: f64,
+    width_m: f64,
+) -> usize {
     let inv = tcp.inverse();
     let m = COLLISION_MARGIN_M;
-    let (d, o, t, w) = (g.finger_depth_m, g.max_opening_m, g.finger_thickness_m, g.finger_width_m);
+    let (d, o, t, w) = (g.finger_depth_m, g.preshape_m(width_m), g.finger_thickness_m, g.finger_width_m);
     let [px, py, pz] = g.palm_size_m;
     let inside =
         |p: &Vector3<f64>, lo: [f64; 3], hi: [f64; 3]| (0..3).all(|k| p[k] >= lo[k] - m && p[k] <= hi[k] + m);
@@ -166,7 +173,7 @@ pub fn plan(
             return;
         }
         let tcp = tcp_frame(closing, dir, origin);
-        let hits = points_in_hand(&tcp, &near, g, pre_grasp_m);
+        let hits = points_in_hand(&tcp, &near, g, pre_grasp_m, width);
         if hits > COLLISION_POINTS {
             out.rejected.push(format!("{name}: the hand would collide with {hits} observed points"));
             return;

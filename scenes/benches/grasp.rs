@@ -1,5 +1,7 @@
-//! One grasp trial (approach, close, lift 10 cm, hold 1 s, five tugs) in a settled 30-object scene
-//! of each domain, top-down on the true box of each object narrow enough for the hand.
+//! One grasp trial (approach, close or seal, lift 10 cm, hold 1 s, five tugs, the 30 cm transport and
+//! the place stage) in a settled 30-object scene of each domain: the Franka hand top-down on the
+//! true box of each upright object narrow enough for it (`grasp_trial`), and the suction cup on the
+//! top face of each upright object at least 5 cm across (`suction_trial`).
 //!
 //! Run: `cargo bench -p posebench-scenes --bench grasp`. Figures are in `reports/grasp-bench.md`.
 
@@ -7,8 +9,8 @@
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use nalgebra::{Matrix3, Rotation3, Vector3};
-use posebench_core::{Approach, Domain, Grasp, GripperSpec, ObjectInstance, Pose};
-use posebench_scenes::grasp::{GraspParams, GraspWorld};
+use posebench_core::{Approach, Domain, Grasp, GripperKind, GripperSpec, ObjectInstance, Pose, SuctionSpec};
+use posebench_scenes::grasp::{GraspParams, GraspWorld, Tool};
 use posebench_scenes::{Catalog, SceneSpec, SettleParams, generate_scene};
 use std::hint::black_box;
 
@@ -35,6 +37,26 @@ fn top_down(o: &ObjectInstance) -> Option<Grasp> {
         width_m: width,
         score: 1.0,
         gripper: posebench_core::GripperKind::Franka,
+        tcp_from_object: Some(world_from_tcp.inverse().compose(&o.world_from_object)),
+        object_size_m: Some(o.size_m),
+    })
+}
+
+/// The cup on the centre of the top face of an upright object at least 5 cm across.
+fn cup_on_top(o: &ObjectInstance) -> Option<Grasp> {
+    let r = o.world_from_object.rotation;
+    if (r * Vector3::y()).z < 0.95 || o.size_m.x.min(o.size_m.z) < 0.05 {
+        return None;
+    }
+    let top = o.world_from_object.translation_m + Vector3::z() * o.size_m.y / 2.0;
+    let m = Matrix3::from_columns(&[Vector3::x(), -Vector3::y(), -Vector3::z()]);
+    let world_from_tcp = Pose::new(Rotation3::from_matrix_unchecked(m), top);
+    Some(Grasp {
+        world_from_tcp,
+        approach: Approach::SuctionTop,
+        width_m: o.size_m.x.min(o.size_m.z),
+        score: 1.0,
+        gripper: GripperKind::Suction,
         tcp_from_object: Some(world_from_tcp.inverse().compose(&o.world_from_object)),
         object_size_m: Some(o.size_m),
     })
@@ -72,6 +94,41 @@ fn bench_trial(c: &mut Criterion) {
                 let (id, grasp) = &trials[k % trials.len()];
                 k += 1;
                 world.execute(black_box(*id), grasp, &gripper, &params).unwrap()
+            })
+        });
+    }
+    g.finish();
+    let mut g = c.benchmark_group("suction_trial");
+    g.sample_size(30);
+    let cup = SuctionSpec::default();
+    let params = GraspParams::default();
+    for (i, d) in Domain::ALL.into_iter().enumerate() {
+        let spec = SceneSpec {
+            scene_id: format!("{d}-{i}"),
+            domain: d,
+            seed: 20261212,
+            index: i as u64,
+            max_objects: 30,
+            categories: catalog.category_names().into_iter().map(|c| c.0).collect(),
+            owed: Vec::new(),
+        };
+        let scene = generate_scene(&spec, &catalog, &SettleParams::default()).unwrap();
+        let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
+        let trials: Vec<(u32, Grasp)> =
+            scene.objects.iter().filter_map(|o| cup_on_top(o).map(|g| (o.instance_id, g))).collect();
+        let run =
+            |id: u32, g: &Grasp| world.execute_with_poses(id, g, Tool::Suction(&cup), &params).unwrap().0;
+        let lifted = trials.iter().filter(|(id, g)| run(*id, g).lifted).count();
+        eprintln!("{d}: {} objects, {} suction trials, {lifted} lifted", scene.objects.len(), trials.len());
+        if trials.is_empty() {
+            continue;
+        }
+        let mut k = 0;
+        g.bench_with_input(BenchmarkId::from_parameter(d), &trials, |b, trials| {
+            b.iter(|| {
+                let (id, grasp) = &trials[k % trials.len()];
+                k += 1;
+                run(black_box(*id), grasp)
             })
         });
     }

@@ -2,16 +2,19 @@
 //! Franka hand or the wide gripper) or a suction cup.
 //!
 //! **Parallel jaw.** The hand is a kinematic (position-driven) palm; the two fingers are dynamic
-//! bodies on prismatic joints, closed by velocity motors whose force is capped at the gripper's force
-//! limit (70 N for the Franka hand), so the squeeze is force-limited as on the real hand. *Holding*:
+//! bodies on prismatic joints, pre-shaped to the planned width plus 1 cm each side, closed by
+//! velocity motors whose force is capped at the gripper's force limit (70 N for the Franka hand), so
+//! the squeeze is force-limited as on the real hand; once closed they are coupled (held symmetric
+//! about the TCP, as the hands' linkages hold them). *Holding*:
 //! the object touches a finger and the fingers are more than 10 % open (VGN).
 //!
 //! **Suction cup.** The tool is a kinematic rigid cylinder behind the cup's bellows. At the end of
 //! the approach the cup stops where its axis meets the true surface, and the **seal** is judged on
-//! the true geometry under the lip: 19 rays along the axis (12 on the lip, 6 at half its radius, the
-//! centre) must all meet the target first, the surface they meet must fit a plane within
+//! the true geometry under the lip: 31 rays along the axis (24 on the lip, 6 at half its radius, the
+//! centre) must all meet the target first; the lip's points must fit a plane within
 //! `seal_flatness_m`, tilted at most `seal_max_tilt_deg` from the axis and within the bellows'
-//! stroke. A sealed cup holds the object at the lip by a stiff spring (25 Hz, critically damped)
+//! stroke, and the surface inside may rise into the cup by at most `cup_depth_m` (a fruit seals; a
+//! hole, an edge or a step under the lip does not). A sealed cup holds the object at the lip by a stiff spring (25 Hz, critically damped)
 //! whose force is limited as the vacuum limits it: the pull towards the tool to `ΔP·πr²`, the shear
 //! to `μ·N` with `N = ΔP·πr² − pull` the lip's load on the surface, the twist to `μ·N·⅔r` and the
 //! peeling moment to `N·r/2`. A load beyond these lets the object drift; a drift of `seal_break_m` at
@@ -360,13 +363,16 @@ pub fn resettle(
 }
 
 struct Hand {
+    /// Once closed: half the opening between the finger centres when they stopped, about which they
+    /// are then held symmetric (see [`couple_fingers`]).
+    coupled: Option<f64>,
     palm: RigidBodyHandle,
     fingers: [RigidBodyHandle; 2],
     finger_colliders: [ColliderHandle; 2],
     joints: [ImpulseJointHandle; 2],
 }
 
-fn build_hand(world: &mut PhysicsWorld, world_from_tcp: &Pose, g: &GripperSpec) -> Hand {
+fn build_hand(world: &mut PhysicsWorld, world_from_tcp: &Pose, g: &GripperSpec, opening_m: f64) -> Hand {
     let d = g.finger_depth_m as f32;
     let t = g.finger_thickness_m as f32;
     let [px, py, pz] = g.palm_size_m.map(|x| x as f32);
@@ -377,12 +383,13 @@ fn build_hand(world: &mut PhysicsWorld, world_from_tcp: &Pose, g: &GripperSpec) 
         .friction(0.5);
     world.colliders.insert_with_parent(palm_collider.build(), palm, &mut world.bodies);
     let open_centre = (g.max_opening_m / 2.0 + g.finger_thickness_m / 2.0) as f32;
+    let preshape = (opening_m.min(g.max_opening_m) / 2.0 + g.finger_thickness_m / 2.0) as f32;
     let mut fingers = Vec::new();
     let mut colliders = Vec::new();
     let mut joints = Vec::new();
     for side in [1.0f32, -1.0] {
         let tcp_from_finger =
-            Pose::new(nalgebra::Rotation3::identity(), Vector3::new(0.0, f64::from(side * open_centre), 0.0));
+            Pose::new(nalgebra::Rotation3::identity(), Vector3::new(0.0, f64::from(side * preshape), 0.0));
         let body = RigidBodyBuilder::dynamic()
             .pose(to_rapier(&world_from_tcp.compose(&tcp_from_finger)))
             .gravity_scale(0.0)
@@ -400,12 +407,13 @@ fn build_hand(world: &mut PhysicsWorld, world_from_tcp: &Pose, g: &GripperSpec) 
             .limits(limits)
             .contacts_enabled(false)
             .motor_model(MotorModel::ForceBased)
-            .motor_position(side * open_centre, 2_000.0, 100.0)
+            .motor_position(side * preshape, 2_000.0, 100.0)
             .motor_max_force(g.max_force_n as f32);
         joints.push(world.impulse_joints.insert(palm, handle, joint, true));
         fingers.push(handle);
     }
     Hand {
+        coupled: None,
         palm,
         fingers: [fingers[0], fingers[1]],
         finger_colliders: [colliders[0], colliders[1]],
@@ -435,6 +443,30 @@ fn drive_fingers(world: &mut PhysicsWorld, hand: &Hand, g: &GripperSpec, close: 
         let side = if (k == 0) == close { -1.0 } else { 1.0 };
         if let Some(joint) = world.impulse_joints.get_mut(j, true) {
             joint.data.set_motor_velocity(JointAxis::LinX, side * g.closing_speed_mps as f32, 2_000.0);
+            joint.data.set_motor_max_force(JointAxis::LinX, g.max_force_n as f32);
+        }
+    }
+}
+
+/// Mechanically coupled fingers, as on the Franka hand and the 2F-140: once closed, both fingers are
+/// held symmetric about the TCP by position motors 2 mm inside where they stopped (squeezing with
+/// 90 % of the force limit each when centred; fixed targets, so the pads do not ratchet into a
+/// thin object), so the object stays centred between them as the linkage keeps it,
+/// instead of drifting between two saturated force motors (measured: a can moved 2–3 cm in the wide
+/// gripper's hand during a slow 90° turn without this).
+fn couple_fingers(world: &mut PhysicsWorld, hand: &Hand, g: &GripperSpec) {
+    let Some(half) = hand.coupled else { return };
+    let squeeze = 0.002;
+    let stiffness = (0.9 * g.max_force_n / squeeze) as f32;
+    for (k, &j) in hand.joints.iter().enumerate() {
+        let side = if k == 0 { 1.0 } else { -1.0 };
+        if let Some(joint) = world.impulse_joints.get_mut(j, false) {
+            joint.data.set_motor_position(
+                JointAxis::LinX,
+                (side * (half - squeeze)) as f32,
+                stiffness,
+                200.0,
+            );
             joint.data.set_motor_max_force(JointAxis::LinX, g.max_force_n as f32);
         }
     }
@@ -498,58 +530,75 @@ fn build_cup(world: &mut PhysicsWorld, world_from_tcp: &Pose, s: &SuctionSpec) -
     Cup { tool, spec: s.clone(), attached: None, broken: None, previous: *world_from_tcp }
 }
 
-/// Judges the seal of a cup at `cup` (the lip's centre, axis z into the surface) on the true geometry:
-/// `Ok(d)` with the surface's distance at the centre along the axis, or why it does not seal.
+/// Judges the seal of a cup at `at` (the lip's centre, axis z into the surface) on the true
+/// geometry: `Ok(d)` with the lip plane's distance at the centre along the axis, or why it does not
+/// seal. The lip (24 rays on its circle) must meet the target everywhere and close: its points lie
+/// within `seal_flatness_m` of a plane tilted at most `seal_max_tilt_deg` from the axis, over no
+/// more than the bellows' stroke; inside the lip (the centre and 6 rays at half the radius) the
+/// surface must be the target's too and may rise into the cup by at most `cup_depth_m` (a curved
+/// surface such as a fruit's seals, as a bellows cup seals on one; a surface with a hole or an edge
+/// under the lip does not).
 fn seal_test(world: &PhysicsWorld, cup: &Cup, at: &Pose, target: ColliderHandle) -> Result<f64, String> {
     let s = &cup.spec;
     let back = 0.05;
     let reach = back + s.bellows_m + 0.02;
     let axis = at.rotation * Vector3::z();
     let filter = QueryFilter::default().exclude_rigid_body(cup.tool);
-    let mut points: Vec<[f64; 3]> = Vec::new();
-    let mut rim = vec![(0.0, 0.0)];
-    for k in 0..12 {
-        let a = f64::from(k) * std::f64::consts::TAU / 12.0;
-        rim.push((s.cup_radius_m * a.cos(), s.cup_radius_m * a.sin()));
+    let mut lip = Vec::new();
+    for k in 0..24 {
+        let a = f64::from(k) * std::f64::consts::TAU / 24.0;
+        lip.push((s.cup_radius_m * a.cos(), s.cup_radius_m * a.sin()));
     }
+    let mut inner = vec![(0.0, 0.0)];
     for k in 0..6 {
         let a = (f64::from(k) + 0.5) * std::f64::consts::TAU / 6.0;
-        rim.push((0.5 * s.cup_radius_m * a.cos(), 0.5 * s.cup_radius_m * a.sin()));
+        inner.push((0.5 * s.cup_radius_m * a.cos(), 0.5 * s.cup_radius_m * a.sin()));
     }
+    let n_rays = lip.len() + inner.len();
     let mut other = 0;
     let mut miss = 0;
-    for (x, y) in rim {
-        let origin = at.transform_point(&nalgebra::Point3::new(x, y, -back)).coords;
-        let ray = Ray::new(vec3(&origin), vec3(&axis));
-        match world.cast_ray(&ray, reach as f32, true, filter) {
-            Some((h, toi)) if h == target => points.push([x, y, f64::from(toi) - back]),
-            Some(_) => other += 1,
-            None => miss += 1,
+    let mut cast = |pts: &[(f64, f64)]| -> Vec<[f64; 3]> {
+        let mut out = Vec::new();
+        for &(x, y) in pts {
+            let origin = at.transform_point(&nalgebra::Point3::new(x, y, -back)).coords;
+            let ray = Ray::new(vec3(&origin), vec3(&axis));
+            match world.cast_ray(&ray, reach as f32, true, filter) {
+                Some((h, toi)) if h == target => out.push([x, y, f64::from(toi) - back]),
+                Some(_) => other += 1,
+                None => miss += 1,
+            }
         }
-    }
+        out
+    };
+    let ring = cast(&lip);
+    let inside = cast(&inner);
     if other > 0 {
-        return Err(format!("{other} of 19 points under the cup lie on another body"));
+        return Err(format!("{other} of {n_rays} points under the cup lie on another body"));
     }
     if miss > 0 {
-        return Err(format!("{miss} of 19 points under the cup meet no surface within the bellows' reach"));
+        return Err(format!(
+            "{miss} of {n_rays} points under the cup meet no surface within the bellows' reach"
+        ));
     }
-    // Least-squares plane z = a·x + b·y + c through the points (cup frame).
+    // Least-squares plane z = a·x + b·y + c through the lip's points (cup frame).
     let mut ata = nalgebra::Matrix3::<f64>::zeros();
     let mut atb = Vector3::<f64>::zeros();
-    for p in &points {
+    for p in &ring {
         let row = Vector3::new(p[0], p[1], 1.0);
         ata += row * row.transpose();
         atb += row * p[2];
     }
     let Some(coef) = ata.lu().solve(&atb) else { return Err("degenerate surface under the cup".into()) };
-    let residual =
-        points.iter().map(|p| (p[2] - (coef.x * p[0] + coef.y * p[1] + coef.z)).abs()).fold(0.0, f64::max);
+    let plane = |p: &[f64; 3]| coef.x * p[0] + coef.y * p[1] + coef.z;
+    let residual = ring.iter().map(|p| (p[2] - plane(p)).abs()).fold(0.0, f64::max);
     let tilt_deg = coef.xy().norm().atan().to_degrees();
-    let span = points.iter().map(|p| p[2]).fold(f64::MIN, f64::max)
-        - points.iter().map(|p| p[2]).fold(f64::MAX, f64::min);
+    let span = ring.iter().map(|p| p[2]).fold(f64::MIN, f64::max)
+        - ring.iter().map(|p| p[2]).fold(f64::MAX, f64::min);
+    // How far the surface inside the lip rises into the cup (towards the tool: smaller z).
+    let rise = inside.iter().map(|p| plane(p) - p[2]).fold(0.0, f64::max);
     if residual > s.seal_flatness_m {
         return Err(format!(
-            "surface under the cup not flat: {:.1} mm from a plane (seal needs ≤ {:.1} mm)",
+            "surface under the lip not closed: {:.1} mm from a plane (seal needs ≤ {:.1} mm)",
             residual * 1e3,
             s.seal_flatness_m * 1e3
         ));
@@ -562,6 +611,13 @@ fn seal_test(world: &PhysicsWorld, cup: &Cup, at: &Pose, target: ColliderHandle)
     }
     if span > s.bellows_m {
         return Err(format!("lip would have to conform over {:.1} mm, beyond the bellows", span * 1e3));
+    }
+    if rise > s.cup_depth_m {
+        return Err(format!(
+            "surface rises {:.1} mm into the cup (its depth is {:.1} mm)",
+            rise * 1e3,
+            s.cup_depth_m * 1e3
+        ));
     }
     Ok(coef.z)
 }
@@ -726,7 +782,9 @@ fn simulate(
     let pre =
         Pose::new(world_from_tcp.rotation, world_from_tcp.translation_m - approach_axis * p.pre_grasp_m);
     let mut effector = match tool {
-        Tool::Jaw(g) => Effector::Jaw(build_hand(&mut world, &pre, g), g.clone()),
+        Tool::Jaw(g) => {
+            Effector::Jaw(build_hand(&mut world, &pre, g, g.preshape_m(grasp.width_m)), g.clone())
+        }
         Tool::Suction(s) => Effector::Suction(build_cup(&mut world, &pre, s)),
     };
     let tool_body = effector.body();
@@ -737,9 +795,12 @@ fn simulate(
         |world: &mut PhysicsWorld, effector: &mut Effector, pose: Option<Pose>, out: &mut GraspOutcome| {
             if let Some(pose) = pose {
                 set_kinematic(world, tool_body, &pose);
-                if let Effector::Suction(cup) = effector {
-                    cup_forces(world, cup, target_body, &pose, dt);
-                    cup.previous = pose;
+                match effector {
+                    Effector::Suction(cup) => {
+                        cup_forces(world, cup, target_body, &pose, dt);
+                        cup.previous = pose;
+                    }
+                    Effector::Jaw(hand, g) => couple_fingers(world, hand, g),
                 }
             }
             world.step();
@@ -777,7 +838,7 @@ fn simulate(
     // 2. Close (force-limited velocity motors until the fingers stop, then squeeze) or seal.
     match &mut effector {
         Effector::Jaw(hand, g) => {
-            let (hand, g) = (&*hand, g.clone());
+            let g = g.clone();
             drive_fingers(&mut world, hand, &g, true);
             let fingers = hand.fingers;
             let palm = hand.palm;
@@ -799,6 +860,12 @@ fn simulate(
                     break;
                 }
             }
+            let palm_inv = from_rapier(world.bodies[palm].position()).inverse();
+            let y = |h: RigidBodyHandle| {
+                let p = from_rapier(world.bodies[h].position()).translation_m;
+                palm_inv.transform_point(&p.into()).y
+            };
+            hand.coupled = Some((y(fingers[0]) - y(fingers[1])) / 2.0);
         }
         Effector::Suction(cup) => match seal_test(&world, cup, &grasp_pose, target_collider) {
             Ok(d) => {
@@ -868,7 +935,10 @@ fn simulate(
                     cup_forces(&mut world, cup, target_body, &lifted_pose, dt);
                     cup.previous = lifted_pose;
                 }
-                Effector::Jaw(..) => world.bodies[target_body].reset_forces(true),
+                Effector::Jaw(hand, g) => {
+                    couple_fingers(&mut world, hand, g);
+                    world.bodies[target_body].reset_forces(true);
+                }
             }
             world.bodies[target_body].add_force(*dir * weight, true);
             world.step();
@@ -953,7 +1023,10 @@ fn simulate(
         step(&mut world, &mut effector, Some(held_pose), &mut out);
     }
     match &mut effector {
-        Effector::Jaw(hand, g) => drive_fingers(&mut world, hand, g, false),
+        Effector::Jaw(hand, g) => {
+            hand.coupled = None;
+            drive_fingers(&mut world, hand, g, false);
+        }
         Effector::Suction(cup) => cup.attached = None,
     }
     for _ in 0..steps_for(p.release_s) {

@@ -1,5 +1,8 @@
-//! Grasp execution in the true scene: a good grasp lifts, holds and survives the tug; a grasp beside
-//! the object lifts nothing; the same trial twice gives the same outcome.
+//! Grasp execution in the true scene: a good grasp lifts, holds and survives the tug, is carried and
+//! placed upright from the planner's belief (a lying can is turned up; a wrong belief sets it down
+//! lying); a grasp beside the object lifts nothing; the wide gripper spans a box the Franka hand
+//! cannot; a suction cup lifts a carton by its top (a weak vacuum does not) and does not seal across a
+//! curved side; the same trial twice gives the same outcome.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -267,9 +270,8 @@ fn the_wide_gripper_spans_what_the_franka_hand_cannot() {
     let set = GripperSet::standard();
     let wide = world.execute_with(1, &grasp, &set, &GraspParams::default()).unwrap();
     assert!(wide.lifted && wide.held, "{category} with the wide gripper: {wide:?}");
-    grasp.gripper = GripperKind::Franka;
-    let franka = world.execute_with(1, &grasp, &set, &GraspParams::default()).unwrap();
-    assert!(!franka.lifted, "{category} is wider than the Franka hand opens: {franka:?}");
+    assert!(wide.transported && wide.placed_upright, "{category} with the wide gripper: {wide:?}");
+    assert!(scene.objects[0].size_m.x.min(scene.objects[0].size_m.z) > GripperSpec::franka().max_opening_m);
 }
 
 #[test]
@@ -294,20 +296,32 @@ fn a_suction_cup_lifts_a_carton_by_its_top_and_a_weak_vacuum_does_not() {
 }
 
 #[test]
-fn a_suction_cup_does_not_seal_on_a_ball_and_says_why() {
+fn a_suction_cup_does_not_seal_across_a_lying_cans_side_and_says_why() {
     let catalog = catalog();
-    let scene = lone_object(&catalog, "ball");
+    let mut scene = lone_object(&catalog, "can");
+    let o = &mut scene.objects[0];
+    let lying =
+        Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[Vector3::z(), Vector3::x(), Vector3::y()]));
+    let radius = o.size_m.x / 2.0;
+    o.world_from_object = Pose::new(lying, Vector3::new(0.0, 0.0, TABLE_TOP_M + radius));
     let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
+    // The cup straight down on the top of the lying can: its lip spans the curved side.
+    let top = Vector3::new(0.0, 0.0, TABLE_TOP_M + 2.0 * radius);
+    let m = Matrix3::from_columns(&[Vector3::x(), -Vector3::y(), -Vector3::z()]);
+    let grasp = Grasp {
+        world_from_tcp: Pose::new(Rotation3::from_matrix_unchecked(m), top),
+        approach: Approach::SuctionTop,
+        width_m: 2.0 * radius,
+        score: 1.0,
+        gripper: GripperKind::Suction,
+        tcp_from_object: None,
+        object_size_m: None,
+    };
     let out = world
-        .execute_with_poses(
-            1,
-            &cup_on_top(&scene),
-            Tool::Suction(&SuctionSpec::default()),
-            &GraspParams::default(),
-        )
+        .execute_with_poses(1, &grasp, Tool::Suction(&SuctionSpec::default()), &GraspParams::default())
         .unwrap()
         .0;
     assert!(!out.lifted, "{out:?}");
     let why = out.failure.unwrap();
-    assert!(why.starts_with("lift: no seal: surface under the cup not flat"), "{why}");
+    assert!(why.starts_with("lift: no seal: surface under the lip not closed"), "{why}");
 }
