@@ -129,6 +129,11 @@ fn points_in_hand(
         .count()
 }
 
+/// The observed points within `reach` of `centre` (the only ones a tool near it can meet).
+fn near_points(cloud: &[Vector3<f64>], centre: &Vector3<f64>, reach: f64) -> Vec<Vector3<f64>> {
+    cloud.iter().filter(|p| (*p - centre).norm() <= reach).copied().collect()
+}
+
 /// Plans grasps of a box at `world_from_object` with full sides `size_m` (both predicted), against the
 /// observed points `cloud_world` (any points; those far from the box are ignored).
 pub fn plan(
@@ -140,8 +145,7 @@ pub fn plan(
 ) -> Plan {
     let r = &world_from_object.rotation;
     let c = world_from_object.translation_m;
-    let reach = size_m.norm() / 2.0 + g.palm_size_m[1] + pre_grasp_m + 0.05;
-    let near: Vec<Vector3<f64>> = cloud_world.iter().filter(|p| (*p - c).norm() <= reach).copied().collect();
+    let near = near_points(cloud_world, &c, size_m.norm() / 2.0 + g.palm_size_m[1] + pre_grasp_m + 0.05);
     let hz = half_extent(r, size_m, &Vector3::z());
     let (top, bottom) = (c.z + hz, c.z - hz);
     let d = g.finger_depth_m;
@@ -259,8 +263,7 @@ pub fn plan_suction(
 ) -> Plan {
     let r = &world_from_object.rotation;
     let c = world_from_object.translation_m;
-    let reach = size_m.norm() / 2.0 + pre_grasp_m + s.tool_length_m + 0.05;
-    let near: Vec<Vector3<f64>> = cloud_world.iter().filter(|p| (*p - c).norm() <= reach).copied().collect();
+    let near = near_points(cloud_world, &c, size_m.norm() / 2.0 + pre_grasp_m + s.tool_length_m + 0.05);
     let need = 2.0 * (s.cup_radius_m + CUP_EDGE_MARGIN_M);
     let mut out = Plan::default();
     for k in 0..3 {

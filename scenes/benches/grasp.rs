@@ -62,64 +62,40 @@ fn cup_on_top(o: &ObjectInstance) -> Option<Grasp> {
     })
 }
 
-fn bench_trial(c: &mut Criterion) {
-    let catalog = Catalog::builtin();
-    let mut g = c.benchmark_group("grasp_trial");
+/// The bench's settled 30-object scene of a domain and its grasp world.
+fn bench_scene(catalog: &Catalog, i: usize, d: Domain) -> (posebench_core::Scene, GraspWorld) {
+    let spec = SceneSpec {
+        scene_id: format!("{d}-{i}"),
+        domain: d,
+        seed: 20261212,
+        index: i as u64,
+        max_objects: 30,
+        categories: catalog.category_names().into_iter().map(|c| c.0).collect(),
+        owed: Vec::new(),
+    };
+    let scene = generate_scene(&spec, catalog, &SettleParams::default()).unwrap();
+    let world = GraspWorld::from_scene(&scene, catalog).unwrap();
+    (scene, world)
+}
+
+/// One benchmark group: in each domain's scene, the trials `make` plans, executed with `tool`.
+fn bench_group(
+    c: &mut Criterion,
+    catalog: &Catalog,
+    name: &str,
+    make: fn(&ObjectInstance) -> Option<Grasp>,
+    tool: Tool<'_>,
+) {
+    let mut g = c.benchmark_group(name);
     g.sample_size(30);
-    for (i, d) in Domain::ALL.into_iter().enumerate() {
-        let spec = SceneSpec {
-            scene_id: format!("{d}-{i}"),
-            domain: d,
-            seed: 20261212,
-            index: i as u64,
-            max_objects: 30,
-            categories: catalog.category_names().into_iter().map(|c| c.0).collect(),
-            owed: Vec::new(),
-        };
-        let scene = generate_scene(&spec, &catalog, &SettleParams::default()).unwrap();
-        let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
-        let trials: Vec<(u32, Grasp)> =
-            scene.objects.iter().filter_map(|o| top_down(o).map(|g| (o.instance_id, g))).collect();
-        let gripper = GripperSpec::default();
-        let params = GraspParams::default();
-        let lifted =
-            trials.iter().filter(|(id, g)| world.execute(*id, g, &gripper, &params).unwrap().lifted).count();
-        eprintln!("{d}: {} objects, {} trials, {lifted} lifted", scene.objects.len(), trials.len());
-        if trials.is_empty() {
-            continue;
-        }
-        let mut k = 0;
-        g.bench_with_input(BenchmarkId::from_parameter(d), &trials, |b, trials| {
-            b.iter(|| {
-                let (id, grasp) = &trials[k % trials.len()];
-                k += 1;
-                world.execute(black_box(*id), grasp, &gripper, &params).unwrap()
-            })
-        });
-    }
-    g.finish();
-    let mut g = c.benchmark_group("suction_trial");
-    g.sample_size(30);
-    let cup = SuctionSpec::default();
     let params = GraspParams::default();
     for (i, d) in Domain::ALL.into_iter().enumerate() {
-        let spec = SceneSpec {
-            scene_id: format!("{d}-{i}"),
-            domain: d,
-            seed: 20261212,
-            index: i as u64,
-            max_objects: 30,
-            categories: catalog.category_names().into_iter().map(|c| c.0).collect(),
-            owed: Vec::new(),
-        };
-        let scene = generate_scene(&spec, &catalog, &SettleParams::default()).unwrap();
-        let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
+        let (scene, world) = bench_scene(catalog, i, d);
         let trials: Vec<(u32, Grasp)> =
-            scene.objects.iter().filter_map(|o| cup_on_top(o).map(|g| (o.instance_id, g))).collect();
-        let run =
-            |id: u32, g: &Grasp| world.execute_with_poses(id, g, Tool::Suction(&cup), &params).unwrap().0;
+            scene.objects.iter().filter_map(|o| make(o).map(|g| (o.instance_id, g))).collect();
+        let run = |id: u32, g: &Grasp| world.execute_with_poses(id, g, tool, &params).unwrap().0;
         let lifted = trials.iter().filter(|(id, g)| run(*id, g).lifted).count();
-        eprintln!("{d}: {} objects, {} suction trials, {lifted} lifted", scene.objects.len(), trials.len());
+        eprintln!("{name} {d}: {} objects, {} trials, {lifted} lifted", scene.objects.len(), trials.len());
         if trials.is_empty() {
             continue;
         }
@@ -133,6 +109,12 @@ fn bench_trial(c: &mut Criterion) {
         });
     }
     g.finish();
+}
+
+fn bench_trial(c: &mut Criterion) {
+    let catalog = Catalog::builtin();
+    bench_group(c, &catalog, "grasp_trial", top_down, Tool::Jaw(&GripperSpec::default()));
+    bench_group(c, &catalog, "suction_trial", cup_on_top, Tool::Suction(&SuctionSpec::default()));
 }
 
 criterion_group!(benches, bench_trial);

@@ -102,6 +102,17 @@ fn cup_on_top(scene: &Scene) -> Grasp {
     }
 }
 
+/// A can lying on its side on the table, its axis (object y) along world x; and its radius.
+fn lying_can(catalog: &Catalog) -> (Scene, f64) {
+    let mut scene = lone_object(catalog, "can");
+    let o = &mut scene.objects[0];
+    let lying =
+        Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[Vector3::z(), Vector3::x(), Vector3::y()]));
+    let radius = o.size_m.x / 2.0;
+    o.world_from_object = Pose::new(lying, Vector3::new(0.0, 0.0, TABLE_TOP_M + radius));
+    (scene, radius)
+}
+
 fn catalog() -> Catalog {
     let mut catalog = Catalog::builtin();
     let manifest = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/assets/manifest.json");
@@ -212,13 +223,7 @@ fn a_centred_grasp_carries_the_object_and_places_it_upright_on_target() {
 #[test]
 fn a_can_lying_on_its_side_is_turned_upright_from_the_belief() {
     let catalog = catalog();
-    let mut scene = lone_object(&catalog, "can");
-    let o = &mut scene.objects[0];
-    // Object y (its axis) along world x; the can rests on its side.
-    let lying =
-        Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[Vector3::z(), Vector3::x(), Vector3::y()]));
-    let radius = o.size_m.x / 2.0;
-    o.world_from_object = Pose::new(lying, Vector3::new(0.0, 0.0, TABLE_TOP_M + radius));
+    let (scene, radius) = lying_can(&catalog);
     let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
     let o = &scene.objects[0];
     let c = o.world_from_object.translation_m;
@@ -298,12 +303,7 @@ fn a_suction_cup_lifts_a_carton_by_its_top_and_a_weak_vacuum_does_not() {
 #[test]
 fn a_suction_cup_does_not_seal_across_a_lying_cans_side_and_says_why() {
     let catalog = catalog();
-    let mut scene = lone_object(&catalog, "can");
-    let o = &mut scene.objects[0];
-    let lying =
-        Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[Vector3::z(), Vector3::x(), Vector3::y()]));
-    let radius = o.size_m.x / 2.0;
-    o.world_from_object = Pose::new(lying, Vector3::new(0.0, 0.0, TABLE_TOP_M + radius));
+    let (scene, radius) = lying_can(&catalog);
     let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
     // The cup straight down on the top of the lying can: its lip spans the curved side.
     let top = Vector3::new(0.0, 0.0, TABLE_TOP_M + 2.0 * radius);
