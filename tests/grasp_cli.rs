@@ -119,8 +119,9 @@ fn auto_grippers_cover_the_scene_and_every_tier_is_binned_per_gripper() {
     let n = g["n_trials"].as_u64().unwrap() as f64;
     let listed = g["ungraspable"].as_array().unwrap().len() as f64;
     // With the wide gripper and the cup, most evaluated objects get a trial (franka alone: about a
-    // quarter); measured 86.8 % (446 of 514), this bound leaves room for scene changes.
-    assert!(n / (n + listed) >= 0.8, "auto covers {n} of {} objects", n + listed);
+    // quarter); measured 76.8 % (395 of 514: the cup's seal judged on the true surface), this bound
+    // leaves room for scene changes.
+    assert!(n / (n + listed) >= 0.7, "auto covers {n} of {} objects", n + listed);
     let per = g["per_gripper"].as_object().unwrap();
     for kind in ["franka", "wide", "suction"] {
         assert!(per[kind]["n_trials"].as_u64().unwrap() > 10, "{kind}: {}", per[kind]);

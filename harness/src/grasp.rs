@@ -24,7 +24,9 @@
 //! of horizontal (`SuctionSide`, for shelves and stacked cartons). A face is rejected when it is
 //! narrower than the cup's diameter plus 5 mm each side, or when the tool, swept from the
 //! pre-grasp to the face (a cylinder of the tool's radius plus 3 mm, from 1.5 cm in front of the face
-//! back), would contain more than [`COLLISION_POINTS`] observed points. Ranked by
+//! back), would contain more than [`COLLISION_POINTS`] observed points, or when the observed points
+//! under the lip say it would not seal (not seen, not closed, tilted, a hole or an opening, a surface
+//! rising into the cup: [`OBSERVED_LIP_TOL_M`]); the cup then goes to the observed surface. Ranked by
 //! `score = base + 0.2·min(1, width / 4r) + 0.2·cos(tilt)`, base 1.0 for top faces and 0.6 for side
 //! faces.
 //!
@@ -252,14 +254,110 @@ fn points_in_tool(tcp: &Pose, cloud: &[Vector3<f64>], s: &SuctionSpec, pre_grasp
         .count()
 }
 
+/// Largest deviation (90th percentile) of the observed points on the lip's circle from their plane
+/// for a cup placement, m: the seal tolerance plus room for depth noise.
+pub const OBSERVED_LIP_TOL_M: f64 = 0.004;
+
+/// What the observed points say of a cup at `tcp` (lip centre, axis z into the surface): `Ok(d)`, the
+/// observed lip plane's offset along the axis at the centre, or why the cup would not seal there. The
+/// points within 4 cm of the face plane are split into the lip's annulus (radius −4 mm to +2 mm) and
+/// the inside. The annulus must be seen in at least 9 of 12 sectors and fit a plane within
+/// [`OBSERVED_LIP_TOL_M`] (90th percentile) tilted at most `seal_max_tilt_deg`; the inside must be seen
+/// (3 points or more) with at most a tenth of its points more than 1 cm behind the lip plane (a hole,
+/// an open mug) and its 90th percentile rising into the cup by at most `cup_depth_m`.
+fn observed_seal(tcp: &Pose, cloud: &[Vector3<f64>], s: &SuctionSpec) -> Result<f64, String> {
+    let inv = tcp.inverse();
+    let r = s.cup_radius_m;
+    let mut ring = Vec::new();
+    let mut inside = Vec::new();
+    let mut sectors = [false; 12];
+    for p in cloud {
+        let q = inv.transform_point(&(*p).into()).coords;
+        if q.z.abs() > 0.04 {
+            continue;
+        }
+        let rho = q.xy().norm();
+        if rho <= r + 0.002 && rho >= r - 0.004 {
+            let a = q.y.atan2(q.x) + std::f64::consts::PI;
+            sectors[((a / std::f64::consts::TAU * 12.0) as usize).min(11)] = true;
+            ring.push(q);
+        } else if rho < r - 0.004 {
+            inside.push(q);
+        }
+    }
+    let seen = sectors.iter().filter(|x| **x).count();
+    if seen < 9 || inside.len() < 3 {
+        return Err(format!(
+            "the surface under the cup is not seen ({seen} of 12 lip sectors, {} points inside)",
+            inside.len()
+        ));
+    }
+    let mut ata = nalgebra::Matrix3::<f64>::zeros();
+    let mut atb = Vector3::<f64>::zeros();
+    for q in &ring {
+        let row = Vector3::new(q.x, q.y, 1.0);
+        ata += row * row.transpose();
+        atb += row * q.z;
+    }
+    let Some(c) = ata.lu().solve(&atb) else { return Err("degenerate surface under the cup".into()) };
+    let plane = |q: &Vector3<f64>| c.x * q.x + c.y * q.y + c.z;
+    let p90 = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[((v.len() as f64 * 0.9) as usize).min(v.len() - 1)]
+    };
+    let residual = p90(ring.iter().map(|q| (q.z - plane(q)).abs()).collect());
+    if residual > OBSERVED_LIP_TOL_M {
+        return Err(format!("the observed lip is not closed: {:.1} mm from a plane", residual * 1e3));
+    }
+    let tilt_deg = c.xy().norm().atan().to_degrees();
+    if tilt_deg > s.seal_max_tilt_deg {
+        return Err(format!("the observed surface is tilted {tilt_deg:.0}° from the cup's axis"));
+    }
+    let behind = inside.iter().filter(|q| q.z - plane(q) > 0.01).count();
+    if behind * 10 > inside.len() {
+        return Err(format!(
+            "a hole or opening under the cup ({behind} of {} points inside lie behind the lip)",
+            inside.len()
+        ));
+    }
+    let rise = p90(inside.iter().map(|q| plane(q) - q.z).collect());
+    if rise > s.cup_depth_m {
+        return Err(format!("the observed surface rises {:.1} mm into the cup", rise * 1e3));
+    }
+    Ok(c.z)
+}
+
 /// Plans suction grasps of a box at `world_from_object` with full sides `size_m` (both predicted),
-/// against the observed points `cloud_world`.
+/// against the observed points `cloud_world` (which must also say the cup would seal).
 pub fn plan_suction(
     world_from_object: &Pose,
     size_m: &Vector3<f64>,
     cloud_world: &[Vector3<f64>],
     s: &SuctionSpec,
     pre_grasp_m: f64,
+) -> Plan {
+    suction_plan(world_from_object, size_m, cloud_world, s, pre_grasp_m, true)
+}
+
+/// The cup placements on a box free of observed points, whatever the points say of the seal (for the
+/// evaluation-side label, which judges the seal on the true surface instead).
+fn suction_candidates(
+    world_from_object: &Pose,
+    size_m: &Vector3<f64>,
+    cloud_world: &[Vector3<f64>],
+    s: &SuctionSpec,
+    pre_grasp_m: f64,
+) -> Plan {
+    suction_plan(world_from_object, size_m, cloud_world, s, pre_grasp_m, false)
+}
+
+fn suction_plan(
+    world_from_object: &Pose,
+    size_m: &Vector3<f64>,
+    cloud_world: &[Vector3<f64>],
+    s: &SuctionSpec,
+    pre_grasp_m: f64,
+    observe_surface: bool,
 ) -> Plan {
     let r = &world_from_object.rotation;
     let c = world_from_object.translation_m;
@@ -302,6 +400,18 @@ pub fn plan_suction(
                 out.rejected.push(format!("{name}: the tool would collide with {hits} observed points"));
                 continue;
             }
+            // With observed points, the cup goes where they say the surface is, if they say it seals.
+            let tcp = if cloud_world.is_empty() || !observe_surface {
+                tcp
+            } else {
+                match observed_seal(&tcp, &near, s) {
+                    Ok(d) => Pose::new(tcp.rotation, tcp.translation_m + z * d),
+                    Err(why) => {
+                        out.rejected.push(format!("{name}: {why}"));
+                        continue;
+                    }
+                }
+            };
             let base = if approach == Approach::SuctionTop { 1.0 } else { 0.6 };
             let score = base + 0.2 * (width / (4.0 * s.cup_radius_m)).min(1.0) + 0.2 * up.abs();
             out.grasps.push(Grasp {
@@ -364,20 +474,26 @@ pub fn plan_choice(
     Plan { grasps: Vec::new(), rejected }
 }
 
-/// Why no grasp of a run's gripper choice can take the object, judged from its true box: `None` when
-/// one of its kinds can; otherwise each kind's reason (one kind: its reason alone).
+/// Judges a cup placement (lip centre, axis into the surface) on the true geometry: `Ok` when it
+/// would seal, else why not (`posebench_scenes::grasp::GraspWorld::seals`).
+pub type SealOracle<'a> = &'a (dyn Fn(&Pose) -> Result<(), String> + Sync);
+
+/// Why no grasp of a run's gripper choice can take the object, judged from its true box (and, for
+/// the cup, with `seals`, its true surface): `None` when one of its kinds can; otherwise each kind's
+/// reason (one kind: its reason alone).
 pub fn ungraspable_choice(
     choice: GripperChoice,
     set: &GripperSet,
     o: &ObjectInstance,
     cloud_world: &[Vector3<f64>],
     pre_grasp_m: f64,
+    seals: Option<SealOracle<'_>>,
 ) -> Option<String> {
     let mut reasons = Vec::new();
     for &kind in choice.kinds() {
         let why = match set.jaw(kind) {
             Some(g) => ungraspable(o, g, cloud_world, pre_grasp_m),
-            None => ungraspable_suction(o, &set.suction, cloud_world, pre_grasp_m),
+            None => ungraspable_suction(o, &set.suction, cloud_world, pre_grasp_m, seals),
         };
         match why {
             None => return None,
@@ -388,16 +504,27 @@ pub fn ungraspable_choice(
     Some(reasons.join("; "))
 }
 
-/// Why the suction cup cannot take the object, judged from its true box and the observed points.
+/// Why the suction cup cannot take the object, judged from its true box and the observed points
+/// (placements free of them) and, with `seals`, on its true surface (no placement seals).
 pub fn ungraspable_suction(
     o: &ObjectInstance,
     s: &SuctionSpec,
     cloud_world: &[Vector3<f64>],
     pre_grasp_m: f64,
+    seals: Option<SealOracle<'_>>,
 ) -> Option<String> {
-    let from_truth = plan_suction(&o.world_from_object, &o.size_m, cloud_world, s, pre_grasp_m);
+    let from_truth = suction_candidates(&o.world_from_object, &o.size_m, cloud_world, s, pre_grasp_m);
     if !from_truth.grasps.is_empty() {
-        return None;
+        // Without a seal oracle, a placement free of observed points is enough.
+        let seals = seals?;
+        let mut why = Vec::new();
+        for g in &from_truth.grasps {
+            match seals(&g.world_from_tcp) {
+                Ok(()) => return None,
+                Err(e) => why.push(e),
+            }
+        }
+        return Some(format!("no seal on its true surface: {}", why.join("; ")));
     }
     if from_truth.rejected.is_empty() {
         return Some("no face turned up or sideways for the cup".into());
@@ -560,15 +687,51 @@ mod tests {
             mass_kg: 1.0,
             settle: Default::default(),
         };
-        let franka = ungraspable_choice(GripperChoice::Franka, &set, &o, &[], 0.1).unwrap();
+        let franka = ungraspable_choice(GripperChoice::Franka, &set, &o, &[], 0.1, None).unwrap();
         assert!(franka.starts_with("too wide"), "{franka}");
-        let wide = ungraspable_choice(GripperChoice::Wide, &set, &o, &[], 0.1).unwrap();
+        let wide = ungraspable_choice(GripperChoice::Wide, &set, &o, &[], 0.1, None).unwrap();
         assert!(wide.starts_with("too wide"), "{wide}");
-        assert_eq!(ungraspable_choice(GripperChoice::Auto, &set, &o, &[], 0.1), None);
+        assert_eq!(ungraspable_choice(GripperChoice::Auto, &set, &o, &[], 0.1, None), None);
         // A 3 cm cube: too small for the cup, and auto says why for each kind.
         let tiny = ObjectInstance { size_m: Vector3::new(0.03, 0.03, 0.03), ..o };
-        let why = ungraspable_choice(GripperChoice::Suction, &set, &tiny, &[], 0.1).unwrap();
+        let why = ungraspable_choice(GripperChoice::Suction, &set, &tiny, &[], 0.1, None).unwrap();
         assert!(why.starts_with("too small for the cup"), "{why}");
-        assert_eq!(ungraspable_choice(GripperChoice::Auto, &set, &tiny, &[], 0.1), None, "the hands take it");
+        assert_eq!(
+            ungraspable_choice(GripperChoice::Auto, &set, &tiny, &[], 0.1, None),
+            None,
+            "the hands take it"
+        );
+    }
+
+    #[test]
+    fn the_cup_is_planned_only_where_the_observed_surface_would_seal() {
+        let s = SuctionSpec::default();
+        let size = Vector3::new(0.30, 0.20, 0.30);
+        let pose = upright(0.0, Vector3::new(0.0, 0.0, 0.1));
+        // Observed points on the top face (z = 0.2), a 2 mm grid, optionally with a hole of 1.2 cm
+        // radius at the centre whose floor lies 3 cm down (an opening inside the lip), or bent into a
+        // cylinder of 2.5 cm radius (a can lying on its side).
+        let top = |hole: bool, bend: bool| -> Vec<Vector3<f64>> {
+            let mut out = Vec::new();
+            for i in -40..=40 {
+                for j in -40..=40 {
+                    let (x, y) = (f64::from(i) * 0.002, f64::from(j) * 0.002);
+                    let z =
+                        if bend { 0.2 - (0.025 - (0.025f64.powi(2) - x * x).max(0.0).sqrt()) } else { 0.2 };
+                    let z = if hole && x.hypot(y) < 0.012 { 0.17 } else { z };
+                    out.push(Vector3::new(x, y, z));
+                }
+            }
+            out
+        };
+        let flat = plan_suction(&pose, &size, &top(false, false), &s, 0.1);
+        let best = flat.grasps.first().expect("a flat top seals");
+        assert_eq!(best.approach, Approach::SuctionTop);
+        assert!((best.world_from_tcp.translation_m.z - 0.2).abs() < 1e-6, "the cup goes to the surface");
+        let open = plan_suction(&pose, &size, &top(true, false), &s, 0.1);
+        assert!(open.grasps.iter().all(|g| g.approach != Approach::SuctionTop));
+        assert!(open.rejected.iter().any(|r| r.contains("hole or opening")), "{:?}", open.rejected);
+        let bent = plan_suction(&pose, &size, &top(false, true), &s, 0.1);
+        assert!(bent.rejected.iter().any(|r| r.contains("not closed")), "{:?}", bent.rejected);
     }
 }

@@ -293,6 +293,20 @@ impl GraspWorld {
         tool: Tool<'_>,
         params: &GraspParams,
     ) -> Result<(GraspOutcome, Vec<(u32, Pose)>), GraspError> {
+        let (target, chosen, subset, target_local) = self.neighbourhood(instance_id, params)?;
+        let (outcome, poses) =
+            simulate(&self.fixtures, &subset, target_local, self.symmetry[target], grasp, tool, params);
+        Ok((outcome, chosen.iter().zip(poses).map(|(&i, p)| (self.instance_ids[i], p)).collect()))
+    }
+
+    /// The target's index, the indices of the bodies that take part in its trial (the target and
+    /// its neighbours within `neighbourhood_m` plus its half diagonal), those bodies, and the
+    /// target's index among them.
+    fn neighbourhood(
+        &self,
+        instance_id: u32,
+        params: &GraspParams,
+    ) -> Result<(usize, Vec<usize>, Vec<BodyInput>, usize), GraspError> {
         let target = self
             .instance_ids
             .iter()
@@ -313,9 +327,33 @@ impl GraspWorld {
             })
             .collect();
         let target_local = chosen.iter().position(|&i| i == target).unwrap_or(0);
-        let (outcome, poses) =
-            simulate(&self.fixtures, &subset, target_local, self.symmetry[target], grasp, tool, params);
-        Ok((outcome, chosen.iter().zip(poses).map(|(&i, p)| (self.instance_ids[i], p)).collect()))
+        Ok((target, chosen, subset, target_local))
+    }
+
+    /// Whether a suction cup at `world_from_tcp` (lip centre, axis z into the surface), approached
+    /// from `pre_grasp_m` back, would seal on the object's **true** geometry in the settled scene:
+    /// the same approach and seal test as a trial's, without running it. An evaluation-side label
+    /// (which objects the cup could take), never used for planning.
+    pub fn seals(
+        &self,
+        instance_id: u32,
+        world_from_tcp: &Pose,
+        cup: &SuctionSpec,
+        params: &GraspParams,
+    ) -> Result<Result<(), String>, GraspError> {
+        let (_, _, subset, target) = self.neighbourhood(instance_id, params)?;
+        let mut world = new_world(params.dt_s);
+        insert_fixtures(&mut world, &self.fixtures, true);
+        let handles = insert_bodies(&mut world, &subset, &SettleParams::default());
+        let target_collider = world.bodies[handles[target]].colliders()[0];
+        let axis = world_from_tcp.rotation * Vector3::z();
+        let pre =
+            Pose::new(world_from_tcp.rotation, world_from_tcp.translation_m - axis * params.pre_grasp_m);
+        let tool = build_cup(&mut world, &pre, cup);
+        // One collision pass, so that the scene's queries see every collider (nothing moves).
+        world.detect_collisions(&(), &());
+        let at = cup_contact(&world, &tool, &pre, world_from_tcp, params);
+        Ok(seal_test(&world, &tool, &at, target_collider).map(|_| ()))
     }
 }
 
@@ -528,6 +566,20 @@ fn build_cup(world: &mut PhysicsWorld, world_from_tcp: &Pose, s: &SuctionSpec) -
         .friction(0.5);
     world.colliders.insert_with_parent(collider.build(), tool, &mut world.bodies);
     Cup { tool, spec: s.clone(), attached: None, broken: None, previous: *world_from_tcp }
+}
+
+/// Where a cup approaching from `pre` towards `planned` stops: where its axis meets the first
+/// surface within the pre-grasp distance and the bellows' stroke, else `planned` pushed on by the
+/// stroke.
+fn cup_contact(world: &PhysicsWorld, cup: &Cup, pre: &Pose, planned: &Pose, p: &GraspParams) -> Pose {
+    let axis = planned.rotation * Vector3::z();
+    let filter = QueryFilter::default().exclude_rigid_body(cup.tool);
+    let reach = p.pre_grasp_m + cup.spec.bellows_m;
+    let ray = Ray::new(vec3(&pre.translation_m), vec3(&axis));
+    match world.cast_ray(&ray, reach as f32, true, filter) {
+        Some((_, toi)) => Pose::new(planned.rotation, pre.translation_m + axis * f64::from(toi)),
+        None => Pose::new(planned.rotation, planned.translation_m + axis * cup.spec.bellows_m),
+    }
 }
 
 /// Judges the seal of a cup at `at` (the lip's centre, axis z into the surface) on the true
@@ -815,18 +867,7 @@ fn simulate(
     if let Effector::Suction(cup) = &effector {
         world.step();
         out.steps += 1;
-        let filter = QueryFilter::default().exclude_rigid_body(cup.tool);
-        let reach = p.pre_grasp_m + cup.spec.bellows_m;
-        let ray = Ray::new(vec3(&pre.translation_m), vec3(&approach_axis));
-        if let Some((_, toi)) = world.cast_ray(&ray, reach as f32, true, filter) {
-            grasp_pose =
-                Pose::new(world_from_tcp.rotation, pre.translation_m + approach_axis * f64::from(toi));
-        } else {
-            grasp_pose = Pose::new(
-                world_from_tcp.rotation,
-                world_from_tcp.translation_m + approach_axis * cup.spec.bellows_m,
-            );
-        }
+        grasp_pose = cup_contact(&world, cup, &pre, &world_from_tcp, p);
     }
     let travel = (grasp_pose.translation_m - pre.translation_m).dot(&approach_axis);
     let n = steps_for(p.approach_s);

@@ -286,6 +286,8 @@ fn a_suction_cup_lifts_a_carton_by_its_top_and_a_weak_vacuum_does_not() {
     let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
     let grasp = cup_on_top(&scene);
     let cup = SuctionSpec::default();
+    // The label's judgement without a trial agrees.
+    assert_eq!(world.seals(1, &grasp.world_from_tcp, &cup, &GraspParams::default()).unwrap(), Ok(()));
     let out = world.execute_with_poses(1, &grasp, Tool::Suction(&cup), &GraspParams::default()).unwrap().0;
     assert!(out.lifted && out.held, "{out:?}");
     assert_eq!(out.opening_after_lift_m, 0.0);
@@ -324,4 +326,7 @@ fn a_suction_cup_does_not_seal_across_a_lying_cans_side_and_says_why() {
     assert!(!out.lifted, "{out:?}");
     let why = out.failure.unwrap();
     assert!(why.starts_with("lift: no seal: surface under the lip not closed"), "{why}");
+    let label =
+        world.seals(1, &grasp.world_from_tcp, &SuctionSpec::default(), &GraspParams::default()).unwrap();
+    assert!(label.unwrap_err().starts_with("surface under the lip not closed"));
 }

@@ -30,7 +30,8 @@ pub fn clutter_rounds(
         s.objects
             .iter()
             .filter(|o| {
-                crate::grasp::ungraspable_choice(choice, set, o, &[], settings.params.pre_grasp_m).is_none()
+                crate::grasp::ungraspable_choice(choice, set, o, &[], settings.params.pre_grasp_m, None)
+                    .is_none()
             })
             .map(|o| o.instance_id)
             .collect()
@@ -61,9 +62,19 @@ pub fn clutter_rounds(
             )
             .map_err(|e| e.to_string())
         });
-        let Some(v) = views.as_ref().ok().and_then(|v| v.first()) else {
-            fail(&mut result, format!("render failed: {}", views.err().unwrap_or_default()));
-            break;
+        let v = match views.as_ref().map(|v| v.first()) {
+            Ok(Some(v)) => v,
+            Ok(None) => {
+                fail(
+                    &mut result,
+                    "no camera view of the scene left (its cameras need objects in view)".into(),
+                );
+                break;
+            }
+            Err(e) => {
+                fail(&mut result, format!("render failed: {e}"));
+                break;
+            }
         };
         let seed = scene.seed ^ (spec.index << 20) ^ (0xC1u64 << 32) ^ round as u64;
         let observation = observe(&current, v, &options.segmenter, seed);
@@ -178,12 +189,19 @@ pub fn grasp_trials(
             // Judged from the true box, against the cloud of the view the prediction comes from (or
             // the first view when there is no prediction).
             let cloud = &clouds[input.map_or(0, |i| i.view_index)];
+            let seals = |tcp: &posebench_core::Pose| -> Result<(), String> {
+                let world = world.as_ref().map_err(|e| e.to_string())?;
+                world
+                    .seals(o.instance_id, tcp, &settings.grippers.suction, &settings.params)
+                    .map_err(|e| e.to_string())?
+            };
             trial.ungraspable = crate::grasp::ungraspable_choice(
                 settings.choice,
                 &settings.grippers,
                 o,
                 cloud,
                 settings.params.pre_grasp_m,
+                Some(&seals),
             );
             if trial.ungraspable.is_some() {
                 return trial;
