@@ -339,18 +339,9 @@ pub fn plan_suction(
     suction_plan(world_from_object, size_m, cloud_world, s, pre_grasp_m, true)
 }
 
-/// The cup placements on a box free of observed points, whatever the points say of the seal (for the
-/// evaluation-side label, which judges the seal on the true surface instead).
-fn suction_candidates(
-    world_from_object: &Pose,
-    size_m: &Vector3<f64>,
-    cloud_world: &[Vector3<f64>],
-    s: &SuctionSpec,
-    pre_grasp_m: f64,
-) -> Plan {
-    suction_plan(world_from_object, size_m, cloud_world, s, pre_grasp_m, false)
-}
-
+/// The cup placements on a box free of observed points; with `observe_surface`, only those where the
+/// observed points also say the cup would seal (the planner), otherwise whatever they say of the seal
+/// (the evaluation-side label, which judges the seal on the true surface instead).
 fn suction_plan(
     world_from_object: &Pose,
     size_m: &Vector3<f64>,
@@ -513,7 +504,7 @@ pub fn ungraspable_suction(
     pre_grasp_m: f64,
     seals: Option<SealOracle<'_>>,
 ) -> Option<String> {
-    let from_truth = suction_candidates(&o.world_from_object, &o.size_m, cloud_world, s, pre_grasp_m);
+    let from_truth = suction_plan(&o.world_from_object, &o.size_m, cloud_world, s, pre_grasp_m, false);
     if !from_truth.grasps.is_empty() {
         // Without a seal oracle, a placement free of observed points is enough.
         let seals = seals?;
