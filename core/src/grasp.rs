@@ -230,8 +230,9 @@ impl std::fmt::Display for GripperChoice {
     }
 }
 
-/// The three grippers' specifications.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+/// The three grippers' specifications. `Default`: [`GripperSpec::franka`], [`GripperSpec::wide`],
+/// [`SuctionSpec::default`] (a derived one would make the wide gripper a second Franka hand).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GripperSet {
     /// The Franka hand.
     pub franka: GripperSpec,
@@ -243,16 +244,17 @@ pub struct GripperSet {
     pub suction: SuctionSpec,
 }
 
-impl GripperSet {
-    /// The standard set: [`GripperSpec::franka`], [`GripperSpec::wide`], [`SuctionSpec::default`].
-    pub fn standard() -> Self {
+impl Default for GripperSet {
+    fn default() -> Self {
         GripperSet {
             franka: GripperSpec::franka(),
             wide: GripperSpec::wide(),
             suction: SuctionSpec::default(),
         }
     }
+}
 
+impl GripperSet {
     /// The parallel-jaw hand of a kind (`None` for the suction cup).
     pub fn jaw(&self, kind: GripperKind) -> Option<&GripperSpec> {
         match kind {
@@ -338,6 +340,20 @@ pub struct GraspOutcome {
     pub failure: Option<String>,
     /// Simulation steps.
     pub steps: u32,
+}
+
+/// The least-squares plane `z = a·x + b·y + c` through points given in a frame whose z is a cup's
+/// axis (the lip's seal test, on the true surface and on the observed points): `[a, b, c]`, or
+/// `None` when the points do not fix a plane.
+pub fn lip_plane(points: impl IntoIterator<Item = nalgebra::Vector3<f64>>) -> Option<nalgebra::Vector3<f64>> {
+    let mut ata = nalgebra::Matrix3::<f64>::zeros();
+    let mut atb = nalgebra::Vector3::<f64>::zeros();
+    for p in points {
+        let row = nalgebra::Vector3::new(p.x, p.y, 1.0);
+        ata += row * row.transpose();
+        atb += row * p.z;
+    }
+    ata.lu().solve(&atb)
 }
 
 /// The 95 % Wilson score interval of `k` successes in `n` trials, `[low, high]`.

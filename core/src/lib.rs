@@ -16,7 +16,7 @@ pub mod symmetry;
 pub use camera::CameraIntrinsics;
 pub use grasp::{
     Approach, Grasp, GraspOutcome, GripperChoice, GripperKind, GripperSet, GripperSpec, PlaceOutcome,
-    SuctionSpec, wilson_ci95,
+    SuctionSpec, lip_plane, wilson_ci95,
 };
 pub use mesh::{Finish, Material, MeshError, TriMesh};
 pub use observation::{ObjectQuery, Observation, PoseEstimate, SequenceFrame};

@@ -292,14 +292,9 @@ fn observed_seal(tcp: &Pose, cloud: &[Vector3<f64>], s: &SuctionSpec) -> Result<
             inside.len()
         ));
     }
-    let mut ata = nalgebra::Matrix3::<f64>::zeros();
-    let mut atb = Vector3::<f64>::zeros();
-    for q in &ring {
-        let row = Vector3::new(q.x, q.y, 1.0);
-        ata += row * row.transpose();
-        atb += row * q.z;
-    }
-    let Some(c) = ata.lu().solve(&atb) else { return Err("degenerate surface under the cup".into()) };
+    let Some(c) = posebench_core::lip_plane(ring.iter().copied()) else {
+        return Err("degenerate surface under the cup".into());
+    };
     let plane = |q: &Vector3<f64>| c.x * q.x + c.y * q.y + c.z;
     let p90 = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);
@@ -641,7 +636,7 @@ mod tests {
 
     #[test]
     fn auto_takes_the_small_hand_then_the_wide_one_then_the_cup() {
-        let set = GripperSet::standard();
+        let set = GripperSet::default();
         let pick = |size: Vector3<f64>| {
             let pose = upright(0.0, Vector3::new(0.0, 0.0, size.y / 2.0));
             let p = plan_choice(GripperChoice::Auto, &set, &pose, &size, &[], 0.1);
@@ -665,7 +660,7 @@ mod tests {
 
     #[test]
     fn a_carton_is_ungraspable_for_the_hands_but_not_for_auto() {
-        let set = GripperSet::standard();
+        let set = GripperSet::default();
         let o = ObjectInstance {
             instance_id: 1,
             category: "shipping_box".into(),

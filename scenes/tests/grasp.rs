@@ -272,7 +272,7 @@ fn the_wide_gripper_spans_what_the_franka_hand_cannot() {
     let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
     let mut grasp = top_down(&scene, Vector3::zeros(), 0.03);
     grasp.gripper = GripperKind::Wide;
-    let set = GripperSet::standard();
+    let set = GripperSet::default();
     let wide = world.execute_with(1, &grasp, &set, &GraspParams::default()).unwrap();
     assert!(wide.lifted && wide.held, "{category} with the wide gripper: {wide:?}");
     assert!(wide.transported && wide.placed_upright, "{category} with the wide gripper: {wide:?}");

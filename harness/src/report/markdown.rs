@@ -1,7 +1,7 @@
 //! The run's Markdown: headline rows in the paper's column order (each number with its interval)
 //! and the grasp section, shared by `report.md`, `report.html` and the printed table.
 
-use crate::report::metrics::{GraspBin, GraspSection, Headline, TIER_NAMES, Tier, Tiers};
+use crate::report::metrics::{GraspBin, GraspSection, Headline, TIER_NAMES};
 use crate::report::table::render;
 
 /// Categories with fewer evaluated objects are flagged (†) in every table and chart.
@@ -81,16 +81,6 @@ pub fn grasp_line(g: &GraspSection) -> String {
     )
 }
 
-fn tier_rows(tiers: &Tiers) -> [(&'static str, &Tier); 5] {
-    [
-        ("lifted", &tiers.lifted),
-        ("held", &tiers.held),
-        ("survived_tug", &tiers.survived_tug),
-        ("transported", &tiers.transported),
-        ("placed_upright", &tiers.placed_upright),
-    ]
-}
-
 /// A bin's range as the tables write it.
 pub fn bin_range(b: &GraspBin) -> String {
     match b.to {
@@ -105,7 +95,7 @@ pub fn grasp_markdown(g: &GraspSection) -> String {
     let mut s = String::from("\n## Grasps\n");
     s.push_str(&grasp_line(g));
     let mut rows = vec![["tier", "successes", "rate (%)", "95 % CI (%)"].map(String::from).to_vec()];
-    for (t, x) in tier_rows(&g.tiers) {
+    for (t, x) in g.tiers.named() {
         rows.push(vec![
             t.to_owned(),
             format!("{}", x.n_success),
@@ -120,7 +110,7 @@ pub fn grasp_markdown(g: &GraspSection) -> String {
         rows[0].extend(TIER_NAMES.iter().map(|t| format!("{t} (%)")));
         for (name, x) in &g.per_gripper {
             let mut row = vec![name.clone(), format!("{}", x.n_trials)];
-            row.extend(tier_rows(&x.tiers).iter().map(|(_, t)| pct(Some(t.rate))));
+            row.extend(x.tiers.named().iter().map(|(_, t)| pct(Some(t.rate))));
             rows.push(row);
         }
         s.push('\n');

@@ -209,6 +209,14 @@ pub struct Tiers {
     pub placed_upright: Tier,
 }
 
+impl Tiers {
+    /// Each tier with its name, in the order of [`TIER_NAMES`].
+    pub fn named(&self) -> [(&'static str, &Tier); 5] {
+        let tiers = [&self.lifted, &self.held, &self.survived_tug, &self.transported, &self.placed_upright];
+        std::array::from_fn(|i| (TIER_NAMES[i], tiers[i]))
+    }
+}
+
 /// One gripper's trials.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GripperGrasps {

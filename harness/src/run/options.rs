@@ -61,8 +61,8 @@ pub struct RunOptions {
     pub stop: StopFlag,
 }
 
-/// How grasp trials run.
-#[derive(Clone, Debug, PartialEq)]
+/// How grasp trials run. `Default`: the standard grippers, franka, the benchmark's trial.
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct GraspSettings {
     /// The grippers' specifications.
     pub grippers: posebench_core::GripperSet,
@@ -73,17 +73,6 @@ pub struct GraspSettings {
     /// Also run clutter rounds (VGN): observe, predict, grasp the best candidate, take out what was
     /// lifted, settle again, until the scene is cleared or two grasps fail in a row.
     pub clutter: bool,
-}
-
-impl Default for GraspSettings {
-    fn default() -> Self {
-        GraspSettings {
-            grippers: posebench_core::GripperSet::standard(),
-            choice: posebench_core::GripperChoice::default(),
-            params: GraspParams::default(),
-            clutter: false,
-        }
-    }
 }
 
 /// Progress of a run, reported by stage. Every method defaults to nothing (`&()` observes nothing); the
