@@ -459,14 +459,19 @@ fn build_hand(world: &mut PhysicsWorld, world_from_tcp: &Pose, g: &GripperSpec, 
     }
 }
 
-/// Distance between the finger pads, m.
-fn opening(world: &PhysicsWorld, hand: &Hand, g: &GripperSpec) -> f64 {
+/// Distance between the finger centres along the closing axis, m.
+fn finger_gap(world: &PhysicsWorld, hand: &Hand) -> f64 {
     let palm = from_rapier(world.bodies[hand.palm].position()).inverse();
     let y = |h: RigidBodyHandle| {
         let p = from_rapier(world.bodies[h].position()).translation_m;
         palm.transform_point(&p.into()).y
     };
-    y(hand.fingers[0]) - y(hand.fingers[1]) - g.finger_thickness_m
+    y(hand.fingers[0]) - y(hand.fingers[1])
+}
+
+/// Distance between the finger pads, m.
+fn opening(world: &PhysicsWorld, hand: &Hand, g: &GripperSpec) -> f64 {
+    finger_gap(world, hand) - g.finger_thickness_m
 }
 
 fn touches(world: &PhysicsWorld, hand: &Hand, target: ColliderHandle) -> bool {
@@ -525,6 +530,11 @@ fn set_kinematic(world: &mut PhysicsWorld, body: RigidBodyHandle, pose: &Pose) {
         next.rotation = -next.rotation;
     }
     world.bodies[body].set_next_kinematic_position(next);
+}
+
+/// The `n` steps of a move on `profile`: its value at `k / n` for `k = 1..=n`.
+fn ramp(n: u32, profile: fn(f64) -> f64) -> impl Iterator<Item = f64> {
+    (1..=n).map(move |k| profile(f64::from(k) / f64::from(n)))
 }
 
 /// The minimum-jerk profile `10τ³ − 15τ⁴ + 6τ⁵` (peak acceleration 5.77·D/T² over a move D in T).
@@ -632,15 +642,10 @@ fn seal_test(world: &PhysicsWorld, cup: &Cup, at: &Pose, target: ColliderHandle)
             "{miss} of {n_rays} points under the cup meet no surface within the bellows' reach"
         ));
     }
-    // Least-squares plane z = a·x + b·y + c through the lip's points (cup frame).
-    let mut ata = nalgebra::Matrix3::<f64>::zeros();
-    let mut atb = Vector3::<f64>::zeros();
-    for p in &ring {
-        let row = Vector3::new(p[0], p[1], 1.0);
-        ata += row * row.transpose();
-        atb += row * p[2];
-    }
-    let Some(coef) = ata.lu().solve(&atb) else { return Err("degenerate surface under the cup".into()) };
+    // The plane z = a·x + b·y + c through the lip's points (cup frame).
+    let Some(coef) = posebench_core::lip_plane(ring.iter().map(|p| Vector3::new(p[0], p[1], p[2]))) else {
+        return Err("degenerate surface under the cup".into());
+    };
     let plane = |p: &[f64; 3]| coef.x * p[0] + coef.y * p[1] + coef.z;
     let residual = ring.iter().map(|p| (p[2] - plane(p)).abs()).fold(0.0, f64::max);
     let tilt_deg = coef.xy().norm().atan().to_degrees();
@@ -674,7 +679,7 @@ fn seal_test(world: &PhysicsWorld, cup: &Cup, at: &Pose, target: ColliderHandle)
     Ok(coef.z)
 }
 
-/// The sealed cup's force and torque on the object for the next step, limited as the vacuum limits
+/// Adds the sealed cup's force and torque on the object for the next step, limited as the vacuum limits
 /// them (module docs); breaks the seal on too large a drift. The spring pulls the object's centre of
 /// mass and orientation towards where the cup took it (stable whatever the lip's lever); the limits
 /// apply to the wrench this makes at the lip.
@@ -733,8 +738,6 @@ fn cup_forces(world: &mut PhysicsWorld, cup: &mut Cup, target: RigidBodyHandle, 
     let moment = peel + twist.clamp(-twist_max, twist_max) * n;
     let tau = moment - lever.cross(&f);
     let body = &mut world.bodies[target];
-    body.reset_forces(true);
-    body.reset_torques(true);
     body.add_force(vec3(&f), true);
     body.add_torque(vec3(&tau), true);
 }
@@ -825,9 +828,8 @@ fn simulate(
     world.bodies[target_body].wake_up(true);
     let target_collider = world.bodies[target_body].colliders()[0];
     let mass = f64::from(world.bodies[target_body].mass());
-    let true_start = from_rapier(world.bodies[target_body].position());
-    let true_bottom =
-        true_start.translation_m.z - crate::grasp::lowest_below_centre(&world, target_collider, &true_start);
+    // The lowest point of the object where it rests: the top of the place table.
+    let true_bottom = f64::from(world.colliders[target_collider].compute_aabb().mins.z);
 
     let world_from_tcp = grasp.world_from_tcp;
     let approach_axis = world_from_tcp.rotation * Vector3::z();
@@ -843,21 +845,34 @@ fn simulate(
     let dt = f64::from(p.dt_s);
     let steps_for = |s: f64| (s / dt).round().max(1.0) as u32;
     let mut out = GraspOutcome::default();
-    let step =
-        |world: &mut PhysicsWorld, effector: &mut Effector, pose: Option<Pose>, out: &mut GraspOutcome| {
-            if let Some(pose) = pose {
-                set_kinematic(world, tool_body, &pose);
-                match effector {
-                    Effector::Suction(cup) => {
-                        cup_forces(world, cup, target_body, &pose, dt);
-                        cup.previous = pose;
-                    }
-                    Effector::Jaw(hand, g) => couple_fingers(world, hand, g),
-                }
+    // One step with the tool at `pose` and, during the tug, a force on the object. The object's
+    // forces are set afresh each step: the cup's hold, then the tug.
+    let step_with = |world: &mut PhysicsWorld,
+                     effector: &mut Effector,
+                     pose: Pose,
+                     tug: Option<Vector>,
+                     out: &mut GraspOutcome| {
+        set_kinematic(world, tool_body, &pose);
+        // Without waking it: a resting object may sleep (the cup's and the tug's forces wake it).
+        let body = &mut world.bodies[target_body];
+        body.reset_forces(false);
+        body.reset_torques(false);
+        match effector {
+            Effector::Suction(cup) => {
+                cup_forces(world, cup, target_body, &pose, dt);
+                cup.previous = pose;
             }
-            world.step();
-            out.steps += 1;
-        };
+            Effector::Jaw(hand, g) => couple_fingers(world, hand, g),
+        }
+        if let Some(f) = tug {
+            world.bodies[target_body].add_force(f, true);
+        }
+        world.step();
+        out.steps += 1;
+    };
+    let step = |world: &mut PhysicsWorld, effector: &mut Effector, pose: Pose, out: &mut GraspOutcome| {
+        step_with(world, effector, pose, None, out);
+    };
     let poses = |world: &PhysicsWorld| -> Vec<Pose> {
         handles.iter().map(|h| from_rapier(world.bodies[*h].position())).collect()
     };
@@ -870,25 +885,19 @@ fn simulate(
         grasp_pose = cup_contact(&world, cup, &pre, &world_from_tcp, p);
     }
     let travel = (grasp_pose.translation_m - pre.translation_m).dot(&approach_axis);
-    let n = steps_for(p.approach_s);
-    for k in 1..=n {
-        let s = smoothstep(f64::from(k) / f64::from(n));
+    for s in ramp(steps_for(p.approach_s), smoothstep) {
         let pose = Pose::new(world_from_tcp.rotation, pre.translation_m + approach_axis * (travel * s));
-        step(&mut world, &mut effector, Some(pose), &mut out);
+        step(&mut world, &mut effector, pose, &mut out);
     }
     // 2. Close (force-limited velocity motors until the fingers stop, then squeeze) or seal.
     match &mut effector {
         Effector::Jaw(hand, g) => {
-            let g = g.clone();
-            drive_fingers(&mut world, hand, &g, true);
-            let fingers = hand.fingers;
-            let palm = hand.palm;
+            drive_fingers(&mut world, hand, g, true);
+            let (fingers, palm) = (hand.fingers, hand.palm);
             let mut still = 0;
             let min_close = steps_for(0.05);
             for k in 0..steps_for(p.close_max_s) {
-                set_kinematic(&mut world, palm, &grasp_pose);
-                world.step();
-                out.steps += 1;
+                step(&mut world, &mut effector, grasp_pose, &mut out);
                 let speed = fingers
                     .iter()
                     .map(|&f| {
@@ -901,12 +910,9 @@ fn simulate(
                     break;
                 }
             }
-            let palm_inv = from_rapier(world.bodies[palm].position()).inverse();
-            let y = |h: RigidBodyHandle| {
-                let p = from_rapier(world.bodies[h].position()).translation_m;
-                palm_inv.transform_point(&p.into()).y
-            };
-            hand.coupled = Some((y(fingers[0]) - y(fingers[1])) / 2.0);
+            if let Effector::Jaw(hand, _) = &mut effector {
+                hand.coupled = Some(finger_gap(&world, hand) / 2.0);
+            }
         }
         Effector::Suction(cup) => match seal_test(&world, cup, &grasp_pose, target_collider) {
             Ok(d) => {
@@ -925,7 +931,7 @@ fn simulate(
         },
     }
     for _ in 0..steps_for(p.squeeze_s) {
-        step(&mut world, &mut effector, Some(grasp_pose), &mut out);
+        step(&mut world, &mut effector, grasp_pose, &mut out);
     }
     let z0 = f64::from(world.bodies[target_body].translation().z);
     // The tier test: rose with the hand and is held.
@@ -939,13 +945,11 @@ fn simulate(
         ok
     };
     // 3. Lift.
-    let n = steps_for(p.lift_s);
     let mut lifted_pose = grasp_pose;
-    for k in 1..=n {
-        let s = smoothstep(f64::from(k) / f64::from(n));
+    for s in ramp(steps_for(p.lift_s), smoothstep) {
         lifted_pose =
             Pose::new(grasp_pose.rotation, grasp_pose.translation_m + Vector3::z() * (p.lift_m * s));
-        step(&mut world, &mut effector, Some(lifted_pose), &mut out);
+        step(&mut world, &mut effector, lifted_pose, &mut out);
     }
     if let Effector::Jaw(hand, g) = &effector {
         out.opening_after_lift_m = opening(&world, hand, g);
@@ -957,36 +961,20 @@ fn simulate(
     }
     // 4. Hold.
     for _ in 0..steps_for(p.hold_s) {
-        step(&mut world, &mut effector, Some(lifted_pose), &mut out);
+        step(&mut world, &mut effector, lifted_pose, &mut out);
     }
     out.held = check(&world, &effector, &mut out, "hold");
     if !out.held {
         return (out, poses(&world));
     }
-    // 5. Tug: m·g along five directions in turn (the cup's spring resets forces each step, so the tug
-    // is added after it).
+    // 5. Tug: m·g along five directions in turn.
     let weight = (mass * 9.81) as f32;
     let directions = [Vector::X, -Vector::X, Vector::Y, -Vector::Y, -Vector::Z];
     let names = ["+x", "-x", "+y", "-y", "-z"];
     for (dir, name) in directions.iter().zip(names) {
         for _ in 0..steps_for(p.tug_s) {
-            set_kinematic(&mut world, tool_body, &lifted_pose);
-            match &mut effector {
-                Effector::Suction(cup) => {
-                    cup_forces(&mut world, cup, target_body, &lifted_pose, dt);
-                    cup.previous = lifted_pose;
-                }
-                Effector::Jaw(hand, g) => {
-                    couple_fingers(&mut world, hand, g);
-                    world.bodies[target_body].reset_forces(true);
-                }
-            }
-            world.bodies[target_body].add_force(*dir * weight, true);
-            world.step();
-            out.steps += 1;
+            step_with(&mut world, &mut effector, lifted_pose, Some(*dir * weight), &mut out);
         }
-        world.bodies[target_body].reset_forces(true);
-        world.bodies[target_body].reset_torques(true);
         if !check(&world, &effector, &mut out, &format!("tug {name}")) {
             return (out, poses(&world));
         }
@@ -1001,17 +989,15 @@ fn simulate(
     for h in &fixture_handles {
         world.bodies[*h].set_enabled(false);
     }
-    let n = steps_for(p.transport_s);
     let mut carried = lifted_pose;
-    for k in 1..=n {
-        let s = min_jerk(f64::from(k) / f64::from(n));
+    for s in ramp(steps_for(p.transport_s), min_jerk) {
         let yaw =
             nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), p.transport_turn_deg.to_radians() * s);
         carried = Pose::new(
             yaw * lifted_pose.rotation,
             lifted_pose.translation_m + Vector3::x() * (p.transport_m * s),
         );
-        step(&mut world, &mut effector, Some(carried), &mut out);
+        step(&mut world, &mut effector, carried, &mut out);
     }
     out.transported = check(&world, &effector, &mut out, "transport");
     if !out.transported {
@@ -1027,6 +1013,7 @@ fn simulate(
     let believed = carried.compose(&tcp_from_object);
     let centre = believed.translation_m;
     let up = to_up(&(believed.rotation * Vector3::y()), &(carried.rotation * Vector3::x()));
+    let (axis, angle) = up.axis_angle().unwrap_or((Vector3::z_axis(), 0.0));
     let half_up = size.y / 2.0;
     let table_top = true_bottom;
     let table = world.bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(
@@ -1047,21 +1034,16 @@ fn simulate(
     let hand_at = |r: &nalgebra::Rotation3<f64>, c: &Vector3<f64>| {
         Pose::new(r * carried.rotation, c + r * (carried.translation_m - centre))
     };
-    let n = steps_for(p.place_turn_s);
-    let (axis, angle) = up.axis_angle().map_or((Vector3::z_axis(), 0.0), |(a, t)| (a, t));
     let mut held_pose = carried;
-    for k in 1..=n {
-        let s = smoothstep(f64::from(k) / f64::from(n));
+    for s in ramp(steps_for(p.place_turn_s), smoothstep) {
         let r = nalgebra::Rotation3::from_axis_angle(&axis, angle * s);
         held_pose = hand_at(&r, &(centre + (raised - centre) * s));
-        step(&mut world, &mut effector, Some(held_pose), &mut out);
+        step(&mut world, &mut effector, held_pose, &mut out);
     }
     let spot = Vector3::new(raised.x, raised.y, table_top + half_up + p.place_clearance_m);
-    let n = steps_for(p.place_lower_s);
-    for k in 1..=n {
-        let s = smoothstep(f64::from(k) / f64::from(n));
+    for s in ramp(steps_for(p.place_lower_s), smoothstep) {
         held_pose = hand_at(&up, &(raised + (spot - raised) * s));
-        step(&mut world, &mut effector, Some(held_pose), &mut out);
+        step(&mut world, &mut effector, held_pose, &mut out);
     }
     match &mut effector {
         Effector::Jaw(hand, g) => {
@@ -1071,18 +1053,16 @@ fn simulate(
         Effector::Suction(cup) => cup.attached = None,
     }
     for _ in 0..steps_for(p.release_s) {
-        step(&mut world, &mut effector, Some(held_pose), &mut out);
+        step(&mut world, &mut effector, held_pose, &mut out);
     }
     let back = held_pose.rotation * Vector3::z();
-    let n = steps_for(p.retreat_s);
-    for k in 1..=n {
-        let s = smoothstep(f64::from(k) / f64::from(n));
-        let pose = Pose::new(held_pose.rotation, held_pose.translation_m - back * (p.retreat_m * s));
-        step(&mut world, &mut effector, Some(pose), &mut out);
+    let mut retreated = held_pose;
+    for s in ramp(steps_for(p.retreat_s), smoothstep) {
+        retreated = Pose::new(held_pose.rotation, held_pose.translation_m - back * (p.retreat_m * s));
+        step(&mut world, &mut effector, retreated, &mut out);
     }
-    let retreated = Pose::new(held_pose.rotation, held_pose.translation_m - back * p.retreat_m);
     for _ in 0..steps_for(p.place_settle_s) {
-        step(&mut world, &mut effector, Some(retreated), &mut out);
+        step(&mut world, &mut effector, retreated, &mut out);
     }
     let fin = from_rapier(world.bodies[target_body].position());
     let u = fin.rotation * Vector3::y();
@@ -1101,10 +1081,4 @@ fn simulate(
             Some(format!("place: rests {err:.1}° from upright, {:.1} cm from the spot", off * 100.0));
     }
     (out, poses(&world))
-}
-
-/// How far the lowest point of a collider lies below its body's origin along world z, m.
-pub(crate) fn lowest_below_centre(world: &PhysicsWorld, collider: ColliderHandle, at: &Pose) -> f64 {
-    let aabb = world.colliders[collider].compute_aabb();
-    at.translation_m.z - f64::from(aabb.mins.z)
 }
