@@ -195,9 +195,18 @@ fn a_folder_that_fills_up_during_the_run_keeps_what_was_written_and_says_what_wa
     assert!(out.join("scenes/supermarket-00/result.json").is_file(), "the first scene's result was kept");
     assert!(stderr.contains("--resume"), "the way on is named: {stderr}");
     // Room made: the resumed run reuses what was kept and completes.
+    // Kept: the scenes whose result and scene file were both written whole (a scene whose scene
+    // file did not fit, or whose result records the failed write, is run again).
+    let whole = |p: std::path::PathBuf| {
+        std::fs::read(p).ok().and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+    };
     let kept = ["supermarket-00", "household-00", "logistics-00"]
         .iter()
-        .filter(|s| out.join("scenes").join(s).join("result.json").is_file())
+        .filter(|s| {
+            let dir = out.join("scenes").join(s);
+            whole(dir.join("result.json")).is_some_and(|r| r["error"].is_null())
+                && whole(dir.join("scene.json")).is_some()
+        })
         .count();
     let grown = Command::new("mount").args(["-o", "remount,size=64m"]).arg(&m.0).status().unwrap();
     assert!(grown.success());

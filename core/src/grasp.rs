@@ -316,8 +316,8 @@ pub struct PlaceOutcome {
 /// `survived_tug`, `transported`, `placed_upright`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct GraspOutcome {
-    /// After the 10 cm lift: the object rose with the hand, touches a finger, and the fingers are more
-    /// than 10 % open (VGN's success rule).
+    /// After the 10 cm lift: the object rose with the hand by at least half the lift and is held
+    /// (both pads touch it and have not met; the cup: sealed).
     pub lifted: bool,
     /// Still so after holding for 1 s.
     pub held: bool,

@@ -4,6 +4,7 @@
 //! (`camera_from_object` maps object coordinates to camera coordinates, `x_cam = R x_obj + t`),
 //! OpenCV camera frame (x right, y down, z forward), z-depth in metres.
 
+pub mod articulated;
 pub mod camera;
 pub mod grasp;
 pub mod mesh;
@@ -13,6 +14,7 @@ pub mod rng;
 pub mod scene;
 pub mod symmetry;
 
+pub use articulated::{ArticulatedOutcome, ArticulatedTask, DoorPush, DrawerPull};
 pub use camera::CameraIntrinsics;
 pub use grasp::{
     Approach, Grasp, GraspOutcome, GripperChoice, GripperKind, GripperSet, GripperSpec, PlaceOutcome,

@@ -105,6 +105,11 @@ pub struct ObjectInstance {
     pub mass_kg: f64,
     /// How it settled.
     pub settle: SettleQuality,
+    /// A part of an articulated fixture's rigid body (a drawer's front, a door's panel): that
+    /// fixture's name. It moves with the fixture on its joint and is no free object: it is
+    /// evaluated like any other, and the articulated tasks, not the grasp trials, act on it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub attached_to: Option<String>,
 }
 
 /// A static or articulated part of the environment (shelf, table, cabinet, drawer, door, pallet).

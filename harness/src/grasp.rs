@@ -672,6 +672,7 @@ mod tests {
             material: Default::default(),
             mass_kg: 1.0,
             settle: Default::default(),
+            attached_to: None,
         };
         let franka = ungraspable_choice(GripperChoice::Franka, &set, &o, &[], 0.1, None).unwrap();
         assert!(franka.starts_with("too wide"), "{franka}");

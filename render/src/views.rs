@@ -121,6 +121,22 @@ fn region_of(scene: &Scene, name: &str, below: f64, above: f64) -> Option<(Vecto
     ))
 }
 
+/// The camera looking down into the pulled-out part of a household scene's drawer (`None` without
+/// one), whatever it holds: the view a robot takes of a drawer it has just opened.
+pub fn drawer_view(scene: &Scene, k: CameraIntrinsics) -> Option<CameraView> {
+    let (eye, target) = drawer_eye(scene)?;
+    Some(CameraView { name: "drawer".to_owned(), intrinsics: k, world_from_camera: look_at(eye, target) })
+}
+
+/// The drawer camera's eye and target: above and in front of the drawer's front wall (7.4 cm over
+/// its floor's centre), looking down into its pulled-out part.
+fn drawer_eye(scene: &Scene) -> Option<(Vector3<f64>, Vector3<f64>)> {
+    let tray = scene.fixtures.iter().find(|f| f.name == "cabinet/drawer")?;
+    let d = tray.world_from_fixture.translation_m + Vector3::new(0.0, -tray.size_m.y / 2.0 + 0.006, 0.074);
+    let target = d + Vector3::new(0.0, 0.11, -0.06);
+    Some((target + Vector3::new(0.03, -0.17, 0.75), target))
+}
+
 /// The cameras of a scene, from its domain and fixtures. Each looks at one place (a shelf, a table,
 /// a container, the drawer); a camera that sees fewer than [`MIN_OBJECTS_PER_VIEW`] objects of its
 /// place after settling (centres inside the image) is left out, so that no view shows an empty
@@ -213,11 +229,9 @@ pub fn views_for_at(scene: &Scene, k: CameraIntrinsics) -> Vec<CameraView> {
                 let region = region_of(scene, "counter/top", 0.0, 0.4);
                 add("counter", c + Vector3::new(0.1, -0.8, 0.6), c + Vector3::new(0.0, -0.05, 0.05), region);
             }
-            if let Some(d) = fixture_center(scene, "cabinet/drawer/front") {
-                // Looking down into the pulled-out part of the drawer.
+            if let Some((eye, target)) = drawer_eye(scene) {
                 let region = region_of(scene, "cabinet/drawer", 0.02, 0.2);
-                let target = d + Vector3::new(0.0, 0.11, -0.06);
-                add("drawer", target + Vector3::new(0.03, -0.17, 0.75), target, region);
+                add("drawer", eye, target, region);
             }
             if let (Some(b), Some(div)) =
                 (fixture_center(scene, "cabinet/bottom"), fixture_center(scene, "cabinet/divider"))

@@ -3,13 +3,18 @@
 //! true box of each upright object narrow enough for it (`grasp_trial`), and the suction cup on the
 //! top face of each upright object at least 5 cm across (`suction_trial`).
 //!
+//! The articulated tasks from the parts' true poses in household scenes: `articulated_task`.
+//!
 //! Run: `cargo bench -p posebench-scenes --bench grasp`. Figures are in `reports/grasp-bench.md`.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use nalgebra::{Matrix3, Rotation3, Vector3};
-use posebench_core::{Approach, Domain, Grasp, GripperKind, GripperSpec, ObjectInstance, Pose, SuctionSpec};
+use posebench_core::{
+    Approach, Domain, DoorPush, DrawerPull, Grasp, GripperKind, GripperSpec, ObjectInstance, Pose,
+    SuctionSpec,
+};
 use posebench_scenes::grasp::{GraspParams, GraspWorld, Tool};
 use posebench_scenes::{Catalog, SceneSpec, SettleParams, generate_scene};
 use std::hint::black_box;
@@ -91,8 +96,12 @@ fn bench_group(
     let params = GraspParams::default();
     for (i, d) in Domain::ALL.into_iter().enumerate() {
         let (scene, world) = bench_scene(catalog, i, d);
-        let trials: Vec<(u32, Grasp)> =
-            scene.objects.iter().filter_map(|o| make(o).map(|g| (o.instance_id, g))).collect();
+        let trials: Vec<(u32, Grasp)> = scene
+            .objects
+            .iter()
+            .filter(|o| o.attached_to.is_none())
+            .filter_map(|o| make(o).map(|g| (o.instance_id, g)))
+            .collect();
         let run = |id: u32, g: &Grasp| world.execute_with_poses(id, g, tool, &params).unwrap().0;
         let lifted = trials.iter().filter(|(id, g)| run(*id, g).lifted).count();
         eprintln!("{name} {d}: {} objects, {} trials, {lifted} lifted", scene.objects.len(), trials.len());
@@ -115,6 +124,65 @@ fn bench_trial(c: &mut Criterion) {
     let catalog = Catalog::builtin();
     bench_group(c, &catalog, "grasp_trial", top_down, Tool::Jaw(&GripperSpec::default()));
     bench_group(c, &catalog, "suction_trial", cup_on_top, Tool::Suction(&SuctionSpec::default()));
+    bench_articulated(c, &catalog);
+}
+
+/// The articulated tasks from the parts' true poses in four household scenes: the drawer pulled
+/// 18 cm by its handle (`articulated_task/open_drawer`), the door pushed shut
+/// (`articulated_task/close_door`).
+fn bench_articulated(c: &mut Criterion, catalog: &Catalog) {
+    let params = GraspParams::default();
+    let worlds: Vec<(posebench_core::Scene, GraspWorld)> =
+        (0..4).map(|i| bench_scene(catalog, 10 + i, Domain::Household)).collect();
+    let part =
+        |s: &posebench_core::Scene, cat: &str| s.objects.iter().find(|o| o.category == cat).cloned().unwrap();
+    let mut g = c.benchmark_group("articulated_task");
+    g.sample_size(20);
+    let mut k = 0;
+    let opened = worlds
+        .iter()
+        .filter(|(s, w)| {
+            let f = part(s, "drawer_front");
+            let plan = DrawerPull::plan(&f.world_from_object, &f.size_m);
+            w.open_drawer(f.instance_id, &plan, &GripperSpec::franka(), &params).unwrap().0.success
+        })
+        .count();
+    eprintln!("open_drawer: {opened} of {} opened", worlds.len());
+    g.bench_function("open_drawer", |b| {
+        b.iter(|| {
+            let (s, w) = &worlds[k % worlds.len()];
+            k += 1;
+            let f = part(s, "drawer_front");
+            let plan = DrawerPull::plan(&f.world_from_object, &f.size_m);
+            w.open_drawer(black_box(f.instance_id), &plan, &GripperSpec::franka(), &params).unwrap().0
+        })
+    });
+    let closed = worlds
+        .iter()
+        .filter(|(s, w)| {
+            let d = part(s, "cabinet_door");
+            let shut = w.closed_front(d.instance_id).unwrap().unwrap();
+            w.close_door(d.instance_id, &DoorPush::plan(&d.world_from_object, &d.size_m, &shut), &params)
+                .unwrap()
+                .success
+        })
+        .count();
+    eprintln!("close_door: {closed} of {} closed", worlds.len());
+    g.bench_function("close_door", |b| {
+        b.iter(|| {
+            let (s, w) = &worlds[k % worlds.len()];
+            k += 1;
+            let d = part(s, "cabinet_door");
+            let shut = w.closed_front(d.instance_id).unwrap().unwrap();
+            w.close_door(
+                black_box(d.instance_id),
+                &DoorPush::plan(&d.world_from_object, &d.size_m, &shut),
+                &params,
+            )
+            .unwrap()
+        })
+    });
+    g.finish();
 }
 
 criterion_group!(benches, bench_trial);

@@ -2,10 +2,10 @@
 
 use crate::catalog::Catalog;
 use crate::layout::plan;
-use crate::physics::{BodyInput, FixtureInput, SettleParams, settle};
+use crate::physics::{BodyInput, FixtureInput, PartShape, SettleParams, settle};
 use crate::rng::Rng;
 use nalgebra::Vector3;
-use posebench_core::{Domain, Fixture, FixtureJoint, ObjectInstance, RemovedObject, Scene};
+use posebench_core::{Domain, Fixture, FixtureJoint, ObjectInstance, RemovedObject, Scene, SettleQuality};
 use rapier3d::prelude::SharedShape;
 
 /// What to generate.
@@ -67,28 +67,18 @@ pub fn generate_scene(
     let planned = plan(spec.domain, layout_rng, catalog, &pool, &spec.owed, spec.max_objects);
 
     let mut cache: Vec<(String, SharedShape)> = Vec::new();
-    let mut bodies = Vec::with_capacity(planned.placements.len());
-    for p in &planned.placements {
-        let shape = match cache.iter().find(|(id, _)| *id == p.model.model_id) {
-            Some((_, s)) => s.clone(),
-            None => {
-                let s = catalog.collider(&p.model).ok_or_else(|| GenerateError::NoCollider {
-                    scene_id: spec.scene_id.clone(),
-                    model_id: p.model.model_id.clone(),
-                })?;
-                cache.push((p.model.model_id.clone(), s.clone()));
-                s
-            }
-        };
-        bodies.push(BodyInput {
-            shape,
-            world_from_object: p.world_from_object,
-            density_kg_m3: p.model.material.density_kg_m3,
-            friction: p.model.material.friction,
-            restitution: p.model.material.restitution,
-        });
-    }
-    let fixtures: Vec<FixtureInput> = planned
+    let mut shape_of = |model: &crate::ObjectModel| -> Result<SharedShape, GenerateError> {
+        if let Some((_, s)) = cache.iter().find(|(id, _)| *id == model.model_id) {
+            return Ok(s.clone());
+        }
+        let s = catalog.collider(model).ok_or_else(|| GenerateError::NoCollider {
+            scene_id: spec.scene_id.clone(),
+            model_id: model.model_id.clone(),
+        })?;
+        cache.push((model.model_id.clone(), s.clone()));
+        Ok(s)
+    };
+    let mut fixtures: Vec<FixtureInput> = planned
         .fixtures
         .iter()
         .map(|f| FixtureInput {
@@ -96,34 +86,87 @@ pub fn generate_scene(
             size_m: f.size_m,
             joint: f.joint.clone(),
             attached_to: f.attached_to,
+            shape: None,
         })
         .collect();
+    // Free objects become bodies; the parts of articulated fixtures (a drawer's front, a door's
+    // panel) further colliders of their fixture's body, after the planned fixtures.
+    enum Slot {
+        Body(usize),
+        Part(usize, f64),
+    }
+    let mut bodies = Vec::with_capacity(planned.placements.len());
+    let mut slots = Vec::with_capacity(planned.placements.len());
+    for p in &planned.placements {
+        let shape = shape_of(&p.model)?;
+        let m = &p.model.material;
+        match p.attached_to {
+            Some(parent) => {
+                let mass = f64::from(shape.mass_properties(m.density_kg_m3).mass());
+                slots.push(Slot::Part(fixtures.len(), mass));
+                let s = p.model.size_m;
+                fixtures.push(FixtureInput {
+                    world_from_fixture: p.world_from_object,
+                    size_m: Vector3::new(f64::from(s[0]), f64::from(s[1]), f64::from(s[2])),
+                    joint: None,
+                    attached_to: Some(parent),
+                    shape: Some(PartShape { shape, density_kg_m3: m.density_kg_m3, friction: m.friction }),
+                });
+            }
+            None => {
+                slots.push(Slot::Body(bodies.len()));
+                bodies.push(BodyInput {
+                    shape,
+                    world_from_object: p.world_from_object,
+                    density_kg_m3: m.density_kg_m3,
+                    friction: m.friction,
+                    restitution: m.restitution,
+                });
+            }
+        }
+    }
     let outcome = settle(&fixtures, &bodies, params, &planned.workspace);
 
     let mut objects = Vec::new();
     let mut removed = Vec::new();
-    for (p, o) in planned.placements.iter().zip(&outcome.bodies) {
-        if let Some((reason, detail)) = &o.removed {
-            removed.push(RemovedObject {
-                category: p.model.category.clone(),
-                model_id: p.model.model_id.clone(),
-                reason: reason.clone(),
-                detail: detail.clone(),
-            });
-            continue;
-        }
+    for (p, slot) in planned.placements.iter().zip(&slots) {
+        let (pose, mass_kg, settle_quality) = match *slot {
+            Slot::Body(i) => {
+                let o = &outcome.bodies[i];
+                if let Some((reason, detail)) = &o.removed {
+                    removed.push(RemovedObject {
+                        category: p.model.category.clone(),
+                        model_id: p.model.model_id.clone(),
+                        reason: reason.clone(),
+                        detail: detail.clone(),
+                    });
+                    continue;
+                }
+                (o.world_from_object, o.mass_kg, o.quality)
+            }
+            Slot::Part(k, mass) => {
+                let pose = outcome.fixtures[k];
+                let quality = SettleQuality {
+                    at_rest: true,
+                    displacement_m: (pose.translation_m - p.world_from_object.translation_m).norm(),
+                    ..Default::default()
+                };
+                (pose, mass, quality)
+            }
+        };
         let s = p.model.size_m;
         objects.push(ObjectInstance {
             instance_id: objects.len() as u32 + 1,
             category: p.model.category.clone(),
             model_id: p.model.model_id.clone(),
-            world_from_object: o.world_from_object,
+            world_from_object: pose,
             size_m: Vector3::new(f64::from(s[0]), f64::from(s[1]), f64::from(s[2])),
             symmetry: p.model.symmetry,
             split: p.model.split,
             material: p.model.material.clone(),
-            mass_kg: o.mass_kg,
-            settle: o.quality,
+            mass_kg,
+            settle: settle_quality,
+            attached_to: p.attached_to.map(|k| planned.fixtures[k].name.clone()),
         });
     }
     let fixtures_out = planned

@@ -6,7 +6,9 @@
 //! velocity motors whose force is capped at the gripper's force limit (70 N for the Franka hand), so
 //! the squeeze is force-limited as on the real hand; once closed they are coupled (held symmetric
 //! about the TCP, as the hands' linkages hold them). *Holding*:
-//! the object touches a finger and the fingers are more than 10 % open (VGN).
+//! both pads touch the object and have not met (VGN's rule, fingers more than 10 % open, would call
+//! a 6 mm domino squeezed between the pads dropped: rapier's soft contacts let a 70 N squeeze sink
+//! the pads in by a few millimetres).
 //!
 //! **Suction cup.** The tool is a kinematic rigid cylinder behind the cup's bellows. At the end of
 //! the approach the cup stops where its axis meets the true surface, and the **seal** is judged on
@@ -54,8 +56,8 @@
 
 use crate::Catalog;
 use crate::physics::{
-    BodyInput, FixtureInput, JointInput, SettleParams, from_rapier, insert_bodies, insert_fixtures,
-    new_world, to_rapier, vec3,
+    BodyInput, FixtureInput, JointInput, PartShape, SettleParams, from_rapier, insert_bodies,
+    insert_fixtures, new_world, to_rapier, vec3,
 };
 use nalgebra::Vector3;
 use posebench_core::{
@@ -158,11 +160,24 @@ impl Default for GraspParams {
 
 /// The scene's physical content, resolved once (colliders from the catalog) for many trials.
 pub struct GraspWorld {
-    fixtures: Vec<FixtureInput>,
-    bodies: Vec<BodyInput>,
-    instance_ids: Vec<u32>,
-    sizes_m: Vec<Vector3<f64>>,
-    symmetry: Vec<SymLabel>,
+    pub(crate) fixtures: Vec<FixtureInput>,
+    pub(crate) bodies: Vec<BodyInput>,
+    pub(crate) instance_ids: Vec<u32>,
+    pub(crate) sizes_m: Vec<Vector3<f64>>,
+    pub(crate) symmetry: Vec<SymLabel>,
+    /// The objects that are parts of articulated fixtures (colliders of their fixture's body, among
+    /// `fixtures`), not free bodies.
+    pub(crate) parts: Vec<Part>,
+}
+
+/// An object that is a part of an articulated fixture's body.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Part {
+    pub(crate) instance_id: u32,
+    /// The fixture it is attached to (index into `fixtures`).
+    pub(crate) fixture: usize,
+    /// Its own entry in `fixtures`.
+    pub(crate) index: usize,
 }
 
 /// The tool a trial runs with.
@@ -209,7 +224,7 @@ impl GraspWorld {
     pub fn from_scene(scene: &Scene, catalog: &Catalog) -> Result<Self, GraspError> {
         let index: BTreeMap<&str, usize> =
             scene.fixtures.iter().enumerate().map(|(i, f)| (f.name.as_str(), i)).collect();
-        let fixtures = scene
+        let mut fixtures: Vec<FixtureInput> = scene
             .fixtures
             .iter()
             .map(|f| FixtureInput {
@@ -226,10 +241,13 @@ impl GraspWorld {
                     })
                 }),
                 attached_to: f.attached_to.as_deref().and_then(|name| index.get(name).copied()),
+                shape: None,
             })
             .collect();
         let mut shapes: BTreeMap<String, SharedShape> = BTreeMap::new();
         let mut bodies = Vec::with_capacity(scene.objects.len());
+        let mut parts = Vec::new();
+        let mut free = Vec::with_capacity(scene.objects.len());
         for o in &scene.objects {
             let model_err = |reason: String| GraspError::Model {
                 scene_id: scene.scene_id.clone(),
@@ -245,6 +263,25 @@ impl GraspWorld {
                     s
                 }
             };
+            if let Some(name) = &o.attached_to {
+                let &fixture = index
+                    .get(name.as_str())
+                    .ok_or_else(|| model_err(format!("attached to {name:?}, which is not in the scene")))?;
+                parts.push(Part { instance_id: o.instance_id, fixture, index: fixtures.len() });
+                fixtures.push(FixtureInput {
+                    world_from_fixture: o.world_from_object,
+                    size_m: o.size_m,
+                    joint: None,
+                    attached_to: Some(fixture),
+                    shape: Some(PartShape {
+                        shape,
+                        density_kg_m3: o.material.density_kg_m3,
+                        friction: o.material.friction,
+                    }),
+                });
+                continue;
+            }
+            free.push(o);
             bodies.push(BodyInput {
                 shape,
                 world_from_object: o.world_from_object,
@@ -256,9 +293,10 @@ impl GraspWorld {
         Ok(GraspWorld {
             fixtures,
             bodies,
-            instance_ids: scene.objects.iter().map(|o| o.instance_id).collect(),
-            sizes_m: scene.objects.iter().map(|o| o.size_m).collect(),
-            symmetry: scene.objects.iter().map(|o| o.symmetry).collect(),
+            instance_ids: free.iter().map(|o| o.instance_id).collect(),
+            sizes_m: free.iter().map(|o| o.size_m).collect(),
+            symmetry: free.iter().map(|o| o.symmetry).collect(),
+            parts,
         })
     }
 
@@ -378,7 +416,14 @@ pub fn resettle(
     let outcome =
         crate::physics::settle(&world.fixtures, &world.bodies, &SettleParams::default(), &workspace);
     let mut kept = Vec::new();
-    for (mut o, b) in next.objects.into_iter().zip(outcome.bodies) {
+    let mut settled_bodies = outcome.bodies.into_iter();
+    for mut o in next.objects {
+        // A fixture's part stays on its fixture (held where it is while the rest settles).
+        if o.attached_to.is_some() {
+            kept.push(o);
+            continue;
+        }
+        let Some(b) = settled_bodies.next() else { break };
         if let Some((reason, detail)) = b.removed {
             next.removed.push(posebench_core::RemovedObject {
                 category: o.category.clone(),
@@ -400,17 +445,22 @@ pub fn resettle(
     Ok(next)
 }
 
-struct Hand {
+pub(crate) struct Hand {
     /// Once closed: half the opening between the finger centres when they stopped, about which they
     /// are then held symmetric (see [`couple_fingers`]).
-    coupled: Option<f64>,
-    palm: RigidBodyHandle,
-    fingers: [RigidBodyHandle; 2],
+    pub(crate) coupled: Option<f64>,
+    pub(crate) palm: RigidBodyHandle,
+    pub(crate) fingers: [RigidBodyHandle; 2],
     finger_colliders: [ColliderHandle; 2],
     joints: [ImpulseJointHandle; 2],
 }
 
-fn build_hand(world: &mut PhysicsWorld, world_from_tcp: &Pose, g: &GripperSpec, opening_m: f64) -> Hand {
+pub(crate) fn build_hand(
+    world: &mut PhysicsWorld,
+    world_from_tcp: &Pose,
+    g: &GripperSpec,
+    opening_m: f64,
+) -> Hand {
     let d = g.finger_depth_m as f32;
     let t = g.finger_thickness_m as f32;
     let [px, py, pz] = g.palm_size_m.map(|x| x as f32);
@@ -460,7 +510,7 @@ fn build_hand(world: &mut PhysicsWorld, world_from_tcp: &Pose, g: &GripperSpec, 
 }
 
 /// Distance between the finger centres along the closing axis, m.
-fn finger_gap(world: &PhysicsWorld, hand: &Hand) -> f64 {
+pub(crate) fn finger_gap(world: &PhysicsWorld, hand: &Hand) -> f64 {
     let palm = from_rapier(world.bodies[hand.palm].position()).inverse();
     let y = |h: RigidBodyHandle| {
         let p = from_rapier(world.bodies[h].position()).translation_m;
@@ -474,14 +524,24 @@ fn opening(world: &PhysicsWorld, hand: &Hand, g: &GripperSpec) -> f64 {
     finger_gap(world, hand) - g.finger_thickness_m
 }
 
-fn touches(world: &PhysicsWorld, hand: &Hand, target: ColliderHandle) -> bool {
-    hand.finger_colliders
-        .iter()
-        .any(|&f| world.narrow_phase.contact_pair(f, target).is_some_and(|p| p.has_any_active_contact()))
+pub(crate) fn touches(world: &PhysicsWorld, hand: &Hand, target: ColliderHandle) -> bool {
+    pads_touching(world, hand, target) > 0
 }
 
+/// How many of the two finger pads touch the target.
+fn pads_touching(world: &PhysicsWorld, hand: &Hand, target: ColliderHandle) -> usize {
+    hand.finger_colliders
+        .iter()
+        .filter(|&&f| world.narrow_phase.contact_pair(f, target).is_some_and(|p| p.has_any_active_contact()))
+        .count()
+}
+
+/// Least opening of a hand that holds something between its pads, m: closed flatter, the pads
+/// meet and whatever they touch is at their edge.
+pub const MIN_HOLD_OPENING_M: f64 = 0.001;
+
 /// Drives the finger motors: closing (`close`) or opening, at the gripper's speed and force limit.
-fn drive_fingers(world: &mut PhysicsWorld, hand: &Hand, g: &GripperSpec, close: bool) {
+pub(crate) fn drive_fingers(world: &mut PhysicsWorld, hand: &Hand, g: &GripperSpec, close: bool) {
     for (k, &j) in hand.joints.iter().enumerate() {
         let side = if (k == 0) == close { -1.0 } else { 1.0 };
         if let Some(joint) = world.impulse_joints.get_mut(j, true) {
@@ -497,7 +557,7 @@ fn drive_fingers(world: &mut PhysicsWorld, hand: &Hand, g: &GripperSpec, close: 
 /// thin object), so the object stays centred between them as the linkage keeps it,
 /// instead of drifting between two saturated force motors (measured: a can moved 2–3 cm in the wide
 /// gripper's hand during a slow 90° turn without this).
-fn couple_fingers(world: &mut PhysicsWorld, hand: &Hand, g: &GripperSpec) {
+pub(crate) fn couple_fingers(world: &mut PhysicsWorld, hand: &Hand, g: &GripperSpec) {
     let Some(half) = hand.coupled else { return };
     let squeeze = 0.002;
     let stiffness = (0.9 * g.max_force_n / squeeze) as f32;
@@ -515,7 +575,7 @@ fn couple_fingers(world: &mut PhysicsWorld, hand: &Hand, g: &GripperSpec) {
     }
 }
 
-fn smoothstep(x: f64) -> f64 {
+pub(crate) fn smoothstep(x: f64) -> f64 {
     let x = x.clamp(0.0, 1.0);
     x * x * (3.0 - 2.0 * x)
 }
@@ -523,7 +583,7 @@ fn smoothstep(x: f64) -> f64 {
 /// Sets a kinematic body's next pose, with the quaternion on the same side as its current one: a
 /// sign flip between steps (a TCP pointing down sits near `w = 0`) would read as a full turn in one
 /// step and fling whatever the body holds.
-fn set_kinematic(world: &mut PhysicsWorld, body: RigidBodyHandle, pose: &Pose) {
+pub(crate) fn set_kinematic(world: &mut PhysicsWorld, body: RigidBodyHandle, pose: &Pose) {
     let mut next = to_rapier(pose);
     let now = world.bodies[body].position().rotation;
     if now.dot(next.rotation) < 0.0 {
@@ -533,12 +593,12 @@ fn set_kinematic(world: &mut PhysicsWorld, body: RigidBodyHandle, pose: &Pose) {
 }
 
 /// The `n` steps of a move on `profile`: its value at `k / n` for `k = 1..=n`.
-fn ramp(n: u32, profile: fn(f64) -> f64) -> impl Iterator<Item = f64> {
+pub(crate) fn ramp(n: u32, profile: fn(f64) -> f64) -> impl Iterator<Item = f64> {
     (1..=n).map(move |k| profile(f64::from(k) / f64::from(n)))
 }
 
 /// The minimum-jerk profile `10τ³ − 15τ⁴ + 6τ⁵` (peak acceleration 5.77·D/T² over a move D in T).
-fn min_jerk(x: f64) -> f64 {
+pub(crate) fn min_jerk(x: f64) -> f64 {
     let x = x.clamp(0.0, 1.0);
     x * x * x * (10.0 + x * (-15.0 + 6.0 * x))
 }
@@ -756,16 +816,16 @@ impl Effector {
         }
     }
 
-    /// Whether it holds the target (touches it with more than 10 % open fingers, or is sealed), and
-    /// a description for a failure message.
+    /// Whether it holds the target (both pads touch it and they have not met, or the cup is
+    /// sealed), and a description for a failure message.
     fn holds(&self, world: &PhysicsWorld, target: ColliderHandle) -> (bool, String) {
         match self {
             Effector::Jaw(hand, g) => {
                 let open = opening(world, hand, g);
-                let contact = touches(world, hand, target);
+                let pads = pads_touching(world, hand, target);
                 (
-                    contact && open > 0.1 * g.max_opening_m,
-                    format!("fingers {:.1} mm open, contact {contact}", open * 1e3),
+                    pads == 2 && open > MIN_HOLD_OPENING_M,
+                    format!("fingers {:.1} mm open, {pads} of 2 pads touch", open * 1e3),
                 )
             }
             Effector::Suction(cup) => (

@@ -34,6 +34,7 @@
 //! Cameras (`posebench_render::views`) look at these places; a camera that sees fewer than three
 //! objects of its place after settling is not used.
 
+use crate::catalog::parts::{DOOR_THICKNESS_M, PartKind};
 use crate::catalog::{Catalog, ObjectModel};
 use crate::physics::{JointInput, Workspace};
 use crate::rng::Rng;
@@ -65,6 +66,9 @@ pub struct Placement {
     pub model: ObjectModel,
     /// Initial pose.
     pub world_from_object: Pose,
+    /// A part of this fixture's rigid body (index; a drawer's front, a door's panel): it moves with
+    /// the fixture on its joint instead of settling freely.
+    pub attached_to: Option<usize>,
 }
 
 /// Everything a layout produces.
@@ -84,6 +88,9 @@ pub struct LayoutPlan {
 /// rounds re-settle within the same one.
 pub const SCENE_WORKSPACE: Workspace = Workspace { min_m: [-3.0, -3.0, -0.2], max_m: [3.0, 3.0, 3.0] };
 
+/// How far a household drawer runs out of its cabinet at most, m (of its 54 cm depth).
+pub const DRAWER_TRAVEL_M: f64 = 0.48;
+
 /// Upright: object y along world z, then a yaw about world z.
 pub fn upright(yaw: f64) -> Rotation3<f64> {
     Rotation3::from_axis_angle(&Vector3::z_axis(), yaw)
@@ -97,6 +104,8 @@ fn upright_extent(size: [f32; 3]) -> [f64; 3] {
 
 struct Builder<'a> {
     rng: Rng,
+    /// The variants of the articulated fixtures' parts.
+    parts_rng: Rng,
     catalog: &'a Catalog,
     pool: Vec<String>,
     fixtures: Vec<PlannedFixture>,
@@ -172,8 +181,29 @@ impl Builder<'_> {
         }
     }
 
+    /// A model of an articulated fixture's part (`drawer_front`, `cabinet_door`).
+    fn part_model(&mut self, kind: PartKind) -> ObjectModel {
+        let variant = self.parts_rng.next_u64() % 100_000;
+        self.catalog.part(kind, variant)
+    }
+
+    /// Places `model` as a part of fixture `fixture`'s rigid body (an object of the scene, but not
+    /// one of its `max_objects`: a drawer has its front however full the scene is).
+    fn attach(&mut self, model: ObjectModel, rotation: Rotation3<f64>, center: [f64; 3], fixture: usize) {
+        self.placements.push(Placement {
+            model,
+            world_from_object: Pose::new(rotation, Vector3::from(center)),
+            attached_to: Some(fixture),
+        });
+    }
+
+    /// Free objects placed so far (a fixture's parts are not among the scene's `max_objects`).
+    fn placed(&self) -> usize {
+        self.placements.iter().filter(|p| p.attached_to.is_none()).count()
+    }
+
     fn full(&self) -> bool {
-        self.placements.len() >= self.max_objects
+        self.placed() >= self.max_objects
     }
 
     fn model(&mut self, category: &str) -> Option<ObjectModel> {
@@ -228,8 +258,11 @@ impl Builder<'_> {
                 self.owed.remove(k);
                 self.owed_misses = 0;
             }
-            self.placements
-                .push(Placement { model, world_from_object: Pose::new(rotation, Vector3::from(center)) });
+            self.placements.push(Placement {
+                model,
+                world_from_object: Pose::new(rotation, Vector3::from(center)),
+                attached_to: None,
+            });
         }
     }
 
@@ -361,7 +394,7 @@ impl Builder<'_> {
         rest: &mut dyn FnMut(&mut Rng, &ObjectModel) -> Rest,
     ) {
         const GAP: f64 = 0.005;
-        let n = n.min(self.max_objects.saturating_sub(self.placements.len()));
+        let n = n.min(self.max_objects.saturating_sub(self.placed()));
         let mut items: Vec<_> = (0..n).filter_map(|_| self.draw_at_rest(prefer, rest)).collect();
         items.sort_by(|a, b| (b.2[0] * b.2[1]).total_cmp(&(a.2[0] * a.2[1])));
         let mut taken: Vec<([f64; 2], [f64; 2])> = Vec::new(); // centre, half extent
@@ -506,8 +539,12 @@ pub fn plan(
     owed: &[String],
     max_objects: usize,
 ) -> LayoutPlan {
+    // The parts' variants come from a stream of their own, split off without advancing the
+    // layout's: adding them left every other draw of a scene as it was.
+    let parts_rng = Rng::new(rng.clone().next_u64() ^ 0x7061_7274_735f_7631);
     let mut b = Builder {
         rng,
+        parts_rng,
         catalog,
         pool: pool.to_vec(),
         fixtures: Vec::new(),
@@ -619,7 +656,7 @@ fn supermarket(b: &mut Builder<'_>) {
     );
     // Facings: one product per shelf segment, repeated side by side, one or two rows deep; some
     // missing, some fallen on their side, some tipped over backwards.
-    let per_shelf = ((b.max_objects - b.placements.len().min(b.max_objects)) / n_shelves).max(2);
+    let per_shelf = ((b.max_objects - b.placed().min(b.max_objects)) / n_shelves).max(2);
     for (i, &top) in tops.iter().enumerate() {
         let clearance = if i + 1 < tops.len() { tops[i + 1] - top - board - 0.01 } else { 0.5 };
         // A shelf's products start anywhere along it (what they need is about 8 cm each), with
@@ -711,10 +748,14 @@ fn household(b: &mut Builder<'_>) {
         [cw / 2.0 - 0.04, cd - 0.04, 0.02],
         cab_color,
     );
-    // Drawer: an open tray (its floor on the prismatic joint, front, back and sides attached to
-    // it) sliding along −y, opened 5–20 cm, or 20–30 cm when things lie in it.
+    // Drawer: an open tray (its floor on the prismatic joint; back and sides attached to it) sliding
+    // along −y, opened 5–20 cm, or 20–30 cm when things lie in it; it runs out to 48 cm. Its front
+    // is a `drawer_front` (a panel with a bar handle), an evaluated object on the drawer's body.
     let open = if n_drawer > 0 { b.rng.range(0.2, 0.3) } else { b.rng.range(0.05, 0.2) };
-    let (dl, dd, dh, wall) = (cw / 2.0 - 0.05, cd - 0.06, 0.16, 0.012);
+    let front = b.part_model(PartKind::DrawerFront);
+    let [fw, fh, fd] = front.size_m.map(f64::from);
+    let (dl, dd, wall) = (fw, cd - 0.06, 0.012);
+    let inner_h = (fh - 0.03).min(0.13);
     let (dx, dy, dz0) = (-cw / 4.0, cy - open + 0.01, ch * 0.55 + 0.01);
     let floor_center = [dx, dy, dz0 + wall / 2.0];
     let drawer = b.fixture("cabinet/drawer".into(), floor_center, [dl, dd, wall], wood);
@@ -723,31 +764,45 @@ fn household(b: &mut Builder<'_>) {
         parent: body,
         axis_world: -Vector3::y(),
         anchor_world_m: Vector3::from(floor_center),
-        limits: [-open, 0.35 - open],
+        limits: [-open, DRAWER_TRAVEL_M - open],
     });
-    let inner_h = 0.13;
     let parts = [
-        ("front", [dx, dy - dd / 2.0 + wall / 2.0, dz0 + dh / 2.0], [dl, wall, dh]),
         ("back", [dx, dy + dd / 2.0 - wall / 2.0, dz0 + inner_h / 2.0], [dl, wall, inner_h]),
-        ("side0", [dx - dl / 2.0 + wall / 2.0, dy, dz0 + inner_h / 2.0], [wall, dd - 2.0 * wall, inner_h]),
-        ("side1", [dx + dl / 2.0 - wall / 2.0, dy, dz0 + inner_h / 2.0], [wall, dd - 2.0 * wall, inner_h]),
+        (
+            "side0",
+            [dx - dl / 2.0 + wall / 2.0, dy - wall / 2.0, dz0 + inner_h / 2.0],
+            [wall, dd - wall, inner_h],
+        ),
+        (
+            "side1",
+            [dx + dl / 2.0 - wall / 2.0, dy - wall / 2.0, dz0 + inner_h / 2.0],
+            [wall, dd - wall, inner_h],
+        ),
     ];
     for (name, c, size) in parts {
         let k = b.fixture(format!("cabinet/drawer/{name}"), c, size, wood);
         b.fixtures[k].attached_to = Some(drawer);
     }
-    // Door: a panel hinged on the right outer edge, ajar by 10–60°, or opened 55–80° when things
-    // stand in the bay behind it (the table stands clear of its swing).
-    let ajar = if n_cabinet > 0 { b.rng.range(55f64, 80.0) } else { b.rng.range(10f64, 60.0) }.to_radians();
-    let (door_w, door_h) = (cw / 2.0 - 0.03, ch - 0.12);
+    // The front's panel stands on the tray's front edge, its back face there (object −z is world +y).
+    let front_center = [dx, dy - dd / 2.0 - fd / 2.0, dz0 + fh / 2.0];
+    b.attach(front, upright(0.0), front_center, drawer);
+    // Door: a `cabinet_door` (a panel with a bar handle by its free edge) hinged on the cabinet's
+    // right outer edge, ajar by 10–60°, or opened 60–80° when things stand in the bay behind it (the
+    // table stands clear of its swing). The joint's body is a 1 cm block inside the panel; the
+    // panel, an evaluated object, is the rest of that body.
+    let ajar = if n_cabinet > 0 { b.rng.range(60f64, 80.0) } else { b.rng.range(10f64, 60.0) }.to_radians();
+    let door = b.part_model(PartKind::CabinetDoor);
+    let [door_w, door_h, door_d] = door.size_m.map(f64::from);
     let hinge = Vector3::new(cw / 2.0, cy - cd / 2.0 - 0.012, 0.08 + door_h / 2.0);
-    let closed_center = Vector3::new(cw / 2.0 - door_w / 2.0, hinge.y, hinge.z);
+    let closed_panel = Vector3::new(cw / 2.0 - door_w / 2.0, hinge.y, hinge.z);
     let rot = Rotation3::from_axis_angle(&Vector3::z_axis(), ajar);
-    let door_center = hinge + rot * (closed_center - hinge);
+    let panel_center = hinge + rot * (closed_panel - hinge);
+    // The object's origin is its box's centre: half the handle's depth in front of the panel's.
+    let door_center = hinge + rot * (closed_panel - Vector3::y() * (door_d - DOOR_THICKNESS_M) / 2.0 - hinge);
     b.fixtures.push(PlannedFixture {
         name: "cabinet/door".into(),
-        world_from_fixture: Pose::new(rot, door_center),
-        size_m: Vector3::new(door_w, 0.02, door_h),
+        world_from_fixture: Pose::new(rot, panel_center),
+        size_m: Vector3::new(0.01, 0.01, 0.01),
         color_rgba: [wood[0], wood[1], wood[2], 1.0],
         joint: Some(JointInput {
             prismatic: false,
@@ -758,6 +813,8 @@ fn household(b: &mut Builder<'_>) {
         }),
         attached_to: None,
     });
+    let door_fixture = b.fixtures.len() - 1;
+    b.attach(door, rot * upright(0.0), door_center.into(), door_fixture);
     // Things put away: in the open part of the drawer (cutlery, tools, small items, any way they
     // fell), and on the floor of the bay behind the door.
     if n_drawer > 0 {
@@ -806,7 +863,7 @@ fn household(b: &mut Builder<'_>) {
             wood,
         );
     }
-    let rest_budget = b.max_objects.saturating_sub(b.placements.len());
+    let rest_budget = b.max_objects.saturating_sub(b.placed());
     let n_table = rest_budget * 3 / 5;
     let n_counter = rest_budget - n_table;
     b.scatter_on(
@@ -886,7 +943,7 @@ fn logistics(b: &mut Builder<'_>) {
         stack = [nx as f64 * (ext[0] + 0.01) / 2.0, ny as f64 * (ext[1] + 0.01) / 2.0];
         for i in 0..nx {
             for j in 0..ny {
-                if b.placements.len() + n_top >= b.max_objects {
+                if b.placed() + n_top >= b.max_objects {
                     break 'layers;
                 }
                 let x = px - (nx as f64 - 1.0) / 2.0 * (ext[0] + 0.01) + i as f64 * (ext[0] + 0.01);

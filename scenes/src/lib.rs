@@ -6,6 +6,7 @@
 //! (a scene spec to a settled [`posebench_core::Scene`]), [`grasp`] (a planned grasp executed in the
 //! true scene).
 
+pub mod articulated;
 pub mod assets;
 pub mod balance;
 pub mod catalog;

@@ -114,6 +114,32 @@ pub struct FixtureInput {
     pub joint: Option<JointInput>,
     /// Part of the rigid body of this earlier fixture (index): moves with it, has no joint of its own.
     pub attached_to: Option<usize>,
+    /// A collider of this shape instead of the box (an evaluated object that is part of an
+    /// articulated fixture: a drawer's front, a door's panel; `size_m` is then its bounding box).
+    pub shape: Option<PartShape>,
+}
+
+/// The collider of a fixture part that is an object model (see [`FixtureInput::shape`]).
+#[derive(Clone, Debug)]
+pub struct PartShape {
+    /// Collider shape (object frame).
+    pub shape: SharedShape,
+    /// Density, kg/m³.
+    pub density_kg_m3: f32,
+    /// Friction.
+    pub friction: f32,
+}
+
+impl FixtureInput {
+    fn collider(&self) -> ColliderBuilder {
+        match &self.shape {
+            Some(p) => ColliderBuilder::new(p.shape.clone()).friction(p.friction).density(p.density_kg_m3),
+            None => {
+                let h = self.size_m / 2.0;
+                ColliderBuilder::cuboid(h.x as f32, h.y as f32, h.z as f32).friction(0.7).density(400.0)
+            }
+        }
+    }
 }
 
 /// What became of one body.
@@ -164,6 +190,13 @@ pub(crate) fn from_rapier(p: &rapier3d::math::Pose) -> Pose {
     Pose::new(q.to_rotation_matrix(), Vector3::new(f64::from(t.x), f64::from(t.y), f64::from(t.z)))
 }
 
+/// The turn of `rel` about the unit `axis`, rad, in (−π, π]: from its quaternion, which stays
+/// finite where `Rotation3::scaled_axis` returns NaN (a rotation within rounding of the identity).
+pub(crate) fn turn_about(rel: &Rotation3<f64>, axis: &Vector3<f64>) -> f64 {
+    let q = UnitQuaternion::from_rotation_matrix(rel);
+    2.0 * q.imag().dot(axis).atan2(q.w)
+}
+
 pub(crate) fn vec3(v: &Vector3<f64>) -> Vector {
     Vector::new(v.x as f32, v.y as f32, v.z as f32)
 }
@@ -207,14 +240,10 @@ pub(crate) fn insert_fixtures(
 ) -> Vec<RigidBodyHandle> {
     let mut fixture_handles: Vec<RigidBodyHandle> = Vec::with_capacity(fixtures.len());
     for f in fixtures {
-        let h = f.size_m / 2.0;
         if let Some(p) = f.attached_to.filter(|&p| p < fixture_handles.len()) {
             // A further collider of the parent's body, placed relative to the parent's pose.
             let rel = fixtures[p].world_from_fixture.inverse().compose(&f.world_from_fixture);
-            let collider = ColliderBuilder::cuboid(h.x as f32, h.y as f32, h.z as f32)
-                .friction(0.7)
-                .density(400.0)
-                .position(to_rapier(&rel));
+            let collider = f.collider().position(to_rapier(&rel));
             world.colliders.insert_with_parent(collider.build(), fixture_handles[p], &mut world.bodies);
             fixture_handles.push(fixture_handles[p]);
             continue;
@@ -225,9 +254,7 @@ pub(crate) fn insert_fixtures(
             RigidBodyBuilder::fixed()
         };
         let handle = world.bodies.insert(builder.pose(to_rapier(&f.world_from_fixture)).build());
-        let collider =
-            ColliderBuilder::cuboid(h.x as f32, h.y as f32, h.z as f32).friction(0.7).density(400.0);
-        world.colliders.insert_with_parent(collider.build(), handle, &mut world.bodies);
+        world.colliders.insert_with_parent(f.collider().build(), handle, &mut world.bodies);
         fixture_handles.push(handle);
     }
     for (i, f) in fixtures.iter().enumerate() {
@@ -239,7 +266,7 @@ pub(crate) fn insert_fixtures(
         let anchor2 = child_inv.transform_point(&j.anchor_world_m.into()).coords;
         let axis1 = parent_inv.rotation * j.axis_world;
         let limits = [j.limits[0] as f32, j.limits[1] as f32];
-        let joint: GenericJoint = if j.prismatic {
+        let mut joint: GenericJoint = if j.prismatic {
             PrismaticJointBuilder::new(vec3(&axis1))
                 .local_anchor1(vec3(&anchor1))
                 .local_anchor2(vec3(&anchor2))
@@ -254,6 +281,11 @@ pub(crate) fn insert_fixtures(
                 .motor_velocity(0.0, 5.0)
                 .into()
         };
+        // The builders give the axis in both bodies' frames: the joint's zero would be where the
+        // child's frame is turned as the parent's, not where the child is now (a door turned
+        // ajar would be limited relative to shut-and-beyond). Its frame on the child is the
+        // parent's frame carried over, so that now is zero and the limits are relative to it.
+        joint.local_frame2 = to_rapier(&child_inv.compose(&parent.world_from_fixture)) * joint.local_frame1;
         world.impulse_joints.insert(fixture_handles[j.parent], fixture_handles[i], joint, true);
     }
     fixture_handles
@@ -449,8 +481,7 @@ pub fn settle(
                 if j.prismatic {
                     (now.translation_m - f.world_from_fixture.translation_m).dot(&j.axis_world)
                 } else {
-                    let rel: Rotation3<f64> = now.rotation * f.world_from_fixture.rotation.inverse();
-                    rel.scaled_axis().dot(&j.axis_world)
+                    turn_about(&(now.rotation * f.world_from_fixture.rotation.inverse()), &j.axis_world)
                 }
             })
         })

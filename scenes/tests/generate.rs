@@ -89,18 +89,30 @@ fn each_domain_settles_into_a_plausible_scene() {
             assert_eq!(dj.kind, "prismatic");
             assert!(dj.position >= dj.limits[0] - 0.01 && dj.position <= dj.limits[1] + 0.01);
             assert_eq!(door.joint.as_ref().unwrap().kind, "revolute");
-            // The drawer is an open tray: its walls are parts of its body, and things lie in it.
+            // The drawer is an open tray: its walls are parts of its body, its front (a
+            // `drawer_front`, an evaluated object) too, and things lie in it.
             let walls: Vec<_> = scene
                 .fixtures
                 .iter()
                 .filter(|f| f.attached_to.as_deref() == Some("cabinet/drawer"))
                 .collect();
-            assert_eq!(walls.len(), 4, "front, back and two sides");
+            assert_eq!(walls.len(), 3, "back and two sides");
+            let on = |name: &str| {
+                scene
+                    .objects
+                    .iter()
+                    .filter(|o| o.attached_to.as_deref() == Some(name))
+                    .map(|o| o.category.as_str())
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(on("cabinet/drawer"), ["drawer_front"]);
+            assert_eq!(on("cabinet/door"), ["cabinet_door"]);
             let floor = drawer.world_from_fixture.translation_m;
             let (half_x, half_y) = (drawer.size_m.x / 2.0, drawer.size_m.y / 2.0);
             let inside = scene
                 .objects
                 .iter()
+                .filter(|o| o.attached_to.is_none())
                 .filter(|o| {
                     let t = o.world_from_object.translation_m;
                     (t.x - floor.x).abs() < half_x
@@ -130,7 +142,7 @@ fn same_seed_gives_bitwise_identical_poses() {
 /// saying why in the commit.
 const PINNED_DIGESTS: [(Domain, u64); 3] = [
     (Domain::Supermarket, 3637283852258069234),
-    (Domain::Household, 16697496575904057420),
+    (Domain::Household, 506953316419879810),
     (Domain::Logistics, 13327093670957999519),
 ];
 

@@ -42,6 +42,7 @@ fn lone_object(catalog: &Catalog, category: &str) -> Scene {
             material: model.material.clone(),
             mass_kg: 0.0,
             settle: Default::default(),
+            attached_to: None,
         }],
         fixtures: vec![Fixture {
             name: "table".into(),

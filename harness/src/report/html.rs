@@ -2,7 +2,7 @@
 //! curves (IoU, rotation, translation), per-category bars, thumbnails of every view with ground-truth
 //! (green) and predicted (red) boxes, and the trend of recorded runs when a history file exists.
 
-use crate::report::markdown::{SMALL_N, grasp_line};
+use crate::report::markdown::{SMALL_N, articulated_line, grasp_line};
 use crate::report::metrics::{GraspBin, Headline, MetricsFile};
 use crate::report::stability::{StabilitySection, plotted_series, stability_header, stability_row};
 use crate::run::result::ObjectResult;
@@ -153,7 +153,7 @@ fn bars_svg(what: &str, rows_of: &BTreeMap<String, Headline>) -> String {
 }
 
 /// Grasp success (tier 1) per pose-error bin, with the 95 % Wilson interval as a whisker.
-fn grasp_bins_svg(title: &str, unit: &str, bins: &[GraspBin]) -> String {
+fn grasp_bins_svg(title: &str, unit: &str, bins: &[GraspBin], tier_lines: bool) -> String {
     let (w, h, l, b) = (420.0, 220.0, 40.0, 40.0);
     let n = bins.len().max(1) as f64;
     let slot = (w - l - 10.0) / n;
@@ -211,7 +211,7 @@ fn grasp_bins_svg(title: &str, unit: &str, bins: &[GraspBin]) -> String {
         ("transported", "#2a9d5b"),
         ("placed_upright", "#c43b3b"),
     ];
-    for (k, (tier, colour)) in colours.iter().enumerate() {
+    for (k, (tier, colour)) in colours.iter().enumerate().filter(|_| tier_lines) {
         let points: Vec<String> = bins
             .iter()
             .enumerate()
@@ -426,11 +426,13 @@ pub fn report_html(
             "Every tier, by rotation error (bars: lifted)",
             "rotation error (degrees)",
             &g.by_rot_err_deg,
+            true,
         ));
         s.push_str(&grasp_bins_svg(
             "Every tier, by translation error (bars: lifted)",
             "translation error (cm)",
             &g.by_trans_err_cm,
+            true,
         ));
         s.push_str("</div>");
         for (name, x) in g.per_gripper.iter().filter(|_| g.per_gripper.len() > 1) {
@@ -439,16 +441,55 @@ pub fn report_html(
                 &format!("{name}: every tier, by rotation error"),
                 "rotation error (degrees)",
                 &x.by_rot_err_deg,
+                true,
             ));
             s.push_str(&grasp_bins_svg(
                 &format!("{name}: every tier, by translation error"),
                 "translation error (cm)",
                 &x.by_trans_err_cm,
+                true,
             ));
             s.push_str("</div>");
         }
     } else {
         s.push_str("<p>Grasp simulation has not run for this report (no grasp section in metrics.json; run with <code>--grasp</code>).</p>");
+    }
+    if let Some(a) = &metrics.articulated {
+        s.push_str("<h2>Articulated tasks against the part's pose error</h2>");
+        let _ = write!(
+            s,
+            "<p>Planned from the predicted pose of the drawer front or door, executed in the true scene against its joint. {}</p>",
+            esc(articulated_line(a).trim())
+        );
+        for (name, t) in &a.tasks {
+            let as_bins = |bins: &[crate::report::metrics::TaskBin]| -> Vec<GraspBin> {
+                bins.iter()
+                    .map(|b| GraspBin {
+                        from: b.from,
+                        to: b.to,
+                        n_trials: b.n_trials,
+                        lifted: b.n_success,
+                        rate: b.rate,
+                        ci95: b.ci95,
+                        tiers: Default::default(),
+                    })
+                    .collect()
+            };
+            let _ = write!(s, "<h3>{} ({} trials)</h3><div>", esc(name), t.n_trials);
+            s.push_str(&grasp_bins_svg(
+                &format!("{name}: success by rotation error"),
+                "rotation error (degrees)",
+                &as_bins(&t.by_rot_err_deg),
+                false,
+            ));
+            s.push_str(&grasp_bins_svg(
+                &format!("{name}: success by translation error"),
+                "translation error (cm)",
+                &as_bins(&t.by_trans_err_cm),
+                false,
+            ));
+            s.push_str("</div>");
+        }
     }
     if let Some(st) = &metrics.stability {
         s.push_str(&stability_html(st, objects));

@@ -1,7 +1,9 @@
 //! The run's Markdown: headline rows in the paper's column order (each number with its interval)
 //! and the grasp section, shared by `report.md`, `report.html` and the printed table.
 
-use crate::report::metrics::{GraspBin, GraspSection, Headline, TIER_NAMES};
+use crate::report::metrics::{
+    ArticulatedSection, GraspBin, GraspSection, Headline, TIER_NAMES, TaskBin, TaskStats,
+};
 use crate::report::table::render;
 
 /// Categories with fewer evaluated objects are flagged (†) in every table and chart.
@@ -79,6 +81,73 @@ pub fn grasp_line(g: &GraspSection) -> String {
         g.percent_cleared
             .map_or("— (clutter rounds off: --grasp-clutter)".to_owned(), |x| format!("{x:.1} %")),
     )
+}
+
+/// One line: each articulated task's success with its interval.
+pub fn articulated_line(a: &ArticulatedSection) -> String {
+    let parts: Vec<String> = a
+        .tasks
+        .iter()
+        .map(|(name, t)| {
+            format!(
+                "{name} {}/{} = {} % [95 % CI {}, {}]",
+                t.n_success,
+                t.n_trials,
+                pct(Some(t.rate)),
+                pct(Some(t.ci95[0])),
+                pct(Some(t.ci95[1]))
+            )
+        })
+        .collect();
+    format!("\nArticulated tasks: {}.\n", parts.join("; "))
+}
+
+/// The report's articulated-task section: each task's success, failures, and success against the
+/// part's pose error.
+pub fn articulated_markdown(a: &ArticulatedSection) -> String {
+    let mut s = String::from("\n## Articulated tasks\n");
+    s.push_str(&articulated_line(a));
+    let mut rows = vec![
+        ["task", "trials", "successes", "rate (%)", "95 % CI (%)", "not applicable", "failures"]
+            .map(String::from)
+            .to_vec(),
+    ];
+    for (name, t) in &a.tasks {
+        let failures: Vec<String> = t.failures.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        rows.push(vec![
+            name.clone(),
+            t.n_trials.to_string(),
+            t.n_success.to_string(),
+            pct(Some(t.rate)),
+            format!("{}–{}", pct(Some(t.ci95[0])), pct(Some(t.ci95[1]))),
+            t.not_applicable.to_string(),
+            if failures.is_empty() { "—".into() } else { failures.join(", ") },
+        ]);
+    }
+    s.push('\n');
+    s.push_str(&render(&rows));
+    for (what, pick) in [
+        ("rotation error (°)", (|t: &TaskStats| &t.by_rot_err_deg) as fn(&TaskStats) -> &Vec<TaskBin>),
+        ("translation error (cm)", |t: &TaskStats| &t.by_trans_err_cm),
+    ] {
+        let mut rows = vec![vec![format!("part's {what}")]];
+        rows[0].extend(a.tasks.keys().map(|k| format!("{k}: n, rate (%)")));
+        let Some(first) = a.tasks.values().next() else { continue };
+        for (i, edge) in pick(first).iter().enumerate() {
+            let mut row = vec![match edge.to {
+                Some(to) => format!("{}–{to}", json_number(edge.from)),
+                None => format!("≥ {}", json_number(edge.from)),
+            }];
+            for t in a.tasks.values() {
+                let b = &pick(t)[i];
+                row.push(format!("{}, {}", b.n_trials, pct(b.rate)));
+            }
+            rows.push(row);
+        }
+        s.push('\n');
+        s.push_str(&render(&rows));
+    }
+    s
 }
 
 /// A bin's range as the tables write it.

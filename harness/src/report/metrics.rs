@@ -1,7 +1,7 @@
 //! `metrics.json` from a run's results: the headline scores per run, domain and category with their
 //! bootstrap intervals, and the grasp section.
 
-use crate::run::result::{ClutterRound, GraspTrial, ObjectResult, RunResult};
+use crate::run::result::{ArticulatedTrial, ClutterRound, GraspTrial, ObjectResult, RunResult};
 use anyhow::Context;
 use posebench_core::Domain;
 use posebench_core::wilson_ci95;
@@ -76,6 +76,9 @@ pub struct MetricsFile {
     /// Grasp trials (absent when grasps did not run).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grasp: Option<GraspSection>,
+    /// The articulated tasks (absent when none ran).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub articulated: Option<ArticulatedSection>,
     /// Sequence suites: temporal stability (absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stability: Option<crate::report::stability::StabilitySection>,
@@ -277,6 +280,118 @@ pub struct GraspBin {
     pub tiers: BTreeMap<String, Tier>,
 }
 
+/// The articulated tasks of a run, by task name (`open_drawer`, `close_door`, `drawer_then_pick`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ArticulatedSection {
+    /// Each task that ran.
+    pub tasks: BTreeMap<String, TaskStats>,
+}
+
+/// One articulated task's trials: success with its Wilson interval, failures by stage, and
+/// success against the part's pose error.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TaskStats {
+    /// Trials counted (the task applied).
+    pub n_trials: usize,
+    /// Successes.
+    pub n_success: usize,
+    /// `n_success / n_trials` (0 without trials).
+    pub rate: f64,
+    /// Wilson 95 % interval.
+    pub ci95: [f64; 2],
+    /// Parts the task did not apply to (listed with the reason in the scene results).
+    pub not_applicable: usize,
+    /// Failed trials by stage (`no prediction`, `grasp`, `pull`, `push`, `open`, `look again`,
+    /// `pick`).
+    pub failures: BTreeMap<String, usize>,
+    /// Success against the part's rotation error, degrees ([`GRASP_ROT_BINS_DEG`]).
+    pub by_rot_err_deg: Vec<TaskBin>,
+    /// Success against the part's translation error, cm ([`GRASP_TRANS_BINS_CM`]).
+    pub by_trans_err_cm: Vec<TaskBin>,
+}
+
+/// Task trials whose part's pose error falls in `[from, to)` (`to` `null`: open).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TaskBin {
+    /// Lower edge.
+    pub from: f64,
+    /// Upper edge.
+    pub to: Option<f64>,
+    /// Trials in the bin.
+    pub n_trials: usize,
+    /// Of those, successes.
+    pub n_success: usize,
+    /// `n_success / n_trials` (`null` for an empty bin).
+    pub rate: Option<f64>,
+    /// Wilson 95 % interval.
+    pub ci95: [f64; 2],
+}
+
+fn task_bins(
+    trials: &[&ArticulatedTrial],
+    edges: &[f64],
+    value: &dyn Fn(&ArticulatedTrial) -> Option<f64>,
+) -> Vec<TaskBin> {
+    edges
+        .iter()
+        .enumerate()
+        .map(|(i, lo)| {
+            let hi = edges.get(i + 1).copied();
+            let in_bin: Vec<&&ArticulatedTrial> = trials
+                .iter()
+                .filter(|t| value(t).is_some_and(|v| v >= *lo && hi.is_none_or(|h| v < h)))
+                .collect();
+            let (n, k) = (in_bin.len(), in_bin.iter().filter(|t| t.success()).count());
+            TaskBin {
+                from: *lo,
+                to: hi,
+                n_trials: n,
+                n_success: k,
+                rate: (n > 0).then(|| k as f64 / n as f64),
+                ci95: wilson_ci95(k, n),
+            }
+        })
+        .collect()
+}
+
+/// The articulated section of a run's task trials.
+pub fn articulated_section(trials: &[ArticulatedTrial]) -> ArticulatedSection {
+    let mut tasks = BTreeMap::new();
+    for task in posebench_core::ArticulatedTask::ALL {
+        let all: Vec<&ArticulatedTrial> = trials.iter().filter(|t| t.task == task).collect();
+        if all.is_empty() {
+            continue;
+        }
+        let counted: Vec<&ArticulatedTrial> =
+            all.iter().copied().filter(|t| t.not_applicable.is_none()).collect();
+        let (n, k) = (counted.len(), counted.iter().filter(|t| t.success()).count());
+        let mut failures = BTreeMap::<String, usize>::new();
+        for t in counted.iter().filter(|t| !t.success()) {
+            let stage = match (&t.failure, &t.outcome) {
+                (Some(_), _) | (None, None) => "no prediction".to_owned(),
+                (None, Some(o)) => {
+                    o.failure.as_deref().and_then(|f| f.split(':').next()).unwrap_or("unknown").to_owned()
+                }
+            };
+            *failures.entry(stage).or_default() += 1;
+        }
+        tasks.insert(
+            task.name().to_owned(),
+            TaskStats {
+                n_trials: n,
+                n_success: k,
+                rate: rate(k, n),
+                ci95: wilson_ci95(k, n),
+                not_applicable: all.len() - n,
+                failures,
+                by_rot_err_deg: task_bins(&counted, &GRASP_ROT_BINS_DEG, &|t| t.rot_err_deg),
+                by_trans_err_cm: task_bins(&counted, &GRASP_TRANS_BINS_CM, &|t| t.trans_err_cm),
+            },
+        );
+    }
+    ArticulatedSection { tasks }
+}
+
 /// Trials and lifts of one category.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CategoryGrasps {
@@ -428,7 +543,17 @@ pub fn metrics_file(result: &RunResult, missing: MissingPolicy, bootstrap: usize
         }
         g
     });
-    MetricsFile { summary, per_domain, per_category, bootstrap, grasp, stability, predictor: None }
+    let articulated = (!result.articulated.is_empty()).then(|| articulated_section(&result.articulated));
+    MetricsFile {
+        summary,
+        per_domain,
+        per_category,
+        bootstrap,
+        grasp,
+        articulated,
+        stability,
+        predictor: None,
+    }
 }
 
 /// Rotation-error bin edges of the grasp-versus-error table, degrees (the last bin is open).

@@ -1,5 +1,5 @@
 //! The files of a run folder, written from a [`RunResult`] by `posebench run` and `posebench merge`:
-//! `metrics.json`, `objects.json`, `grasps.json`, `stability.json`, `manifest.json`, `config.resolved.toml`,
+//! `metrics.json`, `objects.json`, `grasps.json`, `articulated.json`, `stability.json`, `manifest.json`, `config.resolved.toml`,
 //! `report.md` and `report.html`.
 //!
 //! Files: [`metrics`] (`metrics.json`, typed, from the results), [`manifest`] (`manifest.json`, typed), [`markdown`] (headline rows and the grasp
@@ -15,7 +15,9 @@ pub mod table;
 
 use crate::fsutil::write_atomic;
 use crate::report::manifest::{Machine, Manifest};
-use crate::report::markdown::{SMALL_N, grasp_line, grasp_markdown, header, row};
+use crate::report::markdown::{
+    SMALL_N, articulated_line, articulated_markdown, grasp_line, grasp_markdown, header, row,
+};
 use crate::report::metrics::{MetricsFile, PredictorInfo, metrics_file};
 use crate::report::stability::{stability_line, stability_markdown};
 use crate::report::table::render;
@@ -79,6 +81,9 @@ pub fn write_outputs(
         write_atomic(&p, &bytes).with_context(|| format!("{}: cannot write", p.display()))
     };
     write("objects.json", serde_json::to_vec_pretty(&result.objects)?)?;
+    if !result.articulated.is_empty() {
+        write("articulated.json", serde_json::to_vec_pretty(&result.articulated)?)?;
+    }
     if !result.grasps.is_empty() {
         write("grasps.json", serde_json::to_vec_pretty(&result.grasps)?)?;
     }
@@ -150,6 +155,9 @@ pub fn write_outputs(
     }
     if let Some(g) = &metrics.grasp {
         report.push_str(&grasp_markdown(g));
+    }
+    if let Some(a) = &metrics.articulated {
+        report.push_str(&articulated_markdown(a));
     }
     report.push_str("\n## What failed\n\n");
     if result.failed_scenes.is_empty() {
@@ -231,6 +239,9 @@ pub fn write_outputs(
     }
     if let Some(g) = &metrics.grasp {
         table.push_str(&grasp_line(g));
+    }
+    if let Some(a) = &metrics.articulated {
+        table.push_str(&articulated_line(a));
     }
     Ok((metrics, table))
 }

@@ -30,7 +30,15 @@ pub fn clutter_rounds(
         s.objects
             .iter()
             .filter(|o| {
-                crate::grasp::ungraspable_choice(choice, set, o, &[], settings.params.pre_grasp_m, None)
+                o.attached_to.is_none()
+                    && crate::grasp::ungraspable_choice(
+                        choice,
+                        set,
+                        o,
+                        &[],
+                        settings.params.pre_grasp_m,
+                        None,
+                    )
                     .is_none()
             })
             .map(|o| o.instance_id)
@@ -82,8 +90,12 @@ pub fn clutter_rounds(
             predict(&mut options.predictor, &observation, &ground_truth(&current, v), seed, None);
         let cloud = world_cloud(&observation);
         let mut best: Option<(u32, posebench_core::Grasp)> = None;
+        let free = |id: u32| current.objects.iter().any(|o| o.instance_id == id && o.attached_to.is_none());
         for (q, p) in observation.objects.iter().zip(predictions) {
             let Ok(e) = p.and_then(|e| validate(&e).map(|()| e)) else { continue };
+            if !free(q.instance_id) {
+                continue;
+            }
             let world_from_object = v.camera.world_from_camera.compose(&e.camera_from_object);
             let planned = crate::grasp::plan_choice(
                 choice,
@@ -167,7 +179,9 @@ pub fn grasp_trials(
     scene
         .objects
         .par_iter()
-        .filter(|o| evaluated.contains(&o.instance_id))
+        // A fixture's part (a drawer's front, a door) is no free object: the articulated tasks act
+        // on it.
+        .filter(|o| evaluated.contains(&o.instance_id) && o.attached_to.is_none())
         .map(|o| {
             let input = inputs.get(&o.instance_id);
             let r = input.map(|i| &results[i.result]);

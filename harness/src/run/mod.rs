@@ -8,6 +8,7 @@
 //! [`thumbnails`] implement it), [`render`] (a scene through the renderer), [`sequence`] (a sequence suite's camera motion), [`interrupt`] and
 //! [`runlock`].
 
+pub mod articulated;
 pub mod grasp;
 pub mod interrupt;
 pub mod observe;
@@ -171,6 +172,7 @@ pub fn combine(mut scenes: Vec<SceneResult>, adapter: String) -> RunResult {
         predictor_events: Vec::new(),
         resumed_scenes: 0,
         grasps: scenes.iter().flat_map(|s| s.grasps.iter().cloned()).collect(),
+        articulated: scenes.iter().flat_map(|s| s.articulated.iter().cloned()).collect(),
         clutter: scenes.iter().filter_map(|s| s.clutter.clone().map(|c| (s.scene_id.clone(), c))).collect(),
         warnings: scenes.iter().flat_map(|s| s.warnings.iter().cloned()).collect(),
         interrupted: None,

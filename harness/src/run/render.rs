@@ -231,6 +231,24 @@ pub fn render_scene(
     Ok(out)
 }
 
+/// Renders the given cameras of a scene (not the scene's own choice of views).
+pub fn render_cameras(
+    renderer: &mut Renderer,
+    scene: &Scene,
+    assets: &SceneAssets,
+    params: &RenderParams,
+    depth_model: &DepthModel,
+    cameras: Vec<CameraView>,
+) -> Result<Vec<SceneView>, RenderError> {
+    let items = assets.items(scene);
+    start_scene(renderer, &items);
+    let mut out = Vec::new();
+    for (k, camera) in cameras.into_iter().enumerate() {
+        out.push(render_camera(renderer, scene, assets, &items, (camera, k), params, depth_model)?);
+    }
+    Ok(out)
+}
+
 /// Renders one camera of a scene (the `k`-th view or frame: its colour-sensor and depth-sensor
 /// noise are seeded by `k`) from the scene's render items.
 fn render_camera(

@@ -61,6 +61,54 @@ pub struct GraspTrial {
     pub failure: Option<String>,
 }
 
+/// One articulated task on one part (a drawer's front, a door): planned from the part's prediction
+/// in the view where it is most visible, executed in the true scene against the fixture's joint.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ArticulatedTrial {
+    /// Suite index of the scene.
+    pub scene_index: u64,
+    /// Scene.
+    pub scene_id: String,
+    /// Domain.
+    pub domain: Domain,
+    /// The task.
+    pub task: posebench_core::ArticulatedTask,
+    /// The part's instance.
+    pub instance_id: u32,
+    /// The part's category.
+    pub category: String,
+    /// The view whose prediction was used.
+    pub view: Option<String>,
+    /// That prediction's rotation error, degrees.
+    pub rot_err_deg: Option<f64>,
+    /// Translation error, cm.
+    pub trans_err_cm: Option<f64>,
+    /// Set when the task does not apply to this part as the true scene has it (a door opened
+    /// less than 60°, a drawer with no room to open, nothing graspable in the drawer): listed,
+    /// not counted as a trial.
+    pub not_applicable: Option<String>,
+    /// The planned drawer pull.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pull: Option<posebench_core::DrawerPull>,
+    /// The planned door push.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub push: Option<posebench_core::DoorPush>,
+    /// Drawer then pick: the pick's grasp.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grasp: Option<posebench_core::Grasp>,
+    /// What it did; `None` when nothing was executed (see `failure`).
+    pub outcome: Option<posebench_core::ArticulatedOutcome>,
+    /// Why the trial failed before execution (no prediction, no feasible grasp, …).
+    pub failure: Option<String>,
+}
+
+impl ArticulatedTrial {
+    /// The task's success.
+    pub fn success(&self) -> bool {
+        self.outcome.as_ref().is_some_and(|o| o.success)
+    }
+}
+
 impl SceneResult {
     /// The result of a scene before anything of it is known: no objects, no error.
     pub fn new(scene_id: &str, scene_index: u64) -> Self {
@@ -73,6 +121,7 @@ impl SceneResult {
             invalid_predictions: 0,
             error: None,
             grasps: Vec::new(),
+            articulated: Vec::new(),
             clutter: None,
             warnings: Vec::new(),
             stability: Vec::new(),
@@ -143,6 +192,9 @@ pub struct SceneResult {
     /// Clutter rounds, when they ran.
     #[serde(default)]
     pub clutter: Option<ClutterResult>,
+    /// Articulated tasks (empty when grasps did not run or the scene has no drawer or door).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub articulated: Vec<ArticulatedTrial>,
     /// Files of this scene that could not be written (thumbnails), one line each.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,
@@ -225,6 +277,8 @@ pub struct RunResult {
     pub resumed_scenes: usize,
     /// Grasp trials of every scene, in suite order (empty when grasps did not run).
     pub grasps: Vec<GraspTrial>,
+    /// Articulated tasks of every scene, in suite order.
+    pub articulated: Vec<ArticulatedTrial>,
     /// Clutter rounds per scene, in suite order (when they ran).
     pub clutter: Vec<(String, ClutterResult)>,
     /// Files that could not be written (a scene's result, scene or thumbnails), one line each.

@@ -2,6 +2,7 @@
 //! every sufficiently visible object; then its grasp trials and clutter rounds.
 
 use crate::plan::suite::SuitePlan;
+use crate::run::articulated::{articulated_trials, drawer_then_pick_trials};
 use crate::run::grasp::{GraspInput, clutter_rounds, grasp_trials};
 use crate::run::observe::{
     MIN_VISIB_FRACT, MIN_VISIBLE_PIXELS, ground_truth, observe, predict, view_seed, world_cloud,
@@ -135,6 +136,32 @@ pub fn run_scene(
             grasp_trials(plan, scene, spec.index, &out.objects, &grasp_inputs, &clouds, &views, &settings)
         });
         out.grasps = grasps;
+        let (articulated, _) = stages.time(Stage::Grasp, || {
+            articulated_trials(
+                &plan.catalog,
+                scene,
+                spec.index,
+                &out.objects,
+                &grasp_inputs,
+                &views,
+                &settings,
+            )
+        });
+        out.articulated = articulated;
+        let (then_pick, _) = stages.time(Stage::Grasp, || {
+            drawer_then_pick_trials(
+                plan,
+                renderer,
+                options,
+                scene,
+                spec.index,
+                &out.objects,
+                &grasp_inputs,
+                &views,
+                &settings,
+            )
+        });
+        out.articulated.extend(then_pick);
         if settings.clutter {
             let (clutter, _) = stages
                 .time(Stage::Clutter, || clutter_rounds(plan, renderer, options, spec, scene, &settings));

@@ -81,6 +81,7 @@ macro_rules! rgb {
 mod category;
 mod household;
 mod logistics;
+pub mod parts;
 mod produce;
 mod supermarket;
 mod tools;
@@ -100,6 +101,8 @@ pub fn builtin_categories() -> Vec<Category> {
 /// The catalog: procedural categories plus models from asset manifests.
 pub struct Catalog {
     categories: Vec<Category>,
+    /// The articulated fixtures' parts ([`parts`]): models of their own, in no suite's pool.
+    parts: Vec<Category>,
     assets: Vec<ObjectModel>,
     /// Colliders of asset models, built once (a convex decomposition can take a few hundred ms).
     colliders: Mutex<BTreeMap<String, SharedShape>>,
@@ -121,6 +124,7 @@ impl Catalog {
     pub fn builtin() -> Self {
         Catalog {
             categories: builtin_categories(),
+            parts: parts::categories(),
             assets: Vec::new(),
             colliders: Mutex::new(BTreeMap::new()),
         }
@@ -169,6 +173,17 @@ impl Catalog {
         &self.categories
     }
 
+    /// The articulated fixtures' part categories (`drawer_front`, `cabinet_door`): built by layouts
+    /// with their fixtures, never drawn from a pool, so not among [`Catalog::category_names`].
+    pub fn part_categories(&self) -> &[Category] {
+        &self.parts
+    }
+
+    /// The model `variant` of an articulated fixture's part.
+    pub fn part(&self, kind: parts::PartKind, variant: u64) -> ObjectModel {
+        build_procedural(&self.parts[kind as usize], variant)
+    }
+
     /// The asset models.
     pub fn assets(&self) -> &[ObjectModel] {
         &self.assets
@@ -197,7 +212,7 @@ impl Catalog {
     /// four is a real asset.
     pub fn model(&self, category: &str, variant: u64) -> Result<ObjectModel, UnknownCategory> {
         let of_category: Vec<&ObjectModel> = self.assets.iter().filter(|a| a.category == category).collect();
-        let procedural = self.categories.iter().find(|c| c.name == category);
+        let procedural = self.categories.iter().chain(&self.parts).find(|c| c.name == category);
         match (procedural, of_category.is_empty()) {
             (Some(c), true) => Ok(build_procedural(c, variant)),
             (Some(c), false) if !variant.is_multiple_of(4) => Ok(build_procedural(c, variant)),
@@ -314,6 +329,39 @@ mod tests {
                 catalog.model(c.name, 3).unwrap().mesh,
                 catalog.model_by_id(&format!("{}#3", c.name)).unwrap().mesh
             );
+        }
+    }
+
+    #[test]
+    fn parts_are_panels_with_a_handle_in_front_and_in_no_pool() {
+        let catalog = Catalog::builtin();
+        let names: Vec<&str> = catalog.part_categories().iter().map(|c| c.name).collect();
+        assert_eq!(names, parts::PART_CATEGORIES);
+        assert_eq!(catalog.part(parts::PartKind::CabinetDoor, 3).model_id, "cabinet_door#3");
+        assert_eq!(
+            catalog.part(parts::PartKind::DrawerFront, 3).mesh,
+            catalog.model("drawer_front", 3).unwrap().mesh
+        );
+        for name in parts::PART_CATEGORIES {
+            assert!(catalog.category_names().iter().all(|(n, _, _)| n != name), "{name} in a pool");
+            for v in 0..5 {
+                let m = catalog.model(name, v).unwrap();
+                m.mesh.validate().unwrap_or_else(|e| panic!("{}: {e}", m.model_id));
+                assert!(m.own_collider().is_some());
+                let t = if name == "drawer_front" {
+                    parts::DRAWER_FRONT_THICKNESS_M
+                } else {
+                    parts::DOOR_THICKNESS_M
+                };
+                // Thin along z: the panel and its handle, nothing else.
+                let depth = f64::from(m.size_m[2]);
+                assert!((depth - t - parts::HANDLE_DEPTH_M).abs() < 1e-5, "{}: depth {depth}", m.model_id);
+                // The handle is in front (+z): more vertices there than the panel's front face has.
+                let front =
+                    m.mesh.positions_m.iter().filter(|p| f64::from(p[2]) > depth / 2.0 - 1e-4).count();
+                assert!(front >= 4, "{}: no handle face at +z", m.model_id);
+                assert!(m.size_m[0] > 0.4 && m.size_m[1] > 0.12, "{}: {:?}", m.model_id, m.size_m);
+            }
         }
     }
 }
