@@ -6,7 +6,8 @@
 //! **Open the drawer.** The hand (as a grasp's: kinematic palm, force-limited fingers) approaches
 //! the handle's bar from `pre_grasp_m` out along the plan's approach, closes on it, and pulls along
 //! the planned direction by the planned distance on a minimum-jerk profile of
-//! [`PULL_S`] (peak 0.25 m/s for 20 cm); then it lets go and backs off. A pull off the runner's axis
+//! [`PULL_S`] (peak 0.28 m/s and 0.72 m/s² for 18 cm); then it lets go, and the travel is read
+//! once the fingers are off the bar. A pull off the runner's axis
 //! drags the bar along the pads or out of them, as a stiff hand does. The travel is read from the
 //! drawer's body along its true axis.
 //!
@@ -28,14 +29,14 @@ use posebench_core::{ArticulatedOutcome, DoorPush, DrawerPull, GripperSpec, Pose
 use rapier3d::prelude::*;
 
 /// Duration of a drawer pull, s.
-pub const PULL_S: f64 = 1.5;
+pub const PULL_S: f64 = 1.2;
 /// Duration of a door's sweep, s.
 pub const SWEEP_S: f64 = 2.5;
 /// The pushing fingertip's force limit, N.
 pub const PUSH_MAX_N: f64 = 30.0;
-/// Bodies within this distance of the part's centre take part in its task, m (a drawer's
-/// contents, whatever stands in a door's swing).
-const TASK_REACH_M: f64 = 0.9;
+/// Bodies within this distance of the part's centre take part in its task, m (whatever the hand
+/// or a door's swing could touch), and every body over a drawer's tray (its contents ride along).
+const TASK_REACH_M: f64 = 0.35;
 
 /// A part's joint as it is in the true scene: an evaluation-side label (which task applies, from
 /// where), never used for planning.
@@ -114,8 +115,19 @@ impl GraspWorld {
         world.integration_parameters.num_solver_iterations = p.solver_iterations;
         let fixture_handles = insert_fixtures(&mut world, &self.fixtures, false);
         let centre = self.fixtures[part.index].world_from_fixture.translation_m;
+        let tray = &self.fixtures[part.fixture];
+        let (inv, h) = (tray.world_from_fixture.inverse(), tray.size_m / 2.0);
         let chosen: Vec<usize> = (0..self.bodies.len())
-            .filter(|&i| (self.bodies[i].world_from_object.translation_m - centre).norm() <= TASK_REACH_M)
+            .filter(|&i| {
+                let t = self.bodies[i].world_from_object.translation_m;
+                let l = inv.transform_point(&t.into());
+                let on_tray = tray.joint.as_ref().is_some_and(|j| j.prismatic)
+                    && l.x.abs() < h.x + 0.05
+                    && l.y.abs() < h.y + 0.05
+                    && l.z > -0.05
+                    && l.z < 0.3;
+                on_tray || (t - centre).norm() <= TASK_REACH_M
+            })
             .collect();
         let subset: Vec<BodyInput> = chosen
             .iter()
@@ -203,17 +215,9 @@ impl GraspWorld {
         let held = holds(&world, &hand);
         hand.coupled = None;
         drive_fingers(&mut world, &hand, gripper, false);
-        for _ in 0..steps_for(p.release_s) {
+        // 0.1 s: the fingers are off the bar (1 cm each); the drawer's runner holds it where it is.
+        for _ in 0..steps_for(0.1) {
             step(&mut world, &hand, &pose, &mut out);
-        }
-        let back = pose.translation_m - approach * p.retreat_m;
-        let from = pose.translation_m;
-        for s in ramp(steps_for(p.retreat_s), smoothstep) {
-            let at = Pose::new(tcp.rotation, from + (back - from) * s);
-            step(&mut world, &hand, &at, &mut out);
-        }
-        for _ in 0..steps_for(0.3) {
-            step(&mut world, &hand, &Pose::new(tcp.rotation, back), &mut out);
         }
         let now = from_rapier(world.bodies[drawer].position());
         let opened = (now.translation_m - start.translation_m).dot(&joint.axis_world);

@@ -33,22 +33,61 @@ use posebench_scenes::grasp::GraspWorld;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 
+/// What a scene's run has when its tasks start: the scene, its evaluated objects' results, each
+/// one's prediction in the view where it is most visible, and the views.
+pub struct Evaluated<'a> {
+    /// The true settled scene.
+    pub scene: &'a Scene,
+    /// Its suite index.
+    pub scene_index: u64,
+    /// Its evaluated objects.
+    pub results: &'a [ObjectResult],
+    /// The predictions the tasks are planned from, by instance.
+    pub inputs: &'a BTreeMap<u32, GraspInput>,
+    /// The scene's views.
+    pub views: &'a [SceneView],
+}
+
+impl Evaluated<'_> {
+    /// Whether an instance is evaluated.
+    fn has(&self, instance_id: u32) -> bool {
+        self.results.iter().any(|r| r.instance_id == instance_id)
+    }
+}
+
+/// A task's trial before it runs: the part, and its prediction's view and errors.
+fn blank_trial(ev: &Evaluated<'_>, task: ArticulatedTask, part: &ObjectInstance) -> ArticulatedTrial {
+    let input = ev.inputs.get(&part.instance_id);
+    let r = input.map(|i| &ev.results[i.result]);
+    let (scene, scene_index, views) = (ev.scene, ev.scene_index, ev.views);
+    ArticulatedTrial {
+        scene_index,
+        scene_id: scene.scene_id.clone(),
+        domain: scene.domain,
+        task,
+        instance_id: part.instance_id,
+        category: part.category.clone(),
+        view: input.map(|i| views[i.view_index].camera.name.clone()),
+        rot_err_deg: r.and_then(|r| r.rot_err_deg),
+        trans_err_cm: r.and_then(|r| r.trans_err_cm),
+        not_applicable: None,
+        pull: None,
+        push: None,
+        grasp: None,
+        outcome: None,
+        failure: None,
+    }
+}
+
 /// The open-drawer and close-door tasks of a scene's evaluated parts (in parallel).
 pub fn articulated_trials(
     catalog: &Catalog,
-    scene: &Scene,
-    scene_index: u64,
-    results: &[ObjectResult],
-    inputs: &BTreeMap<u32, GraspInput>,
-    views: &[SceneView],
+    ev: &Evaluated<'_>,
     settings: &GraspSettings,
 ) -> Vec<ArticulatedTrial> {
-    let evaluated: std::collections::BTreeSet<u32> = results.iter().map(|r| r.instance_id).collect();
-    let parts: Vec<&posebench_core::ObjectInstance> = scene
-        .objects
-        .iter()
-        .filter(|o| o.attached_to.is_some() && evaluated.contains(&o.instance_id))
-        .collect();
+    let scene = ev.scene;
+    let parts: Vec<&ObjectInstance> =
+        scene.objects.iter().filter(|o| o.attached_to.is_some() && ev.has(o.instance_id)).collect();
     if parts.is_empty() {
         return Vec::new();
     }
@@ -72,26 +111,8 @@ pub fn articulated_trials(
         .collect();
     jobs.par_iter()
         .map(|&(o, task)| {
-            let input = inputs.get(&o.instance_id);
-            let r = input.map(|i| &results[i.result]);
-            let mut trial = ArticulatedTrial {
-                scene_index,
-                scene_id: scene.scene_id.clone(),
-                domain: scene.domain,
-                task,
-                instance_id: o.instance_id,
-                category: o.category.clone(),
-                view: input.map(|i| views[i.view_index].camera.name.clone()),
-                rot_err_deg: r.and_then(|r| r.rot_err_deg),
-                trans_err_cm: r.and_then(|r| r.trans_err_cm),
-                not_applicable: None,
-                pull: None,
-                push: None,
-                grasp: None,
-                outcome: None,
-                failure: None,
-            };
-            run_task(&mut trial, &world, o, input, settings);
+            let mut trial = blank_trial(ev, task, o);
+            run_task(&mut trial, &world, o, ev.inputs.get(&o.instance_id), settings);
             trial
         })
         .collect()
@@ -161,47 +182,25 @@ fn run_task(
 
 /// The drawer-then-pick task of each evaluated drawer front of a scene, in order (each renders and
 /// predicts the scene after its pull).
-#[allow(clippy::too_many_arguments)]
 pub fn drawer_then_pick_trials(
     plan: &SuitePlan,
     renderer: &mut Renderer,
     options: &mut RunOptions,
-    scene: &Scene,
-    scene_index: u64,
-    results: &[ObjectResult],
-    inputs: &BTreeMap<u32, GraspInput>,
-    views: &[SceneView],
+    ev: &Evaluated<'_>,
     settings: &GraspSettings,
 ) -> Vec<ArticulatedTrial> {
-    let evaluated: std::collections::BTreeSet<u32> = results.iter().map(|r| r.instance_id).collect();
+    let scene = ev.scene;
     let Ok(world) = GraspWorld::from_scene(scene, &plan.catalog) else { return Vec::new() };
     let fronts: Vec<&ObjectInstance> = scene
         .objects
         .iter()
-        .filter(|o| o.attached_to.is_some() && evaluated.contains(&o.instance_id))
+        .filter(|o| o.attached_to.is_some() && ev.has(o.instance_id))
         .filter(|o| matches!(world.part_joint(o.instance_id), Ok(Some(j)) if j.prismatic))
         .collect();
     let mut out = Vec::new();
     for front in fronts {
-        let input = inputs.get(&front.instance_id);
-        let r = input.map(|i| &results[i.result]);
-        let mut trial = ArticulatedTrial {
-            scene_index,
-            scene_id: scene.scene_id.clone(),
-            domain: scene.domain,
-            task: ArticulatedTask::DrawerThenPick,
-            instance_id: front.instance_id,
-            category: front.category.clone(),
-            view: input.map(|i| views[i.view_index].camera.name.clone()),
-            rot_err_deg: r.and_then(|r| r.rot_err_deg),
-            trans_err_cm: r.and_then(|r| r.trans_err_cm),
-            not_applicable: None,
-            pull: None,
-            push: None,
-            grasp: None,
-            outcome: None,
-            failure: None,
-        };
+        let mut trial = blank_trial(ev, ArticulatedTask::DrawerThenPick, front);
+        let input = ev.inputs.get(&front.instance_id);
         drawer_then_pick(&mut trial, plan, renderer, options, scene, &world, front, input, settings);
         out.push(trial);
     }

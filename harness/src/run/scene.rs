@@ -2,7 +2,7 @@
 //! every sufficiently visible object; then its grasp trials and clutter rounds.
 
 use crate::plan::suite::SuitePlan;
-use crate::run::articulated::{articulated_trials, drawer_then_pick_trials};
+use crate::run::articulated::{Evaluated, articulated_trials, drawer_then_pick_trials};
 use crate::run::grasp::{GraspInput, clutter_rounds, grasp_trials};
 use crate::run::observe::{
     MIN_VISIB_FRACT, MIN_VISIBLE_PIXELS, ground_truth, observe, predict, view_seed, world_cloud,
@@ -137,31 +137,18 @@ pub fn run_scene(
         });
         out.grasps = grasps;
         let (articulated, _) = stages.time(Stage::Grasp, || {
-            articulated_trials(
-                &plan.catalog,
+            let ev = Evaluated {
                 scene,
-                spec.index,
-                &out.objects,
-                &grasp_inputs,
-                &views,
-                &settings,
-            )
+                scene_index: spec.index,
+                results: &out.objects,
+                inputs: &grasp_inputs,
+                views: &views,
+            };
+            let mut trials = articulated_trials(&plan.catalog, &ev, &settings);
+            trials.extend(drawer_then_pick_trials(plan, renderer, options, &ev, &settings));
+            trials
         });
         out.articulated = articulated;
-        let (then_pick, _) = stages.time(Stage::Grasp, || {
-            drawer_then_pick_trials(
-                plan,
-                renderer,
-                options,
-                scene,
-                spec.index,
-                &out.objects,
-                &grasp_inputs,
-                &views,
-                &settings,
-            )
-        });
-        out.articulated.extend(then_pick);
         if settings.clutter {
             let (clutter, _) = stages
                 .time(Stage::Clutter, || clutter_rounds(plan, renderer, options, spec, scene, &settings));
