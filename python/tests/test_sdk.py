@@ -356,7 +356,9 @@ class RunTests(unittest.TestCase):
         run = posebench.run(SMOKE, NaNModel(), out=self.dir / "nan", progress=False, echo=False)
         self.assertEqual(run.exit_code, 0, "failed predictions are results, not run failures")
         reasons = [o["failure"] for o in run.failures]
-        self.assertTrue(reasons and all("is not finite" in r for r in reasons), reasons[:3])
+        # What the segmenter missed never reached the model (the smoke kitchen's door, at times).
+        from_model = [r for r in reasons if r != "not segmented"]
+        self.assertTrue(from_model and all("is not finite" in r for r in from_model), reasons[:3])
         self.assertLess(len(reasons), len(run.objects))
 
     def test_a_class_defined_in_the_users_script_runs_over_exec(self) -> None:
