@@ -129,10 +129,7 @@ impl GraspWorld {
                 on_tray || (t - centre).norm() <= TASK_REACH_M
             })
             .collect();
-        let subset: Vec<BodyInput> = chosen
-            .iter()
-            .map(|&i| BodyInput { shape: self.bodies[i].shape.clone(), ..self.bodies[i] })
-            .collect();
+        let subset: Vec<BodyInput> = chosen.iter().map(|&i| self.bodies[i].clone()).collect();
         let handles = insert_bodies(&mut world, &subset, &crate::SettleParams::default());
         (world, fixture_handles, chosen, handles)
     }
@@ -384,8 +381,7 @@ impl GraspWorld {
             }
             f.world_from_fixture = now;
         }
-        let mut bodies: Vec<BodyInput> =
-            self.bodies.iter().map(|b| BodyInput { shape: b.shape.clone(), ..*b }).collect();
+        let mut bodies = self.bodies.clone();
         for (&i, h) in chosen.iter().zip(handles) {
             bodies[i].world_from_object = from_rapier(world.bodies[*h].position());
         }

@@ -357,13 +357,7 @@ impl GraspWorld {
                 i == target || (self.bodies[i].world_from_object.translation_m - centre).norm() <= reach
             })
             .collect();
-        let subset: Vec<BodyInput> = chosen
-            .iter()
-            .map(|&i| {
-                let b = &self.bodies[i];
-                BodyInput { shape: b.shape.clone(), ..*b }
-            })
-            .collect();
+        let subset: Vec<BodyInput> = chosen.iter().map(|&i| self.bodies[i].clone()).collect();
         let target_local = chosen.iter().position(|&i| i == target).unwrap_or(0);
         Ok((target, chosen, subset, target_local))
     }

@@ -75,6 +75,7 @@ impl Workspace {
 }
 
 /// One dynamic object to settle.
+#[derive(Clone)]
 pub struct BodyInput {
     /// Collider shape (object frame).
     pub shape: SharedShape,

@@ -24,11 +24,12 @@ use crate::run::render::{SceneAssets, SceneView, render_cameras};
 use crate::run::result::{ArticulatedTrial, ObjectResult};
 use nalgebra::Vector3;
 use posebench_core::articulated::{DOOR_START_MIN_DEG, DRAWER_OPEN_MIN_M};
-use posebench_core::{ArticulatedTask, DoorPush, DrawerPull, ObjectInstance, Observation, Scene};
+use posebench_core::{
+    ArticulatedOutcome, ArticulatedTask, DoorPush, DrawerPull, ObjectInstance, Observation, Scene,
+};
 use posebench_predictor::validate;
 use posebench_render::views::{drawer_view, views_for_at};
 use posebench_render::{RenderParams, Renderer};
-use posebench_scenes::Catalog;
 use posebench_scenes::grasp::GraspWorld;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -79,25 +80,23 @@ fn blank_trial(ev: &Evaluated<'_>, task: ArticulatedTask, part: &ObjectInstance)
     }
 }
 
-/// The open-drawer and close-door tasks of a scene's evaluated parts (in parallel).
+/// What a drawer's pull from its prediction did and the world it left (`Err`: it could not be
+/// simulated): the pull that `drawer_then_pick` goes on from.
+pub type Pulled = Result<(ArticulatedOutcome, GraspWorld), String>;
+
+/// Each drawer's [`Pulled`], by the front's instance.
+pub type Pulls = BTreeMap<u32, Pulled>;
+
+/// The open-drawer and close-door tasks of a scene's evaluated parts (in parallel) in `world`, the
+/// scene's grasp world; and the pulls, for [`drawer_then_pick_trials`].
 pub fn articulated_trials(
-    catalog: &Catalog,
+    world: &GraspWorld,
     ev: &Evaluated<'_>,
     settings: &GraspSettings,
-) -> Vec<ArticulatedTrial> {
+) -> (Vec<ArticulatedTrial>, Pulls) {
     let scene = ev.scene;
     let parts: Vec<&ObjectInstance> =
         scene.objects.iter().filter(|o| o.attached_to.is_some() && ev.has(o.instance_id)).collect();
-    if parts.is_empty() {
-        return Vec::new();
-    }
-    let world = match GraspWorld::from_scene(scene, catalog) {
-        Ok(w) => w,
-        Err(e) => {
-            tracing::warn!("{}: articulated tasks: {e}", scene.scene_id);
-            return Vec::new();
-        }
-    };
     let jobs: Vec<(&posebench_core::ObjectInstance, ArticulatedTask)> = parts
         .iter()
         .flat_map(|o| {
@@ -109,21 +108,35 @@ pub fn articulated_trials(
             tasks.iter().map(move |&t| (*o, t))
         })
         .collect();
-    jobs.par_iter()
+    let done: Vec<(ArticulatedTrial, Option<Pulled>)> = jobs
+        .par_iter()
         .map(|&(o, task)| {
             let mut trial = blank_trial(ev, task, o);
-            run_task(&mut trial, &world, o, ev.inputs.get(&o.instance_id), settings);
-            trial
+            let mut pulled = None;
+            run_task(&mut trial, world, o, ev.inputs.get(&o.instance_id), settings, &mut pulled);
+            (trial, pulled)
         })
-        .collect()
+        .collect();
+    let mut pulls = Pulls::new();
+    let mut trials = Vec::with_capacity(done.len());
+    for (trial, pulled) in done {
+        if let Some(r) = pulled {
+            pulls.insert(trial.instance_id, r);
+        }
+        trials.push(trial);
+    }
+    (trials, pulls)
 }
 
+/// Runs one task into `trial`; a drawer's pull also leaves what it did and the world it left in
+/// `pulled`.
 fn run_task(
     trial: &mut ArticulatedTrial,
     world: &GraspWorld,
     part: &ObjectInstance,
     input: Option<&GraspInput>,
     settings: &GraspSettings,
+    pulled: &mut Option<Pulled>,
 ) {
     let id = part.instance_id;
     let joint = match world.part_joint(id) {
@@ -171,26 +184,31 @@ fn run_task(
         }
         ArticulatedTask::OpenDrawer | ArticulatedTask::DrawerThenPick => {
             let pull = DrawerPull::plan(&input.world_from_object, &input.size_m);
-            match world.open_drawer(id, &pull, &settings.grippers.franka, params) {
-                Ok((out, _)) => trial.outcome = Some(out),
-                Err(e) => trial.failure = Some(e.to_string()),
+            let r =
+                world.open_drawer(id, &pull, &settings.grippers.franka, params).map_err(|e| e.to_string());
+            match &r {
+                Ok((out, _)) => trial.outcome = Some(out.clone()),
+                Err(e) => trial.failure = Some(e.clone()),
             }
             trial.pull = Some(pull);
+            *pulled = Some(r);
         }
     }
 }
 
 /// The drawer-then-pick task of each evaluated drawer front of a scene, in order (each renders and
 /// predicts the scene after its pull).
+#[allow(clippy::too_many_arguments)]
 pub fn drawer_then_pick_trials(
     plan: &SuitePlan,
     renderer: &mut Renderer,
     options: &mut RunOptions,
+    world: &GraspWorld,
+    pulls: &Pulls,
     ev: &Evaluated<'_>,
     settings: &GraspSettings,
 ) -> Vec<ArticulatedTrial> {
     let scene = ev.scene;
-    let Ok(world) = GraspWorld::from_scene(scene, &plan.catalog) else { return Vec::new() };
     let fronts: Vec<&ObjectInstance> = scene
         .objects
         .iter()
@@ -201,7 +219,8 @@ pub fn drawer_then_pick_trials(
     for front in fronts {
         let mut trial = blank_trial(ev, ArticulatedTask::DrawerThenPick, front);
         let input = ev.inputs.get(&front.instance_id);
-        drawer_then_pick(&mut trial, plan, renderer, options, scene, &world, front, input, settings);
+        let pulled = pulls.get(&front.instance_id);
+        drawer_then_pick(&mut trial, plan, renderer, options, scene, world, front, input, pulled, settings);
         out.push(trial);
     }
     out
@@ -273,6 +292,7 @@ fn drawer_then_pick(
     world: &GraspWorld,
     front: &ObjectInstance,
     input: Option<&GraspInput>,
+    pulled: Option<&Pulled>,
     settings: &GraspSettings,
 ) {
     let id = front.instance_id;
@@ -328,11 +348,12 @@ fn drawer_then_pick(
         trial.failure = Some("no valid prediction of the part in any view".into());
         return;
     };
-    let pull = DrawerPull::plan(&input.world_from_object, &input.size_m);
-    trial.pull = Some(pull.clone());
-    let (mut out, after) = match world.open_drawer(id, &pull, &set.franka, params) {
-        Ok(x) => x,
-        Err(e) => return trial.failure = Some(e.to_string()),
+    // The open-drawer task's pull from the same prediction, in the same world: what it did.
+    trial.pull = Some(DrawerPull::plan(&input.world_from_object, &input.size_m));
+    let (mut out, after) = match pulled {
+        Some(Ok((out, after))) => (out.clone(), after),
+        Some(Err(e)) => return trial.failure = Some(e.clone()),
+        None => return trial.failure = Some("the drawer's pull did not run".into()),
     };
     out.picked = Some((target, false));
     if !out.success {

@@ -19,6 +19,7 @@ use posebench_metrics::{RotErrorKind, instance_errors};
 use posebench_predictor::oracle::GroundTruth;
 use posebench_predictor::{PredictError, validate};
 use posebench_render::{RenderParams, Renderer};
+use posebench_scenes::grasp::GraspWorld;
 use std::collections::BTreeMap;
 
 /// Renders, observes, predicts and scores one settled scene (its views in camera order), handing
@@ -144,8 +145,15 @@ pub fn run_scene(
                 inputs: &grasp_inputs,
                 views: &views,
             };
-            let mut trials = articulated_trials(&plan.catalog, &ev, &settings);
-            trials.extend(drawer_then_pick_trials(plan, renderer, options, &ev, &settings));
+            let world = match GraspWorld::from_scene(scene, &plan.catalog) {
+                Ok(w) => w,
+                Err(e) => {
+                    tracing::warn!("{}: articulated tasks: {e}", scene.scene_id);
+                    return Vec::new();
+                }
+            };
+            let (mut trials, pulls) = articulated_trials(&world, &ev, &settings);
+            trials.extend(drawer_then_pick_trials(plan, renderer, options, &world, &pulls, &ev, &settings));
             trials
         });
         out.articulated = articulated;
