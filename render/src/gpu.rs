@@ -67,7 +67,8 @@ pub struct RenderParams {
     pub background_rgb: [f32; 3],
     /// Render per-object amodal masks and visible fractions. Default true.
     pub amodal: bool,
-    /// Shadows from the key light (a shadow map, 4-tap bilinear PCF). Default true.
+    /// Shadows from the key light (a shadow map; bilinear PCF, one tap per pixel, ordered over
+    /// each 2×2 pixel block). Default true.
     pub shadows: bool,
     /// Render the NOCS map (`RenderedView::nocs_hxwx3`; empty otherwise). Default false: a run
     /// does not need it, `posebench scenes --render` does.
@@ -175,8 +176,8 @@ pub struct Renderer {
     device: wgpu::Device,
     queue: wgpu::Queue,
     info: wgpu::AdapterInfo,
-    /// Main pipelines by pattern (`Pattern as u32`) and whether they write NOCS, built on first use.
-    pipelines: BTreeMap<(u32, bool), wgpu::RenderPipeline>,
+    /// Main pipelines by [`MainKey`], built on first use.
+    pipelines: BTreeMap<MainKey, wgpu::RenderPipeline>,
     shader: wgpu::ShaderModule,
     layout: wgpu::PipelineLayout,
     id_pipeline: wgpu::RenderPipeline,
@@ -302,6 +303,24 @@ pub fn projection(k: &CameraIntrinsics, near: f32, far: f32) -> Matrix4<f64> {
         1.0,
         0.0,
     )
+}
+
+/// What selects a main pipeline: the pattern (`Pattern as u32`), whether the item samples a base
+/// texture, whether the pass writes NOCS. The first two are the shader's override constants, so
+/// that each compiled shader holds only its own surface's code: llvmpipe runs both sides of a
+/// branch even when its condition is uniform, so a per-draw `if` would make every pixel pay for
+/// the texture sample.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+struct MainKey {
+    pattern: u32,
+    textured: bool,
+    nocs: bool,
+}
+
+impl MainKey {
+    fn of(item: &RenderItem<'_>, params: &RenderParams) -> MainKey {
+        MainKey { pattern: item.surface.pattern as u32, textured: item.texture.is_some(), nocs: params.nocs }
+    }
 }
 
 /// A colour target written whole, without blending.
@@ -696,12 +715,14 @@ impl Renderer {
         })
     }
 
-    /// The main pipeline of `pattern` (colour, id + depth bits, and NOCS when `nocs`), with the
-    /// shader's `PATTERN` constant set. It shades where the depth prepass left the nearest depth.
-    fn main_pipeline(&self, pattern: u32, nocs: bool) -> wgpu::RenderPipeline {
+    /// The main pipeline of a key (colour, id + depth bits, and NOCS when asked for), with the
+    /// shader's `PATTERN` and `TEXTURED` constants set. It shades where the depth prepass left the
+    /// nearest depth.
+    fn main_pipeline(&self, key: MainKey) -> wgpu::RenderPipeline {
         let targets = [target(COLOR_FORMAT), target(ID_DEPTH_FORMAT), target(COLOR_FORMAT)];
-        let (targets, entry) = if nocs { (&targets[..], "fs") } else { (&targets[..2], "fs_no_nocs") };
-        let constants = [("PATTERN", f64::from(pattern))];
+        let (targets, entry) = if key.nocs { (&targets[..], "fs") } else { (&targets[..2], "fs_no_nocs") };
+        let constants =
+            [("PATTERN", f64::from(key.pattern)), ("TEXTURED", if key.textured { 1.0 } else { 0.0 })];
         let depth = (wgpu::CompareFunction::Equal, false);
         let stage = FragmentStage { entry, targets, constants: &constants };
         surface_pipeline(&self.device, &self.layout, &self.shader, "main", Some(stage), depth)
@@ -809,9 +830,9 @@ impl Renderer {
             }
         }
         for item in items {
-            let key = (item.surface.pattern as u32, params.nocs);
+            let key = MainKey::of(item, params);
             if !self.pipelines.contains_key(&key) {
-                let p = self.main_pipeline(key.0, key.1);
+                let p = self.main_pipeline(key);
                 self.pipelines.insert(key, p);
             }
         }
@@ -1028,10 +1049,10 @@ impl Renderer {
             let mut bound = None;
             for k in order.into_iter().rev() {
                 let (item, Some(mesh)) = (&items[k], meshes[k]) else { continue };
-                let pattern = item.surface.pattern as u32;
-                if bound != Some(pattern) {
-                    pass.set_pipeline(&self.pipelines[&(pattern, params.nocs)]);
-                    bound = Some(pattern);
+                let key = MainKey::of(item, params);
+                if bound != Some(key) {
+                    pass.set_pipeline(&self.pipelines[&key]);
+                    bound = Some(key);
                 }
                 let tex = item.texture.map_or(&self.white, |(key, _)| &self.textures[key]);
                 pass.set_bind_group(1, &obj_bg, &[(k as u64 * OBJECT_STRIDE) as u32]);
@@ -1047,21 +1068,27 @@ impl Renderer {
             self.copy_into(&mut encoder, &frame.nocs, &frame.readback[2], w, h, 4);
         }
         self.queue.submit([encoder.finish()]);
-        let rgba = self.map_bpp(&frame.readback[0], w, h, 4)?;
-        let id_depth = self.map_bpp(&frame.readback[1], w, h, 8)?;
+        // Read straight from the mapped rows into the outputs (no intermediate copy).
+        let (n, wu) = ((w * h) as usize, w as usize);
+        let mut rgb_hxwx3 = vec![0u8; n * 3];
+        self.map_rows(&frame.readback[0], w, h, 4, |y, row| {
+            let dst = &mut rgb_hxwx3[y * wu * 3..(y + 1) * wu * 3];
+            for (d, p) in dst.as_chunks_mut::<3>().0.iter_mut().zip(row.as_chunks::<4>().0) {
+                *d = [p[0], p[1], p[2]];
+            }
+        })?;
+        let mut instance_hxw = vec![0u32; n];
+        let mut depth_hxw_m = vec![0f32; n];
+        self.map_rows(&frame.readback[1], w, h, 8, |y, row| {
+            let ids = &mut instance_hxw[y * wu..(y + 1) * wu];
+            let depths = &mut depth_hxw_m[y * wu..(y + 1) * wu];
+            for ((id, d), b) in ids.iter_mut().zip(depths.iter_mut()).zip(row.as_chunks::<8>().0) {
+                *id = u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+                *d = f32::from_le_bytes([b[4], b[5], b[6], b[7]]);
+            }
+        })?;
         let nocs_raw = if params.nocs { self.map_bpp(&frame.readback[2], w, h, 4)? } else { Vec::new() };
         self.frame = Some(frame);
-        let n = (w * h) as usize;
-        let mut rgb_hxwx3 = Vec::with_capacity(n * 3);
-        for p in rgba.chunks_exact(4) {
-            rgb_hxwx3.extend_from_slice(&p[..3]);
-        }
-        let mut instance_hxw = Vec::with_capacity(n);
-        let mut depth_hxw_m = Vec::with_capacity(n);
-        for b in id_depth.chunks_exact(8) {
-            instance_hxw.push(u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
-            depth_hxw_m.push(f32::from_le_bytes([b[4], b[5], b[6], b[7]]));
-        }
         let mut nocs_hxwx3 = Vec::with_capacity(if params.nocs { n * 3 } else { 0 });
         for (p, id) in nocs_raw.chunks_exact(4).zip(&instance_hxw) {
             nocs_hxwx3.extend(if *id != 0 { [p[0], p[1], p[2]] } else { [0, 0, 0] });
@@ -1345,6 +1372,22 @@ impl Renderer {
     /// (the buffer is unmapped again, ready for reuse). A failed map or poll is an error, never an
     /// empty image.
     fn map_bpp(&self, buffer: &wgpu::Buffer, w: u32, h: u32, bpp: u32) -> Result<Vec<u8>, RenderError> {
+        let mut out = Vec::with_capacity((w * h * bpp) as usize);
+        self.map_rows(buffer, w, h, bpp, |_, row| out.extend_from_slice(row))?;
+        Ok(out)
+    }
+
+    /// Maps a readback buffer of `bpp` bytes per pixel and hands each of its `h` rows, without the
+    /// padding (W×bpp bytes), to `row(y, bytes)`; then unmaps it, ready for reuse. A failed map or
+    /// poll is an error, never an empty image.
+    fn map_rows(
+        &self,
+        buffer: &wgpu::Buffer,
+        w: u32,
+        h: u32,
+        bpp: u32,
+        mut row_fn: impl FnMut(usize, &[u8]),
+    ) -> Result<(), RenderError> {
         let row = ((w * bpp).div_ceil(256) * 256) as usize;
         let slice = buffer.slice(..);
         let (tx, rx) = std::sync::mpsc::channel();
@@ -1357,15 +1400,14 @@ impl Renderer {
         rx.recv()
             .map_err(|e| RenderError::Device(format!("readback never mapped: {e}")))?
             .map_err(|e| RenderError::Device(format!("readback map: {e}")))?;
-        let mut out = Vec::with_capacity((w * h * bpp) as usize);
         {
             let data =
                 slice.get_mapped_range().map_err(|e| RenderError::Device(format!("readback range: {e}")))?;
             for y in 0..h as usize {
-                out.extend_from_slice(&data[y * row..y * row + (w * bpp) as usize]);
+                row_fn(y, &data[y * row..y * row + (w * bpp) as usize]);
             }
         }
         buffer.unmap();
-        Ok(out)
+        Ok(())
     }
 }

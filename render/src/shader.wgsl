@@ -3,7 +3,8 @@
 // renderable on GL); NOCS when asked for (`fs`; `fs_no_nocs` without it). A depth prepass through
 // the same vertex shader lets the main pass shade each pixel once (depth test "equal").
 // Surfaces: a procedural pattern per item from object coordinates (render/src/material.rs), a
-// finish (Blinn-Phong specular), and the key light's shadow map sampled with 4-tap bilinear PCF.
+// finish (Blinn-Phong specular), and the key light's shadow map sampled with bilinear PCF, one tap
+// per pixel ordered over each 2×2 pixel block.
 
 struct Camera {
     proj: mat4x4<f32>,
@@ -22,7 +23,7 @@ struct Object {
     camera_from_object: mat4x4<f32>,
     color: vec4<f32>,
     inv_size: vec4<f32>,
-    // x: instance id, y: 1 when textured, z: pattern (the pipeline's PATTERN), w: seed.
+    // x: instance id, y: 1 when textured (the pipeline's TEXTURED), z: pattern (its PATTERN), w: seed.
     ids: vec4<u32>,
     // Clip-space crop (sx, sy, ox, oy): clip.xy · s + o · clip.w. Identity (1, 1, 0, 0) in the main
     // pass; in the amodal atlas it maps the object's image rectangle onto its atlas cell.
@@ -155,6 +156,8 @@ struct Shade {
 // compiled shader holds only its own pattern's code. lavapipe evaluates a uniform switch's untaken
 // arms too, which made every pixel pay for every pattern.
 override PATTERN: u32 = 0u;
+// Whether the item samples its base texture (a pipeline constant for the same reason).
+override TEXTURED: bool = false;
 
 fn pattern(base: vec3<f32>, p: vec3<f32>, q: vec3<f32>, n: vec3<f32>) -> Shade {
     let kind = PATTERN;
@@ -322,9 +325,12 @@ fn pattern(base: vec3<f32>, p: vec3<f32>, q: vec3<f32>, n: vec3<f32>) -> Shade {
     return s;
 }
 
-// Fraction of the key light reaching a camera-frame point (1 without shadows): four bilinear
-// comparison taps at ±¾ texel, each a 2×2 PCF in itself, so a 4×4-texel soft edge.
-fn key_visibility(p_cam: vec3<f32>) -> f32 {
+// Fraction of the key light reaching a camera-frame point (1 without shadows): one bilinear
+// comparison tap (a 2×2-texel PCF in itself) at ±¾ texel in x and y, the sign of each chosen by
+// the pixel's parity, so that each 2×2 block of pixels takes the four taps of a 4×4-texel soft
+// edge (the colour sensor's blur then mixes them). Three taps fewer per pixel: the shadow lookup
+// was a quarter of the render's time on llvmpipe (reports/render-bench.md).
+fn key_visibility(p_cam: vec3<f32>, pixel: vec2<f32>) -> f32 {
     if (cam.shadow.y < 0.5) {
         return 1.0;
     }
@@ -335,11 +341,8 @@ fn key_visibility(p_cam: vec3<f32>) -> f32 {
     }
     let o = cam.shadow.x * 0.75;
     let z = lc.z - cam.shadow.z;
-    let sum = textureSampleCompareLevel(shadow_map, shadow_samp, uv + vec2<f32>(-o, -o), z)
-        + textureSampleCompareLevel(shadow_map, shadow_samp, uv + vec2<f32>(o, -o), z)
-        + textureSampleCompareLevel(shadow_map, shadow_samp, uv + vec2<f32>(-o, o), z)
-        + textureSampleCompareLevel(shadow_map, shadow_samp, uv + vec2<f32>(o, o), z);
-    return sum * 0.25;
+    let side = select(vec2<f32>(-o), vec2<f32>(o), (vec2<u32>(pixel) & vec2<u32>(1u)) == vec2<u32>(1u));
+    return textureSampleCompareLevel(shadow_map, shadow_samp, uv + side, z);
 }
 
 struct FOut {
@@ -373,8 +376,7 @@ fn shade(i: VOut) -> FOut {
         n = -n;
     }
     var base = obj.color.rgb;
-    // Uniform per draw (a uniform-buffer value), so the sample stays in uniform control flow.
-    if (obj.ids.y == 1u) {
+    if (TEXTURED) {
         base = base * textureSample(tex, samp, i.uv).rgb;
     }
     let shade = pattern(base, i.p_obj, i.nocs, normalize(i.n_obj));
@@ -397,7 +399,7 @@ fn shade(i: VOut) -> FOut {
     let to_eye = -normalize(i.p_cam);
     let l_key = -cam.key_dir.xyz;
     let l_fill = -cam.fill_dir.xyz;
-    let vis = key_visibility(i.p_cam + n * 0.002);
+    let vis = key_visibility(i.p_cam + n * 0.002, i.clip.xy);
     let diffuse = cam.ambient_rgb.rgb
         + cam.key_rgb.rgb * max(dot(n, l_key), 0.0) * vis
         + cam.fill_rgb.rgb * max(dot(n, l_fill), 0.0);
