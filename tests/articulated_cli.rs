@@ -1,6 +1,7 @@
 //! The articulated tasks end to end on the validation kitchens (`suites/articulated-validation.toml`,
 //! not the benchmark's draw): from oracle poses with ideal sensors the drawer opens and the door
-//! closes in at least 90 % of at least 20 trials each, and open-then-pick succeeds in at least 80 %;
+//! closes in at least 90 % of at least 20 trials each, and open-then-pick (from above) succeeds in
+//! at least 90 % of at least 15;
 //! poses 30° and 3 cm off fail far more often (the door's compliant push a little more often); metrics.json, articulated.json and the report carry every task
 //! with its error bins; the drawer fronts and doors are evaluated objects with errors of their own.
 
@@ -41,7 +42,7 @@ fn oracle_poses_open_drawers_and_close_doors_and_wrong_ones_do_not() {
     let stat = |t: &str, k: &str| tasks[t][k].as_f64().unwrap();
     eprintln!("oracle: {tasks}");
     for (task, floor, least) in
-        [("open_drawer", 0.9, 20.0), ("close_door", 0.9, 20.0), ("drawer_then_pick", 0.8, 15.0)]
+        [("open_drawer", 0.9, 20.0), ("close_door", 0.9, 20.0), ("drawer_then_pick", 0.9, 15.0)]
     {
         assert!(stat(task, "n_trials") >= least, "{task}: {} trials", stat(task, "n_trials"));
         assert!(
@@ -75,6 +76,18 @@ fn oracle_poses_open_drawers_and_close_doors_and_wrong_ones_do_not() {
             .iter()
             .all(|t| t["not_applicable"].is_string() || t["outcome"].is_object() || t["failure"].is_string())
     );
+    // Into the open drawer the hand comes from above.
+    let picks: Vec<&Value> = trials
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|t| t["task"] == "drawer_then_pick" && t["grasp"].is_object())
+        .collect();
+    assert!(picks.len() >= 15);
+    for t in picks {
+        let a = t["grasp"]["approach"].as_str().unwrap();
+        assert!(a == "top_down" || a == "suction_top", "{}: a {a} pick in the drawer", t["scene_id"]);
+    }
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
     assert!(html.contains("Articulated tasks against the part"), "no articulated plots");
     let md = std::fs::read_to_string(dir.join("report.md")).unwrap();

@@ -446,9 +446,48 @@ pub fn plan_choice(
     cloud_world: &[Vector3<f64>],
     pre_grasp_m: f64,
 ) -> Plan {
+    plan_choice_where(choice, set, world_from_object, size_m, cloud_world, pre_grasp_m, None)
+}
+
+/// Which approaches a pick allows (`plan_choice_where`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Approaches {
+    /// From above only: top-down jaws and a cup on an upward face. Into an open drawer, a
+    /// horizontal approach at the object's height meets the tray's walls (the walls are in the
+    /// observed points only where a view sees them).
+    FromAbove,
+}
+
+impl Approaches {
+    fn allows(self, a: Approach) -> bool {
+        match self {
+            Approaches::FromAbove => matches!(a, Approach::TopDown | Approach::SuctionTop),
+        }
+    }
+}
+
+/// [`plan_choice`] with, when `only` is given, the other approaches dropped from each kind's plan
+/// before it is judged (so a kind left with none hands over to the next, as one with no feasible
+/// grasp does); each dropped grasp is listed among the rejections.
+pub fn plan_choice_where(
+    choice: GripperChoice,
+    set: &GripperSet,
+    world_from_object: &Pose,
+    size_m: &Vector3<f64>,
+    cloud_world: &[Vector3<f64>],
+    pre_grasp_m: f64,
+    only: Option<Approaches>,
+) -> Plan {
     let mut rejected = Vec::new();
     for &kind in choice.kinds() {
-        let p = plan_kind(kind, set, world_from_object, size_m, cloud_world, pre_grasp_m);
+        let mut p = plan_kind(kind, set, world_from_object, size_m, cloud_world, pre_grasp_m);
+        if let Some(only) = only {
+            let (kept, dropped): (Vec<Grasp>, Vec<Grasp>) =
+                p.grasps.into_iter().partition(|g| only.allows(g.approach));
+            p.grasps = kept;
+            p.rejected
+                .extend(dropped.iter().map(|g| format!("{:?} approach not allowed ({only:?})", g.approach)));
+        }
         if !p.grasps.is_empty() {
             return p;
         }
@@ -656,6 +695,32 @@ mod tests {
         // The cup sits on the top face's centre, its axis down.
         assert!((g.world_from_tcp.translation_m.z - 0.2).abs() < 1e-12);
         assert!((g.world_from_tcp.rotation * Vector3::z() + Vector3::z()).norm() < 1e-12);
+    }
+
+    #[test]
+    fn from_above_drops_the_side_approaches_and_says_so() {
+        let set = GripperSet::default();
+        // A tall bottle: the small hand plans top-down and side grasps for it.
+        let pose = upright(0.4, Vector3::new(0.0, 0.0, 0.15));
+        let size = Vector3::new(0.06, 0.30, 0.06);
+        let all = plan_choice(GripperChoice::Auto, &set, &pose, &size, &[], 0.1);
+        let sides = all.grasps.iter().filter(|g| g.approach == Approach::Side).count();
+        assert!(
+            sides > 0 && sides < all.grasps.len(),
+            "{:?}",
+            all.grasps.iter().map(|g| g.approach).collect::<Vec<_>>()
+        );
+        let above =
+            plan_choice_where(GripperChoice::Auto, &set, &pose, &size, &[], 0.1, Some(Approaches::FromAbove));
+        assert_eq!(above.grasps.len(), all.grasps.len() - sides);
+        assert!(
+            above.grasps.iter().all(|g| g.approach == Approach::TopDown && g.gripper == GripperKind::Franka)
+        );
+        let dropped = above.rejected.iter().filter(|r| r.contains("Side approach not allowed")).count();
+        assert_eq!(dropped, sides, "{:?}", above.rejected);
+        // No restriction: the same plan as plan_choice.
+        let same = plan_choice_where(GripperChoice::Auto, &set, &pose, &size, &[], 0.1, None);
+        assert_eq!(same.grasps, all.grasps);
     }
 
     #[test]

@@ -6,8 +6,10 @@
 //! - **open_drawer**: a pull planned by [`DrawerPull::plan`] with the Franka hand; applies when the
 //!   drawer has room to run out 15 cm.
 //! - **drawer_then_pick**: that pull, then a new look at the scene as the pull left it (its own
-//!   views and one down into the drawer) and a pick, with the run's gripper choice, of an object
-//!   lying in the drawer from its new prediction; executed in the scene as the pull left it.
+//!   views and one down into the drawer) and a pick, with the run's gripper choice and from above
+//!   only (`grasp::Approaches::FromAbove`: a side approach at the object's height meets the tray's
+//!   walls), of an object lying in the drawer from its new prediction; executed in the scene as the
+//!   pull left it.
 //!   Which drawers count, and which object each picks, is settled on the true scene first
 //!   (the rule on `drawer_then_pick`), so it is the same for every predictor. Success: the drawer
 //!   opened and the object was lifted. Run in order, with the renderer and the predictor
@@ -278,7 +280,7 @@ impl Look {
 /// Drawer then pick on one front. Whether the task applies, and which object it picks, is settled
 /// on the true scene first: the pull planned from the front's **true** pose must open the drawer,
 /// and after it some object in the drawer must be in view and graspable by the run's gripper
-/// choice (true box, and for the cup the true surface, against the view's points): the first such
+/// choice from above (true box, and for the cup the true surface, against the view's points): the first such
 /// by instance is the target. So the trials counted and their targets are the same for every
 /// predictor. Then the task runs from the predictions: the pull from the front's, the pick from the
 /// target's in the view where it is most visible after that pull.
@@ -298,12 +300,25 @@ fn drawer_then_pick(
     let id = front.instance_id;
     let (set, choice, params) = (&settings.grippers, settings.choice, &settings.params);
     let seed = scene.seed ^ (trial.scene_index << 20) ^ (0xD7u64 << 32) ^ u64::from(id);
-    // Judged from the true box and, for the cup, on the true surface of `w`.
+    // Into the open drawer the hand comes from above (`Approaches::FromAbove`).
+    let pick_plan = |pose: &posebench_core::Pose, size: &Vector3<f64>, cloud: &[Vector3<f64>]| {
+        crate::grasp::plan_choice_where(
+            choice,
+            set,
+            pose,
+            size,
+            cloud,
+            params.pre_grasp_m,
+            Some(crate::grasp::Approaches::FromAbove),
+        )
+    };
+    // Judged from the true box (from above) and, for the cup, on the true surface of `w`.
     let graspable = |w: &GraspWorld, o: &ObjectInstance, cloud: &[Vector3<f64>]| {
         let seals = |tcp: &posebench_core::Pose| -> Result<(), String> {
             w.seals(o.instance_id, tcp, &set.suction, params).map_err(|e| e.to_string())?
         };
         crate::grasp::ungraspable_choice(choice, set, o, cloud, params.pre_grasp_m, Some(&seals)).is_none()
+            && !pick_plan(&o.world_from_object, &o.size_m, cloud).grasps.is_empty()
     };
     match world.part_joint(id) {
         Ok(Some(j)) if j.room < DRAWER_OPEN_MIN_M => {
@@ -390,8 +405,7 @@ fn drawer_then_pick(
         return;
     };
     let believed = v.camera.world_from_camera.compose(&e.camera_from_object);
-    let planned =
-        crate::grasp::plan_choice(choice, set, &believed, &e.size_m, &look.clouds[k], params.pre_grasp_m);
+    let planned = pick_plan(&believed, &e.size_m, &look.clouds[k]);
     let Some(best) = planned.grasps.first() else {
         out.failure = Some(format!("pick: no feasible grasp: {}", planned.rejected.join("; ")));
         trial.outcome = Some(out);
