@@ -1126,7 +1126,8 @@ impl Renderer {
             let sf = &item.surface;
             bytes.extend(u32_bytes(&[
                 item.instance_id,
-                u32::from(item.texture.is_some()),
+                // Unused: whether the item is textured is the pipeline's `TEXTURED` constant.
+                0,
                 sf.pattern as u32,
                 sf.seed,
             ]));

@@ -23,7 +23,8 @@ struct Object {
     camera_from_object: mat4x4<f32>,
     color: vec4<f32>,
     inv_size: vec4<f32>,
-    // x: instance id, y: 1 when textured (the pipeline's TEXTURED), z: pattern (its PATTERN), w: seed.
+    // x: instance id, y: unused (texturing is the pipeline's TEXTURED), z: pattern (the pipeline's
+    // PATTERN), w: seed.
     ids: vec4<u32>,
     // Clip-space crop (sx, sy, ox, oy): clip.xy · s + o · clip.w. Identity (1, 1, 0, 0) in the main
     // pass; in the amodal atlas it maps the object's image rectangle onto its atlas cell.
