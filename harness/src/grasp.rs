@@ -4,9 +4,11 @@
 //! Candidates ([`plan`]):
 //! - **top-down** (approach along −z of the world) closing across each of the predicted box's two
 //!   horizontal axes, the TCP as deep as the palm allows (palm 5 mm above the box top) but with the
-//!   fingertips at least 1 cm above the box bottom;
+//!   fingertips at least 1 cm above the box bottom and 5 mm above the support the observed points
+//!   show around the object ([`observed_support_z`]; a tilted object's box reaches below the table
+//!   it lies on);
 //! - **side** (approach horizontally along ±each horizontal axis, closing across the other), the TCP
-//!   at the box centre's height or higher, so that the palm clears the support by 1 cm — for tall
+//!   at the box centre's height or higher, so that the palm clears the same floor by 1 cm — for tall
 //!   objects and shelves.
 //!
 //! A candidate is rejected when the box is wider across the closing axis than the opening allows
@@ -136,6 +138,81 @@ fn near_points(cloud: &[Vector3<f64>], centre: &Vector3<f64>, reach: f64) -> Vec
     cloud.iter().filter(|p| (*p - centre).norm() <= reach).copied().collect()
 }
 
+/// Ring around a box's footprint in which [`observed_support_z`] looks for the support, m: from
+/// this far outside the footprint ...
+pub const SUPPORT_RING_INNER_M: f64 = 0.005;
+/// ... to this far.
+pub const SUPPORT_RING_OUTER_M: f64 = 0.04;
+/// Clearance of the fingertips (and a side grasp's palm) above the observed support, m.
+pub const SUPPORT_CLEARANCE_M: f64 = 0.005;
+/// Thickness of the height layers [`observed_support_z`] counts points in, m.
+pub const SUPPORT_LAYER_M: f64 = 0.005;
+
+/// The height of the surface a box at `c` (rotation `r`, full sides `size_m`) rests on, as the
+/// observed points say: of the points in a ring [`SUPPORT_RING_INNER_M`]–[`SUPPORT_RING_OUTER_M`]
+/// outside its footprint (the rectangle of its two horizontal axes) and below its centre, binned in
+/// [`SUPPORT_LAYER_M`] layers, the lowest layer holding at least 15 % of them (and 10 points) — a
+/// table or shelf board seen around the object is one dense layer, a neighbour's side spreads over
+/// many — and its median. `None` when no layer is dense enough. Erring low is harmless (the box's
+/// own bottom then bounds the fingers); a tilted object's box reaches below the surface it lies on,
+/// and fingertips planned by that box alone would be driven into the table.
+pub fn observed_support_z(
+    r: &Rotation3<f64>,
+    size_m: &Vector3<f64>,
+    c: &Vector3<f64>,
+    cloud: &[Vector3<f64>],
+) -> Option<f64> {
+    let [a, b] = horizontal_axes(r);
+    let (ea, eb) = (half_extent(r, size_m, &a), half_extent(r, size_m, &b));
+    let bottom = c.z - half_extent(r, size_m, &Vector3::z());
+    let lo = bottom - 0.05;
+    let zs: Vec<f64> = cloud
+        .iter()
+        .filter(|p| {
+            let d = *p - c;
+            let (u, v) = (d.dot(&a).abs(), d.dot(&b).abs());
+            let outer = u <= ea + SUPPORT_RING_OUTER_M && v <= eb + SUPPORT_RING_OUTER_M;
+            let inner = u < ea + SUPPORT_RING_INNER_M && v < eb + SUPPORT_RING_INNER_M;
+            outer && !inner && p.z < c.z && p.z >= lo
+        })
+        .map(|p| p.z)
+        .collect();
+    let n_bins = ((c.z - lo) / SUPPORT_LAYER_M).ceil().max(1.0) as usize;
+    let mut bins = vec![Vec::new(); n_bins];
+    for z in &zs {
+        bins[(((z - lo) / SUPPORT_LAYER_M) as usize).min(n_bins - 1)].push(*z);
+    }
+    let need = (zs.len() as f64 * 0.15).max(10.0);
+    let layer = bins.into_iter().find(|b| b.len() as f64 >= need)?;
+    let mut layer = layer;
+    layer.sort_by(f64::total_cmp);
+    Some(layer[layer.len() / 2])
+}
+
+/// The height of the object's top as the observed points inside its box (3 mm margin) say: their
+/// 98th percentile, `None` with fewer than 10 of them. A tilted box's top corner rises above the
+/// object it bounds, and a palm kept above that corner holds the object by its top alone.
+pub fn observed_top_z(
+    world_from_object: &Pose,
+    size_m: &Vector3<f64>,
+    cloud: &[Vector3<f64>],
+) -> Option<f64> {
+    let inv = world_from_object.inverse();
+    let mut zs: Vec<f64> = cloud
+        .iter()
+        .filter(|p| {
+            let q = inv.transform_point(&(**p).into()).coords;
+            (0..3).all(|k| q[k].abs() <= size_m[k] / 2.0 + COLLISION_MARGIN_M)
+        })
+        .map(|p| p.z)
+        .collect();
+    if zs.len() < 10 {
+        return None;
+    }
+    zs.sort_by(f64::total_cmp);
+    Some(zs[((zs.len() as f64 * 0.98) as usize).min(zs.len() - 1)])
+}
+
 /// Plans grasps of a box at `world_from_object` with full sides `size_m` (both predicted), against the
 /// observed points `cloud_world` (any points; those far from the box are ignored).
 pub fn plan(
@@ -149,7 +226,15 @@ pub fn plan(
     let c = world_from_object.translation_m;
     let near = near_points(cloud_world, &c, size_m.norm() / 2.0 + g.palm_size_m[1] + pre_grasp_m + 0.05);
     let hz = half_extent(r, size_m, &Vector3::z());
-    let (top, bottom) = (c.z + hz, c.z - hz);
+    // The top: the box's, or lower, 5 mm above the observed object's ([`observed_top_z`]; the margin
+    // keeps the hand where the box put it unless the box's top clearly overshoots the object).
+    let top =
+        observed_top_z(world_from_object, size_m, &near).map_or(c.z + hz, |t| (t + 0.005).min(c.z + hz));
+    // The hand's floor: 1 cm above the box's bottom or, higher, 5 mm above the observed support it
+    // rests on (a tilted object's box reaches below it); the object starts at the higher of the two.
+    let support = observed_support_z(r, size_m, &c, &near);
+    let floor = support.map_or(c.z - hz + 0.01, |s| (c.z - hz + 0.01).max(s + SUPPORT_CLEARANCE_M));
+    let bottom = support.map_or(c.z - hz, |s| s.max(c.z - hz)).min(top);
     let d = g.finger_depth_m;
     let [axis_a, axis_b] = horizontal_axes(r);
     let mut out = Plan::default();
@@ -197,7 +282,7 @@ pub fn plan(
         });
     };
     // Top-down: the TCP as low as the palm (5 mm above the top) and the tips (1 cm above the bottom) allow.
-    let tcp_z = (top - d / 2.0 + 0.005).max(bottom + 0.01 + d / 2.0);
+    let tcp_z = (top - d / 2.0 + 0.005).max(floor + d / 2.0);
     let overlap = top - (tcp_z - d / 2.0).max(bottom);
     for (k, axis) in [axis_a, axis_b].iter().enumerate() {
         for yaw in TOP_DOWN_YAWS_RAD {
@@ -213,7 +298,7 @@ pub fn plan(
         }
     }
     // Side: horizontal approach; palm (half-height px/2 along TCP x = vertical) 1 cm above the bottom.
-    let side_z = c.z.max(bottom + g.palm_size_m[0] / 2.0 + 0.01);
+    let side_z = c.z.max(floor + g.palm_size_m[0] / 2.0);
     let side_overlap =
         (top.min(side_z + g.finger_width_m / 2.0) - (side_z - g.finger_width_m / 2.0)).max(0.0);
     for (k, (dir, closing)) in
@@ -652,6 +737,59 @@ mod tests {
         assert!(plan.grasps.is_empty());
         assert!(!plan.rejected.is_empty(), "a rejected plan says why");
         assert!(plan.rejected.iter().all(|r| r.contains("wide")), "{:?}", plan.rejected);
+    }
+
+    /// Points of a horizontal surface at height `z` on a 5 mm grid over `[x0, x1] × [y0, y1]`.
+    fn surface(z: f64, x0: f64, x1: f64, y0: f64, y1: f64) -> Vec<Vector3<f64>> {
+        let n = |a: f64, b: f64| ((b - a) / 0.005).round() as i32;
+        (0..=n(x0, x1))
+            .flat_map(|i| {
+                (0..=n(y0, y1))
+                    .map(move |j| Vector3::new(x0 + 0.005 * f64::from(i), y0 + 0.005 * f64::from(j), z))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_tilted_object_is_gripped_above_the_table_its_box_reaches_under() {
+        let g = GripperSpec::default();
+        // A 5 × 2.5 × 5 cm box tipped 30° about world x: its box reaches 1 cm below the table
+        // (z 0.75) it lies on, and it is too low for the palm to bound the fingers.
+        let tilt = Rotation3::from_axis_angle(&Vector3::x_axis(), 30f64.to_radians());
+        let mut pose = upright(0.0, Vector3::zeros());
+        pose.rotation = tilt * pose.rotation;
+        let size = Vector3::new(0.05, 0.025, 0.05);
+        let hz = half_extent(&pose.rotation, &size, &Vector3::z());
+        pose.translation_m = Vector3::new(0.0, 0.0, 0.74 + hz);
+        let tips = |p: &Plan| {
+            let best = p.grasps.iter().find(|x| x.approach == Approach::TopDown).expect("a top-down grasp");
+            best.world_from_tcp.translation_m.z - g.finger_depth_m / 2.0
+        };
+        let blind = plan(&pose, &size, &[], &g, 0.1);
+        assert!((tips(&blind) - 0.75).abs() < 1e-9, "{}", tips(&blind));
+        // The table seen on the camera's side only (the far side hidden behind the object).
+        let table = surface(0.75, -0.12, 0.12, -0.12, 0.0);
+        let support = observed_support_z(&pose.rotation, &size, &pose.translation_m, &table);
+        assert!((support.unwrap() - 0.75).abs() < 1e-9, "{support:?}");
+        let seen = plan(&pose, &size, &table, &g, 0.1);
+        assert!(tips(&seen) >= 0.755 - 1e-9, "{}", tips(&seen));
+    }
+
+    #[test]
+    fn the_support_is_the_lowest_dense_layer_around_the_object() {
+        let pose = upright(0.0, Vector3::new(0.0, 0.0, 0.80));
+        let size = Vector3::new(0.04, 0.10, 0.04);
+        // The table at 0.75 on one side; a neighbour's top at 0.78 on the other (denser); the
+        // neighbour's side, a wall of points over 0.75–0.79, spreads over many layers.
+        let mut cloud = surface(0.75, -0.07, 0.07, -0.07, -0.03);
+        cloud.extend(surface(0.78, -0.07, 0.07, 0.025, 0.07));
+        cloud.extend(
+            (0..80).map(|k| Vector3::new(0.03, -0.02 + 0.0005 * f64::from(k), 0.75 + 0.0005 * f64::from(k))),
+        );
+        let support = observed_support_z(&pose.rotation, &size, &pose.translation_m, &cloud);
+        assert!((support.unwrap() - 0.75).abs() < 1e-9, "{support:?}");
+        // Nothing dense enough: no support.
+        assert_eq!(observed_support_z(&pose.rotation, &size, &pose.translation_m, &cloud[..5]), None);
     }
 
     #[test]
