@@ -6,9 +6,11 @@
 //! velocity motors whose force is capped at the gripper's force limit (70 N for the Franka hand), so
 //! the squeeze is force-limited as on the real hand; once closed they are coupled (held symmetric
 //! about the TCP, as the hands' linkages hold them). *Holding*:
-//! both pads touch the object and have not met (VGN's rule, fingers more than 10 % open, would call
-//! a 6 mm domino squeezed between the pads dropped: rapier's soft contacts let a 70 N squeeze sink
-//! the pads in by a few millimetres).
+//! both pads touch the object and either have not met or squeeze it with their inner faces (each
+//! pad's contact normal within 45° of the closing axis, pointing at the other pad). VGN's rule,
+//! fingers more than 10 % open, would call a 6 mm domino squeezed between the pads dropped:
+//! rapier's soft contacts let a 70 N squeeze sink the pads in by a few millimetres, until they
+//! meet inside a thin object.
 //!
 //! **Suction cup.** The tool is a kinematic rigid cylinder behind the cup's bellows. At the end of
 //! the approach the cup stops where its axis meets the true surface, and the **seal** is judged on
@@ -530,8 +532,28 @@ fn pads_touching(world: &PhysicsWorld, hand: &Hand, target: ColliderHandle) -> u
         .count()
 }
 
-/// Least opening of a hand that holds something between its pads, m: closed flatter, the pads
-/// meet and whatever they touch is at their edge.
+/// How many of the two pads press on the target with their inner face: a contact normal (from the
+/// finger to the target) within 45° of the closing axis, pointing towards the other finger.
+fn pads_squeezing(world: &PhysicsWorld, hand: &Hand, target: ColliderHandle) -> usize {
+    let closing = from_rapier(world.bodies[hand.palm].position()).rotation * Vector3::y();
+    let cos_max = std::f64::consts::FRAC_PI_4.cos();
+    hand.finger_colliders
+        .iter()
+        .zip([1.0, -1.0])
+        .filter(|&(&f, side)| {
+            let Some(pair) = world.narrow_phase.contact_pair(f, target) else { return false };
+            let sign = if pair.collider1 == f { 1.0 } else { -1.0 };
+            pair.manifolds().iter().any(|m| {
+                !m.data.solver_contacts.is_empty()
+                    && (v64(m.data.normal) * sign).dot(&(-side * closing)) >= cos_max
+            })
+        })
+        .count()
+}
+
+/// Least opening of a hand that holds something between its pads unless both pads squeeze it
+/// ([`pads_squeezing`]), m: closed flatter, the pads meet and whatever they touch may be at their
+/// edge.
 pub const MIN_HOLD_OPENING_M: f64 = 0.001;
 
 /// Drives the finger motors: closing (`close`) or opening, at the gripper's speed and force limit.
@@ -734,9 +756,10 @@ fn seal_test(world: &PhysicsWorld, cup: &Cup, at: &Pose, target: ColliderHandle)
 }
 
 /// Adds the sealed cup's force and torque on the object for the next step, limited as the vacuum limits
-/// them (module docs); breaks the seal on too large a drift. The spring pulls the object's centre of
-/// mass and orientation towards where the cup took it (stable whatever the lip's lever); the limits
-/// apply to the wrench this makes at the lip.
+/// them (module docs); breaks the seal on too large a drift. The spring pulls the lip's point on the
+/// object to the cup and the object's orientation towards where the cup took it (the force applied
+/// at the centre of mass, stable whatever the lip's lever); the limits apply to the wrench this
+/// makes at the lip.
 fn cup_forces(world: &mut PhysicsWorld, cup: &mut Cup, target: RigidBodyHandle, now: &Pose, dt: f64) {
     let Some((lip_on_object, cup_from_object)) = cup.attached else { return };
     let body = &world.bodies[target];
@@ -745,7 +768,6 @@ fn cup_forces(world: &mut PhysicsWorld, cup: &mut Cup, target: RigidBodyHandle, 
     let inertia = v64(body.mass_properties().local_mprops.principal_inertia());
     let i_min = inertia.x.min(inertia.y).min(inertia.z).max(1e-9);
     let com = v64(body.center_of_mass());
-    let local_com = v64(body.local_center_of_mass());
     let (v, w) = (v64(body.linvel()), v64(body.angvel()));
     let s = &cup.spec;
     let a = x.transform_point(&lip_on_object.into()).coords;
@@ -764,9 +786,13 @@ fn cup_forces(world: &mut PhysicsWorld, cup: &mut Cup, target: RigidBodyHandle, 
     let omega = 2.0 * std::f64::consts::PI * 25.0;
     let v_cup = (now.translation_m - cup.previous.translation_m) / dt;
     let w_cup = rotvec(&(now.rotation * cup.previous.rotation.inverse())) / dt;
-    let com_desired = desired.transform_point(&local_com.into()).coords;
-    let v_com_desired = v_cup + w_cup.cross(&(com_desired - now.translation_m));
-    let mut f = mass * omega * omega * (com_desired - com) + 2.0 * mass * omega * (v_com_desired - v);
+    // The translation spring holds the lip's point on the object at the cup (the object turns about
+    // the lip as the bellows lets it, not about its centre of mass: a spring on the centre's position
+    // would demand, for any tilt, a sideways force whose moment about a lip far above the centre
+    // peels the cup off a resting box before it rises). Applied at the centre of mass; the lip's
+    // moment that this takes is limited below with the orientation spring's.
+    let v_lip = v + w.cross(&(a - com));
+    let mut f = mass * omega * omega * (now.translation_m - a) + 2.0 * mass * omega * (v_cup - v_lip);
     let tau = i_min * omega * omega * theta + 2.0 * i_min * omega * (w_cup - w);
     // The wrench at the lip, limited in the cup's frame (z into the surface: a pull is −z).
     let lever = com - a;
@@ -817,10 +843,8 @@ impl Effector {
             Effector::Jaw(hand, g) => {
                 let open = opening(world, hand, g);
                 let pads = pads_touching(world, hand, target);
-                (
-                    pads == 2 && open > MIN_HOLD_OPENING_M,
-                    format!("fingers {:.1} mm open, {pads} of 2 pads touch", open * 1e3),
-                )
+                let squeezed = open > MIN_HOLD_OPENING_M || pads_squeezing(world, hand, target) == 2;
+                (pads == 2 && squeezed, format!("fingers {:.1} mm open, {pads} of 2 pads touch", open * 1e3))
             }
             Effector::Suction(cup) => (
                 cup.attached.is_some(),

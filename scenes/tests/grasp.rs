@@ -2,7 +2,8 @@
 //! placed upright from the planner's belief (a lying can is turned up; a wrong belief sets it down
 //! lying); a grasp beside the object lifts nothing; the wide gripper spans a box the Franka hand
 //! cannot; a suction cup lifts a carton by its top (a weak vacuum does not) and does not seal across a
-//! curved side; the same trial twice gives the same outcome.
+//! curved side; a domino squeezed across its 6 mm is held though the pads meet; the same trial
+//! twice gives the same outcome.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -141,6 +142,33 @@ fn a_centred_top_down_grasp_lifts_holds_and_survives_the_tug() {
             out.opening_after_lift_m
         );
     }
+}
+
+#[test]
+fn a_domino_on_edge_squeezed_across_its_6_mm_is_held_though_the_pads_meet() {
+    let catalog = catalog();
+    let scene = lone_object(&catalog, "domino");
+    let o = &scene.objects[0];
+    assert!(o.size_m.z < 0.01, "a domino is thin along its z: {:?}", o.size_m);
+    let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
+    // Closing along world y, across the domino's thickness (object z).
+    let top = o.world_from_object.translation_m.z + o.size_m.y / 2.0;
+    let m = Matrix3::from_columns(&[-Vector3::x(), Vector3::y(), -Vector3::z()]);
+    let c = o.world_from_object.translation_m;
+    let grasp = Grasp {
+        world_from_tcp: Pose::new(Rotation3::from_matrix_unchecked(m), Vector3::new(c.x, c.y, top - 0.02)),
+        approach: Approach::TopDown,
+        width_m: o.size_m.z,
+        score: 1.0,
+        gripper: GripperKind::Franka,
+        tcp_from_object: None,
+        object_size_m: None,
+    };
+    let out = world.execute(1, &grasp, &GripperSpec::default(), &GraspParams::default()).unwrap();
+    // The 70 N squeeze sinks the pads into the thin plate until they (nearly) meet: still held, as
+    // both pads press on it with their inner faces.
+    assert!(out.lifted && out.held && out.survived_tug, "{out:?}");
+    assert!(out.opening_after_lift_m < o.size_m.z, "{out:?}");
 }
 
 #[test]
