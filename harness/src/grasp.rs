@@ -3,12 +3,13 @@
 //!
 //! Candidates ([`plan`]):
 //! - **top-down** (approach along −z of the world) closing across each of the predicted box's two
-//!   horizontal axes, the TCP as deep as the palm allows (palm 5 mm above the box top) but with the
+//!   horizontal axes, the TCP as deep as the palm allows (palm 5 mm above the box top, or above
+//!   the observed object top plus 5 mm where that is lower: [`observed_top_z`]) but with the
 //!   fingertips at least 1 cm above the box bottom and 5 mm above the support the observed points
 //!   show around the object ([`observed_support_z`]; a tilted object's box reaches below the table
-//!   it lies on);
+//!   it lies on and above its highest point);
 //! - **side** (approach horizontally along ±each horizontal axis, closing across the other), the TCP
-//!   at the box centre's height or higher, so that the palm clears the same floor by 1 cm — for tall
+//!   at the box centre's height or higher, so that the palm clears the same floor — for tall
 //!   objects and shelves.
 //!
 //! A candidate is rejected when the box is wider across the closing axis than the opening allows
