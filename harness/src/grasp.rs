@@ -190,20 +190,22 @@ pub fn observed_support_z(
     Some(layer[layer.len() / 2])
 }
 
-/// The height of the object's top as the observed points inside its box (3 mm margin) say: their
-/// 98th percentile, `None` with fewer than 10 of them. A tilted box's top corner rises above the
-/// object it bounds, and a palm kept above that corner holds the object by its top alone.
+/// The height of the object's top as the observed points inside its box (3 mm margin) and above
+/// `above_z` (the support: a tilted box reaches under the table, whose points are no top) say:
+/// their 98th percentile, `None` with fewer than 10 of them. A tilted box's top corner rises above
+/// the object it bounds, and a palm kept above that corner holds the object by its top alone.
 pub fn observed_top_z(
     world_from_object: &Pose,
     size_m: &Vector3<f64>,
     cloud: &[Vector3<f64>],
+    above_z: f64,
 ) -> Option<f64> {
     let inv = world_from_object.inverse();
     let mut zs: Vec<f64> = cloud
         .iter()
         .filter(|p| {
             let q = inv.transform_point(&(**p).into()).coords;
-            (0..3).all(|k| q[k].abs() <= size_m[k] / 2.0 + COLLISION_MARGIN_M)
+            p.z > above_z && (0..3).all(|k| q[k].abs() <= size_m[k] / 2.0 + COLLISION_MARGIN_M)
         })
         .map(|p| p.z)
         .collect();
@@ -227,13 +229,14 @@ pub fn plan(
     let c = world_from_object.translation_m;
     let near = near_points(cloud_world, &c, size_m.norm() / 2.0 + g.palm_size_m[1] + pre_grasp_m + 0.05);
     let hz = half_extent(r, size_m, &Vector3::z());
-    // The top: the box's, or lower, 5 mm above the observed object's ([`observed_top_z`]; the margin
-    // keeps the hand where the box put it unless the box's top clearly overshoots the object).
-    let top =
-        observed_top_z(world_from_object, size_m, &near).map_or(c.z + hz, |t| (t + 0.005).min(c.z + hz));
     // The hand's floor: 1 cm above the box's bottom or, higher, 5 mm above the observed support it
     // rests on (a tilted object's box reaches below it); the object starts at the higher of the two.
     let support = observed_support_z(r, size_m, &c, &near);
+    // The top: the box's, or lower, 5 mm above the observed object's ([`observed_top_z`]; the margin
+    // keeps the hand where the box put it unless the box's top clearly overshoots the object).
+    let above = support.map_or(f64::NEG_INFINITY, |s| s + SUPPORT_LAYER_M);
+    let top = observed_top_z(world_from_object, size_m, &near, above)
+        .map_or(c.z + hz, |t| (t + 0.005).min(c.z + hz));
     let floor = support.map_or(c.z - hz + 0.01, |s| (c.z - hz + 0.01).max(s + SUPPORT_CLEARANCE_M));
     let bottom = support.map_or(c.z - hz, |s| s.max(c.z - hz)).min(top);
     let d = g.finger_depth_m;
