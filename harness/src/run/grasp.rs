@@ -2,7 +2,7 @@
 //! where it is most visible, executed in the true scene), and VGN-style clutter rounds.
 
 use crate::plan::suite::SuitePlan;
-use crate::run::observe::{ground_truth, observe, predict, world_cloud};
+use crate::run::observe::{ground_truth, observe, predict, true_cloud, world_cloud};
 use crate::run::options::{GraspSettings, RunOptions};
 use crate::run::render::{SceneAssets, SceneView, render_scene};
 use crate::run::result::{ClutterResult, ClutterRound, GraspTrial, ObjectResult};
@@ -176,6 +176,7 @@ pub fn grasp_trials(
 ) -> Vec<GraspTrial> {
     let evaluated: std::collections::BTreeSet<u32> = results.iter().map(|r| r.instance_id).collect();
     let world = GraspWorld::from_scene(scene, &plan.catalog);
+    let truth_clouds: Vec<Vec<nalgebra::Vector3<f64>>> = views.iter().map(true_cloud).collect();
     scene
         .objects
         .par_iter()
@@ -200,9 +201,10 @@ pub fn grasp_trials(
                 outcome: None,
                 failure: None,
             };
-            // Judged from the true box, against the cloud of the view the prediction comes from (or
-            // the first view when there is no prediction).
-            let cloud = &clouds[input.map_or(0, |i| i.view_index)];
+            // Judged from the true box, against the true (rendered) depth of the view the prediction
+            // comes from (or the first view when there is no prediction): which objects get a trial
+            // does not move with the sensor model.
+            let cloud = &truth_clouds[input.map_or(0, |i| i.view_index)];
             let seals = |tcp: &posebench_core::Pose| -> Result<(), String> {
                 let world = world.as_ref().map_err(|e| e.to_string())?;
                 world

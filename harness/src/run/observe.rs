@@ -74,15 +74,29 @@ pub fn predict(
 
 /// The observed depth as world points (every second pixel in each direction).
 pub fn world_cloud(observation: &Observation) -> Vec<nalgebra::Vector3<f64>> {
-    let k = &observation.intrinsics;
+    depth_cloud(&observation.intrinsics, &observation.depth_hxw_m, &observation.world_from_camera)
+}
+
+/// The rendered (true) depth of a view as world points, as [`world_cloud`] samples them: what the
+/// evaluation-side labels judge against, so that they do not move with the sensor model.
+pub fn true_cloud(view: &SceneView) -> Vec<nalgebra::Vector3<f64>> {
+    depth_cloud(&view.camera.intrinsics, &view.view.depth_hxw_m, &view.camera.world_from_camera)
+}
+
+/// A z-depth image as world points (every second pixel in each direction).
+fn depth_cloud(
+    k: &posebench_core::CameraIntrinsics,
+    depth_hxw_m: &[f32],
+    world_from_camera: &posebench_core::Pose,
+) -> Vec<nalgebra::Vector3<f64>> {
     let (w, h) = (k.width_px as usize, k.height_px as usize);
     let mut out = Vec::with_capacity(w * h / 4);
     for v in (0..h).step_by(2) {
         for u in (0..w).step_by(2) {
-            let z = f64::from(observation.depth_hxw_m[v * w + u]);
+            let z = f64::from(depth_hxw_m[v * w + u]);
             if z.is_finite() && z > 0.0 {
                 let p = k.backproject(u as f64, v as f64, z);
-                out.push(observation.world_from_camera.transform_point(&p).coords);
+                out.push(world_from_camera.transform_point(&p).coords);
             }
         }
     }
