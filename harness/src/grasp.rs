@@ -184,8 +184,7 @@ pub fn observed_support_z(
         bins[(((z - lo) / SUPPORT_LAYER_M) as usize).min(n_bins - 1)].push(*z);
     }
     let need = (zs.len() as f64 * 0.15).max(10.0);
-    let layer = bins.into_iter().find(|b| b.len() as f64 >= need)?;
-    let mut layer = layer;
+    let mut layer = bins.into_iter().find(|b| b.len() as f64 >= need)?;
     layer.sort_by(f64::total_cmp);
     Some(layer[layer.len() / 2])
 }
@@ -229,14 +228,14 @@ pub fn plan(
     let c = world_from_object.translation_m;
     let near = near_points(cloud_world, &c, size_m.norm() / 2.0 + g.palm_size_m[1] + pre_grasp_m + 0.05);
     let hz = half_extent(r, size_m, &Vector3::z());
-    // The hand's floor: 1 cm above the box's bottom or, higher, 5 mm above the observed support it
-    // rests on (a tilted object's box reaches below it); the object starts at the higher of the two.
     let support = observed_support_z(r, size_m, &c, &near);
     // The top: the box's, or lower, 5 mm above the observed object's ([`observed_top_z`]; the margin
     // keeps the hand where the box put it unless the box's top clearly overshoots the object).
     let above = support.map_or(f64::NEG_INFINITY, |s| s + SUPPORT_LAYER_M);
     let top = observed_top_z(world_from_object, size_m, &near, above)
         .map_or(c.z + hz, |t| (t + 0.005).min(c.z + hz));
+    // The hand's floor: 1 cm above the box's bottom or, higher, 5 mm above the observed support it
+    // rests on (a tilted object's box reaches below it); the object starts at the higher of the two.
     let floor = support.map_or(c.z - hz + 0.01, |s| (c.z - hz + 0.01).max(s + SUPPORT_CLEARANCE_M));
     let bottom = support.map_or(c.z - hz, |s| s.max(c.z - hz)).min(top);
     let d = g.finger_depth_m;
@@ -285,7 +284,7 @@ pub fn plan(
             object_size_m: Some(*size_m),
         });
     };
-    // Top-down: the TCP as low as the palm (5 mm above the top) and the tips (1 cm above the bottom) allow.
+    // Top-down: the TCP as low as the palm (5 mm above the top) and the tips (at the floor) allow.
     let tcp_z = (top - d / 2.0 + 0.005).max(floor + d / 2.0);
     let overlap = top - (tcp_z - d / 2.0).max(bottom);
     for (k, axis) in [axis_a, axis_b].iter().enumerate() {
@@ -301,7 +300,7 @@ pub fn plan(
             );
         }
     }
-    // Side: horizontal approach; palm (half-height px/2 along TCP x = vertical) 1 cm above the bottom.
+    // Side: horizontal approach; palm (half-height px/2 along TCP x = vertical) at the floor.
     let side_z = c.z.max(floor + g.palm_size_m[0] / 2.0);
     let side_overlap =
         (top.min(side_z + g.finger_width_m / 2.0) - (side_z - g.finger_width_m / 2.0)).max(0.0);

@@ -21,7 +21,7 @@
 use crate::plan::suite::SuitePlan;
 use crate::run::grasp::GraspInput;
 use crate::run::observe::{
-    MIN_VISIB_FRACT, MIN_VISIBLE_PIXELS, ground_truth, observe, predict, true_cloud, world_cloud,
+    MIN_VISIB_FRACT, MIN_VISIBLE_PIXELS, ground_truth, observe, predict, true_clouds, world_cloud,
 };
 use crate::run::options::{GraspSettings, RunOptions};
 use crate::run::render::{SceneAssets, SceneView, render_cameras};
@@ -336,25 +336,29 @@ fn drawer_then_pick(
     }
     // The true scene's answer: the pull from the true pose, a look, the target.
     let truth_pull = DrawerPull::plan(&front.world_from_object, &front.size_m);
-    let target = match world.open_drawer(id, &truth_pull, &set.franka, params) {
-        Ok((o, _)) if !o.success => {
-            trial.not_applicable = Some(format!(
-                "even the pull from the front's true pose does not open it: {}",
-                o.failure.as_deref().unwrap_or("")
-            ));
-            return;
-        }
-        Ok((_, after)) => match Look::new(plan, renderer, options, after.scene_after(scene), seed) {
-            Ok(look) => after.in_drawer(id).unwrap_or_default().into_iter().find(|&i| {
-                look.scene.objects.iter().find(|o| o.instance_id == i).is_some_and(|o| {
-                    // Against the view's true depth, as the grasp trials' label is judged.
-                    look.best_view(i).is_some_and(|k| graspable(&after, o, &true_cloud(&look.views[k])))
-                })
-            }),
-            Err(e) => return trial.failure = Some(format!("look: {e}")),
-        },
-        Err(e) => return trial.failure = Some(e.to_string()),
-    };
+    let target =
+        match world.open_drawer(id, &truth_pull, &set.franka, params) {
+            Ok((o, _)) if !o.success => {
+                trial.not_applicable = Some(format!(
+                    "even the pull from the front's true pose does not open it: {}",
+                    o.failure.as_deref().unwrap_or("")
+                ));
+                return;
+            }
+            Ok((_, after)) => match Look::new(plan, renderer, options, after.scene_after(scene), seed) {
+                Ok(look) => {
+                    // Against the views' true depth, as the grasp trials' label is judged.
+                    let truth = true_clouds(&look.views, &look.clouds);
+                    after.in_drawer(id).unwrap_or_default().into_iter().find(|&i| {
+                        look.scene.objects.iter().find(|o| o.instance_id == i).is_some_and(|o| {
+                            look.best_view(i).is_some_and(|k| graspable(&after, o, &truth[k]))
+                        })
+                    })
+                }
+                Err(e) => return trial.failure = Some(format!("look: {e}")),
+            },
+            Err(e) => return trial.failure = Some(e.to_string()),
+        };
     let Some(target) = target else {
         trial.not_applicable =
             Some("after the drawer opens, nothing in it is both in view and graspable (true boxes)".into());

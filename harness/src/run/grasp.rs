@@ -2,7 +2,7 @@
 //! where it is most visible, executed in the true scene), and VGN-style clutter rounds.
 
 use crate::plan::suite::SuitePlan;
-use crate::run::observe::{ground_truth, observe, predict, true_cloud, world_cloud};
+use crate::run::observe::{ground_truth, observe, predict, true_clouds, world_cloud};
 use crate::run::options::{GraspSettings, RunOptions};
 use crate::run::render::{SceneAssets, SceneView, render_scene};
 use crate::run::result::{ClutterResult, ClutterRound, GraspTrial, ObjectResult};
@@ -176,7 +176,7 @@ pub fn grasp_trials(
 ) -> Vec<GraspTrial> {
     let evaluated: std::collections::BTreeSet<u32> = results.iter().map(|r| r.instance_id).collect();
     let world = GraspWorld::from_scene(scene, &plan.catalog);
-    let truth_clouds: Vec<Vec<nalgebra::Vector3<f64>>> = views.iter().map(true_cloud).collect();
+    let truth_clouds = true_clouds(views, clouds);
     scene
         .objects
         .par_iter()

@@ -77,10 +77,25 @@ pub fn world_cloud(observation: &Observation) -> Vec<nalgebra::Vector3<f64>> {
     depth_cloud(&observation.intrinsics, &observation.depth_hxw_m, &observation.world_from_camera)
 }
 
-/// The rendered (true) depth of a view as world points, as [`world_cloud`] samples them: what the
-/// evaluation-side labels judge against, so that they do not move with the sensor model.
-pub fn true_cloud(view: &SceneView) -> Vec<nalgebra::Vector3<f64>> {
-    depth_cloud(&view.camera.intrinsics, &view.view.depth_hxw_m, &view.camera.world_from_camera)
+/// The rendered (true) depth of each view as world points, as [`world_cloud`] samples them: what
+/// the evaluation-side labels judge against, so that they do not move with the sensor model. A view
+/// without a sensor model borrows its observed cloud (`observed[k]`, the same points).
+pub fn true_clouds<'a>(
+    views: &[SceneView],
+    observed: &'a [Vec<nalgebra::Vector3<f64>>],
+) -> Vec<std::borrow::Cow<'a, [nalgebra::Vector3<f64>]>> {
+    views
+        .iter()
+        .zip(observed)
+        .map(|(v, seen)| match v.sensor_depth_m {
+            None => std::borrow::Cow::Borrowed(seen.as_slice()),
+            Some(_) => std::borrow::Cow::Owned(depth_cloud(
+                &v.camera.intrinsics,
+                &v.view.depth_hxw_m,
+                &v.camera.world_from_camera,
+            )),
+        })
+        .collect()
 }
 
 /// A z-depth image as world points (every second pixel in each direction).
