@@ -305,8 +305,8 @@ pub struct Grasp {
 /// What the place stage did.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PlaceOutcome {
-    /// Angle between the object's up axis (y, or −y where a symmetry flips it) and world up after it
-    /// settled, degrees.
+    /// Angle between the object's up axis and world up after it settled, degrees: of the directions
+    /// y takes under the category's symmetries, the nearest to up (`SymLabel::nearest_up`).
     pub upright_err_deg: f64,
     /// Horizontal distance of the object's centre from the spot the plan set it down on, cm.
     pub target_err_cm: f64,

@@ -5,6 +5,7 @@
 //! it to a [`SymmetryGroup`] exactly as `SymLabel.__str__` does (shared/metrics/spec.md §2). The group's
 //! rotation elements live in `posebench-metrics`, which is the only place that needs them.
 
+use nalgebra::{Rotation3, Vector3};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
@@ -93,6 +94,58 @@ impl SymLabel {
     /// No symmetry.
     pub const NONE: SymLabel =
         SymLabel { any: false, x: AxisSymmetry::None, y: AxisSymmetry::None, z: AxisSymmetry::None };
+
+    /// Of the directions the object's up axis (y) takes under its symmetries, the one nearest world up,
+    /// for an object at `world_from_object`: an object that looks the same after a symmetry stands
+    /// upright when any of them points up. The discrete part of the group (the half and quarter turns
+    /// of the label) is walked as an orbit of y; an axis of revolution sweeps each of those directions
+    /// round a cone, of which the point nearest vertical is taken.
+    pub fn nearest_up(&self, world_from_object: &Rotation3<f64>) -> Vector3<f64> {
+        use AxisSymmetry as A;
+        let z = Vector3::z();
+        if self.group() == SymmetryGroup::Any {
+            return z;
+        }
+        let unit = |a: Axis| Vector3::ith(a.index(), 1.0);
+        let mut turns = Vec::new();
+        let mut revolution = None;
+        for a in [Axis::X, Axis::Y, Axis::Z] {
+            let angle = match self.axis(a) {
+                A::None => continue,
+                A::Any => {
+                    revolution = Some(world_from_object * unit(a));
+                    continue;
+                }
+                A::Half => std::f64::consts::PI,
+                A::Quarter => std::f64::consts::FRAC_PI_2,
+            };
+            turns.push(Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(unit(a)), angle));
+        }
+        // The orbit of y under the discrete turns (at most six directions of a cube's axes).
+        let mut orbit = vec![Vector3::y()];
+        let mut k = 0;
+        while k < orbit.len() {
+            for t in &turns {
+                let d = t * orbit[k];
+                if orbit.iter().all(|o| (o - d).norm() > 1e-9) {
+                    orbit.push(d);
+                }
+            }
+            k += 1;
+        }
+        let best_on = |b: Vector3<f64>| -> Vector3<f64> {
+            let Some(a) = revolution else { return b };
+            // The cone of b about a: its component along a stays, the rest turns towards up.
+            let along = a * b.dot(&a);
+            let (r, zp) = ((b - along).norm(), z - a * z.dot(&a));
+            if zp.norm() < 1e-9 { b } else { along + zp.normalize() * r }
+        };
+        orbit
+            .into_iter()
+            .map(|d| best_on(world_from_object * d))
+            .max_by(|u, v| u.z.total_cmp(&v.z))
+            .unwrap_or_else(|| world_from_object * Vector3::y())
+    }
 
     /// A label with one tag on one axis.
     pub fn about(axis: Axis, tag: AxisSymmetry) -> SymLabel {
@@ -268,6 +321,52 @@ impl FromStr for SymmetryGroup {
 #[cfg(test)]
 mod tests {
     use super::*;
+    fn err_deg(sym: &SymLabel, r: &Rotation3<f64>) -> f64 {
+        sym.nearest_up(r).z.clamp(-1.0, 1.0).acos().to_degrees()
+    }
+
+    fn turn(axis: Vector3<f64>, deg: f64) -> Rotation3<f64> {
+        Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), deg.to_radians())
+    }
+
+    #[test]
+    fn a_lying_round_tool_is_upright_however_it_rolled() {
+        // A marker (cone about its long axis z) lying with z along world x: y may point anywhere
+        // in the world's y–z plane. Rolled by 22.5° it is as upright as before.
+        let cone = SymmetryGroup::Cone(Axis::Z).canonical_label();
+        let upright = turn(Vector3::x(), 90.0);
+        let lying = turn(Vector3::z(), 90.0) * upright;
+        assert!((lying * Vector3::z() - Vector3::x()).norm() < 1e-9);
+        assert!((lying * Vector3::y() - Vector3::z()).norm() < 1e-9);
+        let rolled = turn(Vector3::x(), 22.5) * lying;
+        assert!(err_deg(&cone, &rolled) < 1e-6);
+        assert!((err_deg(&SymLabel::NONE, &rolled) - 22.5).abs() < 1e-6);
+        // Its long axis tipped 30° out of the horizontal: 30° from upright.
+        let tipped = turn(Vector3::y(), -30.0) * lying;
+        assert!((err_deg(&cone, &tipped) - 30.0).abs() < 1e-6);
+        let up = cone.nearest_up(&tipped);
+        assert!(((tipped * Vector3::z()).dot(&up)).abs() < 1e-9, "the nearest up stays across the axis");
+    }
+
+    #[test]
+    fn discrete_symmetries_offer_their_orbit_of_y() {
+        let upright = turn(Vector3::x(), 90.0); // object y along world z
+        let upside_down = turn(Vector3::x(), 180.0) * upright;
+        let on_side = turn(Vector3::y(), -90.0) * upright; // object x points up
+        assert!((on_side * Vector3::x() - Vector3::z()).norm() < 1e-9);
+        let err = |r: &Rotation3<f64>, g: SymmetryGroup| err_deg(&g.canonical_label(), r);
+        assert!((err(&upside_down, SymmetryGroup::None) - 180.0).abs() < 1e-6);
+        assert!(err(&upside_down, SymmetryGroup::Box) < 1e-6);
+        assert!(err(&upside_down, SymmetryGroup::Cylinder(Axis::Y)) < 1e-6);
+        // A cone about y (a funnel) does not flip.
+        assert!((err(&upside_down, SymmetryGroup::Cone(Axis::Y)) - 180.0).abs() < 1e-6);
+        // A quarter turn about z takes y to x; a half turn about x does not.
+        assert!(err(&on_side, SymmetryGroup::SquarePyramid(Axis::Z)) < 1e-6);
+        assert!((err(&on_side, SymmetryGroup::Flip(Axis::X)) - 90.0).abs() < 1e-6);
+        assert!(err(&on_side, SymmetryGroup::Cube) < 1e-6);
+        assert!(err(&upright, SymmetryGroup::None) < 1e-6);
+        assert!(err(&turn(Vector3::new(1.0, 2.0, 3.0), 77.0), SymmetryGroup::Any) < 1e-9);
+    }
 
     #[test]
     fn nineteen_distinct_names_that_round_trip() {

@@ -36,7 +36,11 @@
 //! **`auto`** ([`plan_choice`]): per object, the first of franka, wide, suction whose planner finds a
 //! feasible grasp from the prediction — the small hand first (it fits between neighbours and
 //! squeezes hardest per gram of hand), the wide one for what the small one cannot span, the cup for
-//! what no jaw spans.
+//! what no jaw spans. A pick that is then placed upright (the grasp trials:
+//! [`plan_choice_placing`]) first takes the first kind with a grasp that [`can_place`] — not
+//! closing along the object's believed up direction, which would leave a finger under it once
+//! turned upright (a can lying on its side held by its ends) — and within a kind ranks those
+//! first.
 //!
 //! Every planned grasp carries the planner's belief (`tcp_from_object`, `object_size_m`: the
 //! predicted box in the TCP frame), from which the place stage turns the object upright.
@@ -587,6 +591,57 @@ pub fn plan_choice_where(
     Plan { grasps: Vec::new(), rejected }
 }
 
+/// Largest cosine between the object's believed up direction and a jaw's closing axis (or the
+/// cup's axis, into the object) for a grasp that can set the object down upright ([`can_place`]).
+pub const PLACE_AXIS_COS: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
+/// Whether a grasp lets the place stage set the object down upright when `up` is the object's
+/// believed up direction (world): turned so that `up` points up, a jaw that closes within 45° of it
+/// has a finger under the object and a cup within 45° of pushing up on it is under the object —
+/// either stands between the object and the table.
+pub fn can_place(grasp: &Grasp, up: &Vector3<f64>) -> bool {
+    let r = grasp.world_from_tcp.rotation;
+    match grasp.gripper {
+        GripperKind::Suction => (r * Vector3::z()).dot(up) < PLACE_AXIS_COS,
+        _ => (r * Vector3::y()).dot(up).abs() < PLACE_AXIS_COS,
+    }
+}
+
+/// [`plan_choice`] for a pick that is then placed upright: `up` is the object's believed up
+/// direction (the prediction's, by the category's symmetry: `SymLabel::nearest_up`). Within each
+/// kind the grasps that [`can_place`] come first, in score order; `auto` takes the first kind with
+/// such a grasp, and only when no kind has one, the first kind with any feasible grasp (as
+/// [`plan_choice`]).
+pub fn plan_choice_placing(
+    choice: GripperChoice,
+    set: &GripperSet,
+    world_from_object: &Pose,
+    size_m: &Vector3<f64>,
+    up: &Vector3<f64>,
+    cloud_world: &[Vector3<f64>],
+    pre_grasp_m: f64,
+) -> Plan {
+    let mut first: Option<Plan> = None;
+    let mut rejected = Vec::new();
+    for &kind in choice.kinds() {
+        let mut p = plan_kind(kind, set, world_from_object, size_m, cloud_world, pre_grasp_m);
+        // A stable sort: the score order holds within each half.
+        p.grasps.sort_by_key(|g| !can_place(g, up));
+        if p.grasps.first().is_some_and(|g| can_place(g, up)) {
+            return p;
+        }
+        if first.is_none() && !p.grasps.is_empty() {
+            first = Some(p);
+        } else if first.is_none() {
+            rejected.extend(p.rejected.iter().map(|r| format!("{kind}: {r}")));
+            if choice.kinds().len() == 1 {
+                return p;
+            }
+        }
+    }
+    first.unwrap_or(Plan { grasps: Vec::new(), rejected })
+}
+
 /// Judges a cup placement (lip centre, axis into the surface) on the true geometry: `Ok` when it
 /// would seal, else why not (`posebench_scenes::grasp::GraspWorld::seals`).
 pub type SealOracle<'a> = &'a (dyn Fn(&Pose) -> Result<(), String> + Sync);
@@ -836,6 +891,41 @@ mod tests {
         // The cup sits on the top face's centre, its axis down.
         assert!((g.world_from_tcp.translation_m.z - 0.2).abs() < 1e-12);
         assert!((g.world_from_tcp.rotation * Vector3::z() + Vector3::z()).norm() < 1e-12);
+    }
+
+    #[test]
+    fn a_pick_that_places_does_not_hold_a_lying_can_by_its_ends() {
+        let set = GripperSet::default();
+        // A tuna can (9 cm across, 3.6 cm high) lying on its side: its axis (object y) along world x.
+        let size = Vector3::new(0.09, 0.036, 0.09);
+        let lying = Rotation3::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2)
+            * Rotation3::from_axis_angle(&Vector3::z_axis(), -std::f64::consts::FRAC_PI_2)
+            * upright(0.0, Vector3::zeros()).rotation;
+        assert!((lying * Vector3::y() - Vector3::x()).norm() < 1e-9);
+        let pose = Pose::new(lying, Vector3::new(0.0, 0.0, 0.045));
+        let up = posebench_core::SymmetryGroup::Cylinder(posebench_core::Axis::Y)
+            .canonical_label()
+            .nearest_up(&pose.rotation);
+        assert!((up.abs() - Vector3::x()).norm() < 1e-9, "{up:?}");
+        // Picked only: the small hand across its ends (the only span it has).
+        let pick = plan_choice(GripperChoice::Auto, &set, &pose, &size, &[], 0.1);
+        let g = &pick.grasps[0];
+        assert_eq!(g.gripper, GripperKind::Franka);
+        assert!(!can_place(g, &up), "closing along {:?}", g.world_from_tcp.rotation * Vector3::y());
+        // Picked to be placed upright: the wide hand across its diameter.
+        let place = plan_choice_placing(GripperChoice::Auto, &set, &pose, &size, &up, &[], 0.1);
+        assert_eq!(place.grasps[0].gripper, GripperKind::Wide);
+        assert!(can_place(&place.grasps[0], &up));
+        // With the small hand alone there is no such grasp: it is kept, and ranked after none.
+        let franka = plan_choice_placing(GripperChoice::Franka, &set, &pose, &size, &up, &[], 0.1);
+        assert_eq!(franka.grasps, plan_choice(GripperChoice::Franka, &set, &pose, &size, &[], 0.1).grasps);
+        // A cup under the object cannot place it; on top it can.
+        let mut cup = place.grasps[0].clone();
+        cup.gripper = GripperKind::Suction;
+        cup.world_from_tcp =
+            Pose::new(Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI), Vector3::zeros());
+        assert!(can_place(&cup, &Vector3::z()));
+        assert!(!can_place(&cup, &-Vector3::z()));
     }
 
     #[test]

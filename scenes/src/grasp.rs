@@ -45,10 +45,13 @@
 //!    table (60 × 60 cm) appears under the hand with its top at the height of the support the object
 //!    was taken from (the workcell is known to the robot; the object's pose is not). From the belief
 //!    alone, the hand turns the object about its believed centre so that its believed up axis
-//!    (object y) points up (raised so that its believed bottom clears the table by 3 cm), lowers it
-//!    until its believed bottom is `place_clearance_m` above the table, releases (fingers open, or
+//!    points up (object y, or of the directions y takes under the category's symmetries the one
+//!    nearest vertical: a lying marker rolls to no purpose otherwise) (raised so that its believed bottom clears the table by 3 cm), lowers it
+//!    until its believed bottom is `place_clearance_m` above the table, creeps on down until the
+//!    object touches the table (a guarded move: what the wrist's force sensor feels; at most
+//!    `place_creep_m` further), releases (fingers open, or
 //!    vacuum off), retreats 10 cm and the object settles for `place_settle_s` — tier 5, *placed
-//!    upright*: it rests with its up axis (or −y, where a symmetry of x or z flips y) within
+//!    upright*: it rests with its up axis (any of those directions) within
 //!    `upright_tol_deg` (10°) of vertical and its centre within `place_tol_m` (2 cm) horizontally of
 //!    the spot the plan set it down on.
 //!
@@ -63,8 +66,8 @@ use crate::physics::{
 };
 use nalgebra::Vector3;
 use posebench_core::{
-    AxisSymmetry, Grasp, GraspOutcome, GripperKind, GripperSet, GripperSpec, PlaceOutcome, Pose, Scene,
-    SuctionSpec, SymLabel,
+    Grasp, GraspOutcome, GripperKind, GripperSet, GripperSpec, PlaceOutcome, Pose, Scene, SuctionSpec,
+    SymLabel,
 };
 use rapier3d::prelude::*;
 use std::collections::BTreeMap;
@@ -104,6 +107,9 @@ pub struct GraspParams {
     pub place_lower_s: f64,
     /// Gap between the believed bottom and the table at release, m. Default 0.005.
     pub place_clearance_m: f64,
+    /// How far below `place_clearance_m` the hand creeps at most, at
+    /// [`PLACE_CREEP_SPEED_M_S`], until the object touches the table, m. Default 0.01.
+    pub place_creep_m: f64,
     /// Opening the fingers or venting the cup, s. Default 0.3.
     pub release_s: f64,
     /// Retreat of the hand after release (back along its approach axis), m. Default 0.10.
@@ -147,6 +153,7 @@ impl Default for GraspParams {
             place_turn_s: 0.8,
             place_lower_s: 0.6,
             place_clearance_m: 0.005,
+            place_creep_m: 0.01,
             release_s: 0.3,
             retreat_m: 0.10,
             retreat_s: 0.4,
@@ -551,6 +558,12 @@ fn pads_squeezing(world: &PhysicsWorld, hand: &Hand, target: ColliderHandle) -> 
         .count()
 }
 
+/// The speed of the place's guarded creep towards the table, m/s.
+pub const PLACE_CREEP_SPEED_M_S: f64 = 0.02;
+
+/// How close the object's nearest point comes to the table for the guarded creep to stop, m.
+const PLACE_TOUCH_M: f64 = 0.0005;
+
 /// Least opening of a hand that holds something between its pads unless both pads squeeze it
 /// ([`pads_squeezing`]), m: closed flatter, the pads meet and whatever they touch may be at their
 /// edge.
@@ -856,9 +869,10 @@ impl Effector {
     }
 }
 
-/// Whether a symmetry of the object maps its up axis (y) to −y.
-fn flips_up(sym: &SymLabel) -> bool {
-    sym.any || sym.x != AxisSymmetry::None || sym.z != AxisSymmetry::None
+/// How far an object at `world_from_object` rests from upright, degrees: the angle from vertical
+/// of [`SymLabel::nearest_up`].
+fn upright_err_deg(world_from_object: &nalgebra::Rotation3<f64>, sym: &SymLabel) -> f64 {
+    sym.nearest_up(world_from_object).z.clamp(-1.0, 1.0).acos().to_degrees()
 }
 
 /// The rotation that turns `u` onto world up; `fallback` is the axis used when `u` points down.
@@ -1090,7 +1104,7 @@ fn simulate(
     }
     let believed = carried.compose(&tcp_from_object);
     let centre = believed.translation_m;
-    let up = to_up(&(believed.rotation * Vector3::y()), &(carried.rotation * Vector3::x()));
+    let up = to_up(&symmetry.nearest_up(&believed.rotation), &(carried.rotation * Vector3::x()));
     let (axis, angle) = up.axis_angle().unwrap_or((Vector3::z_axis(), 0.0));
     let half_up = size.y / 2.0;
     let table_top = true_bottom;
@@ -1099,7 +1113,7 @@ fn simulate(
         centre.y as f32,
         (table_top - 0.025) as f32,
     )));
-    world.colliders.insert_with_parent(
+    let table_collider = world.colliders.insert_with_parent(
         ColliderBuilder::cuboid(0.3, 0.3, 0.025).friction(0.7).build(),
         table,
         &mut world.bodies,
@@ -1112,6 +1126,7 @@ fn simulate(
     let hand_at = |r: &nalgebra::Rotation3<f64>, c: &Vector3<f64>| {
         Pose::new(r * carried.rotation, c + r * (carried.translation_m - centre))
     };
+
     let mut held_pose = carried;
     for s in ramp(steps_for(p.place_turn_s), smoothstep) {
         let r = nalgebra::Rotation3::from_axis_angle(&axis, angle * s);
@@ -1121,6 +1136,20 @@ fn simulate(
     let spot = Vector3::new(raised.x, raised.y, table_top + half_up + p.place_clearance_m);
     for s in ramp(steps_for(p.place_lower_s), smoothstep) {
         held_pose = hand_at(&up, &(raised + (spot - raised) * s));
+        step(&mut world, &mut effector, held_pose, &mut out);
+    }
+    // A guarded move: creep down until the object touches the table (what the wrist's force
+    // sensor feels), at most `place_creep_m` further, so that nothing drops onto a narrow end.
+    let touching = |world: &PhysicsWorld| {
+        world.narrow_phase.contact_pair(table_collider, target_collider).is_some_and(|c| {
+            c.manifolds().iter().any(|m| m.points.iter().any(|q| q.dist <= PLACE_TOUCH_M as f32))
+        })
+    };
+    let creep_step = PLACE_CREEP_SPEED_M_S * dt;
+    let mut crept = 0.0;
+    while !touching(&world) && crept < p.place_creep_m {
+        crept += creep_step;
+        held_pose = Pose::new(held_pose.rotation, held_pose.translation_m - Vector3::z() * creep_step);
         step(&mut world, &mut effector, held_pose, &mut out);
     }
     match &mut effector {
@@ -1143,14 +1172,7 @@ fn simulate(
         step(&mut world, &mut effector, retreated, &mut out);
     }
     let fin = from_rapier(world.bodies[target_body].position());
-    let u = fin.rotation * Vector3::y();
-    let mut err = u.z.clamp(-1.0, 1.0).acos().to_degrees();
-    if flips_up(&symmetry) {
-        err = err.min((-u.z).clamp(-1.0, 1.0).acos().to_degrees());
-    }
-    if symmetry.group() == posebench_core::SymmetryGroup::Any {
-        err = 0.0;
-    }
+    let err = upright_err_deg(&fin.rotation, &symmetry);
     let off = (fin.translation_m - spot).xy().norm();
     out.place = Some(PlaceOutcome { upright_err_deg: err, target_err_cm: off * 100.0 });
     out.placed_upright = err <= p.upright_tol_deg && off <= p.place_tol_m;

@@ -226,14 +226,31 @@ pub fn grasp_trials(
                 trial.failure = Some("no valid prediction in any view".into());
                 return trial;
             };
-            let planned = crate::grasp::plan_choice(
-                settings.choice,
-                &settings.grippers,
-                &input.world_from_object,
-                &input.size_m,
-                &clouds[input.view_index],
-                settings.params.pre_grasp_m,
-            );
+            // The trial places what it lifts: a grasp that can set the object down upright first,
+            // by the prediction's up direction under the category's symmetry (the category is the
+            // segmenter's, its symmetry the catalog's).
+            let cloud = &clouds[input.view_index];
+            let planned = if settings.params.place {
+                let up = o.symmetry.nearest_up(&input.world_from_object.rotation);
+                crate::grasp::plan_choice_placing(
+                    settings.choice,
+                    &settings.grippers,
+                    &input.world_from_object,
+                    &input.size_m,
+                    &up,
+                    cloud,
+                    settings.params.pre_grasp_m,
+                )
+            } else {
+                crate::grasp::plan_choice(
+                    settings.choice,
+                    &settings.grippers,
+                    &input.world_from_object,
+                    &input.size_m,
+                    cloud,
+                    settings.params.pre_grasp_m,
+                )
+            };
             let Some(best) = planned.grasps.first() else {
                 trial.failure = Some(format!("no feasible grasp: {}", planned.rejected.join("; ")));
                 return trial;
