@@ -31,6 +31,7 @@ fn bench(c: &mut Criterion) {
         max_objects: 40,
         categories: catalog.category_names().into_iter().map(|c| c.0).collect(),
         owed: Vec::new(),
+        fridge: false,
     };
     let scene = generate_scene(&spec, &catalog, &SettleParams::default()).unwrap();
     let assets = SceneAssets::resolve(&scene, &catalog).unwrap();

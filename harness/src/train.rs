@@ -148,6 +148,7 @@ pub fn generate(
                     max_objects: file.data.objects,
                     categories: categories.clone(),
                     owed: Vec::new(),
+                    fridge: false,
                 },
             ));
         }

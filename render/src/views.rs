@@ -210,6 +210,13 @@ pub fn views_for_at(scene: &Scene, k: CameraIntrinsics) -> Vec<CameraView> {
                 let region = region_of(scene, "endcap/top", 0.0, 0.4);
                 add("endcap", t + Vector3::new(0.0, -0.45, 0.8), t + Vector3::new(0.0, -0.03, 0.05), region);
             }
+            // The cooler (where the suite has one), from the front and a little left of its middle:
+            // its shelves past the opened door, hinged on the right.
+            if let Some((lo, hi)) = region_of(scene, "fridge/plinth", 0.0, 1.6) {
+                let c = (lo + hi) / 2.0;
+                let target = Vector3::new(c.x, c.y, 0.7);
+                add("fridge", target + Vector3::new(-0.25, -2.1, 0.25), target, Some((lo, hi)));
+            }
             for (view, name, offset) in [
                 ("basket_top", "basket", Vector3::new(0.0, -0.35, 0.85)),
                 ("crate_top", "crate", Vector3::new(0.0, -0.35, 0.8)),

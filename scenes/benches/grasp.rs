@@ -77,6 +77,7 @@ fn bench_scene(catalog: &Catalog, i: usize, d: Domain) -> (posebench_core::Scene
         max_objects: 30,
         categories: catalog.category_names().into_iter().map(|c| c.0).collect(),
         owed: Vec::new(),
+        fridge: false,
     };
     let scene = generate_scene(&spec, catalog, &SettleParams::default()).unwrap();
     let world = GraspWorld::from_scene(&scene, catalog).unwrap();

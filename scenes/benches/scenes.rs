@@ -19,6 +19,7 @@ fn spec(domain: Domain, index: u64, catalog: &Catalog) -> SceneSpec {
         max_objects: 40,
         categories: catalog.category_names().into_iter().map(|c| c.0).collect(),
         owed: Vec::new(),
+        fridge: false,
     }
 }
 

@@ -94,6 +94,7 @@ mod tests {
                 max_objects: objects,
                 categories: pool.clone(),
                 owed: Vec::new(),
+                fridge: false,
             })
             .collect()
     }

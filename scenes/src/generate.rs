@@ -26,6 +26,9 @@ pub struct SceneSpec {
     /// Categories this scene owes a category-balanced suite ([`crate::balance::owe`]), drawn first
     /// wherever they fit; empty for the layouts' own draws.
     pub owed: Vec<String>,
+    /// A supermarket scene with a reach-in cooler and its opened door (`crate::layout`); ignored
+    /// for the other domains.
+    pub fridge: bool,
 }
 
 /// Why a scene could not be generated.
@@ -64,7 +67,7 @@ pub fn generate_scene(
         });
     }
     let layout_rng = Rng::for_stage(spec.seed, spec.index, "layout");
-    let planned = plan(spec.domain, layout_rng, catalog, &pool, &spec.owed, spec.max_objects);
+    let planned = plan(spec.domain, layout_rng, catalog, &pool, &spec.owed, spec.max_objects, spec.fridge);
 
     let mut cache: Vec<(String, SharedShape)> = Vec::new();
     let mut shape_of = |model: &crate::ObjectModel| -> Result<SharedShape, GenerateError> {

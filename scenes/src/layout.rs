@@ -6,7 +6,9 @@
 //!
 //! - **supermarket**: a shelving unit (2–5 shelves) with products in facings (same product side by
 //!   side, one or two deep, some missing, some fallen), an end cap table, a basket on the floor, and
-//!   in scenes of 20 objects or more a produce crate on a stand and a bargain bin.
+//!   in scenes of 20 objects or more a produce crate on a stand and a bargain bin; where the suite
+//!   asks for it (`fridge = true`, the articulated suite), a reach-in cooler with stocked shelves
+//!   and its door (revolute joint) opened.
 //! - **household**: a kitchen counter on a cabinet with an articulated drawer (an open tray on a
 //!   prismatic joint, pulled out) and door (revolute joint), and a dining table; clutter of dishes,
 //!   food, cutlery, tools and everyday objects on the table and counter, things in the drawer and,
@@ -24,6 +26,7 @@
 //! |---|---|
 //! | supermarket shelves | standing in facings (yaw ±4.6°); 12 % of slots empty; 10 % of non-round products tipped over backwards; 10 % fallen sideways in the slot, axis along the shelf depth |
 //! | supermarket end cap | 70 % standing, 30 % fallen on a side (lying things lie) |
+//! | supermarket cooler | standing (yaw ±8.6°), 2–3 per level, side by side near the front |
 //! | supermarket basket, produce crate, bargain bin | dropped (crate: produce of the pool, 80 %) |
 //! | household table, counter, cabinet bay | lying things: 80 % lying with any heading, 20 % dropped; others: 45 % standing, 30 % on a side (a quarter turn about object x or z), 10 % upside down, 15 % dropped; any heading |
 //! | household drawer | dropped (cutlery, tools and small things of the pool, 80 %) |
@@ -538,6 +541,7 @@ pub fn plan(
     pool: &[String],
     owed: &[String],
     max_objects: usize,
+    fridge: bool,
 ) -> LayoutPlan {
     // The parts' variants come from a stream of their own, split off without advancing the
     // layout's: adding them left every other draw of a scene as it was.
@@ -570,7 +574,7 @@ pub fn plan(
     let floor_color = [0.55, 0.55, 0.52];
     b.fixture("floor".into(), [0.0, 0.0, -0.05], [6.0, 6.0, 0.1], floor_color);
     match domain {
-        Domain::Supermarket => supermarket(&mut b),
+        Domain::Supermarket => supermarket(&mut b, fridge),
         Domain::Household => household(&mut b),
         Domain::Logistics => logistics(&mut b),
     }
@@ -583,7 +587,7 @@ pub fn plan(
 const PRODUCE: &[&str] =
     &["apple", "orange", "lemon", "potato", "banana", "fruit", "bell_pepper", "mushroom"];
 
-fn supermarket(b: &mut Builder<'_>) {
+fn supermarket(b: &mut Builder<'_>, with_fridge: bool) {
     use Domain::Supermarket;
     let n_shelves = 2 + b.rng.below(4); // 2..=5
     let (width, depth) = (b.rng.range(1.0, 1.4), b.rng.range(0.35, 0.45));
@@ -633,6 +637,9 @@ fn supermarket(b: &mut Builder<'_>) {
         b.pile(n_bargain, [gx - 0.335, gy - 0.235], [gx + 0.335, gy + 0.235], 0.015, &mut |b| {
             b.pick_category(&[Supermarket])
         });
+    }
+    if with_fridge {
+        fridge(b, -width / 2.0 - 0.85, depth / 2.0 + 0.02);
     }
     // End cap: a low table beside the unit with a few products.
     let cap_x = width / 2.0 + 0.35;
@@ -717,6 +724,102 @@ fn supermarket(b: &mut Builder<'_>) {
             x += if b.rng.chance(0.3) { b.rng.range(0.08, 0.2) } else { 0.02 };
         }
     }
+}
+
+/// A reach-in cooler left of a supermarket's shelving unit (and its produce stand), its right side
+/// at `right_x` and its back at `back_y`: white walls on a plinth, 2–3 shelves of standing products
+/// (what the pool's supermarket categories give that fits under the shelf above), and a
+/// `fridge_door` hinged on the right front edge, opened 60–80° (the close-door task's start) on a
+/// revolute joint as the household cabinet's door is. Products go in before the shelving unit's
+/// facings take the rest of the scene's objects.
+fn fridge(b: &mut Builder<'_>, right_x: f64, back_y: f64) {
+    use Domain::Supermarket;
+    let door = b.part_model(PartKind::FridgeDoor);
+    let [door_w, door_h, door_d] = door.size_m.map(f64::from);
+    let (wall, depth, plinth, door_z0) = (0.02, 0.6, 0.1, 0.06);
+    let height = door_z0 + door_h + 0.02;
+    let (cx, cy) = (right_x - door_w / 2.0, back_y - depth / 2.0);
+    let white = [b.rng.rangef(0.85, 0.95), b.rng.rangef(0.85, 0.95), b.rng.rangef(0.85, 0.95)];
+    let body = b.fixture(
+        "fridge/back".into(),
+        [cx, back_y - wall / 2.0, height / 2.0],
+        [door_w, wall, height],
+        white,
+    );
+    for (k, s) in [-1.0, 1.0].into_iter().enumerate() {
+        b.fixture(
+            format!("fridge/side{k}"),
+            [cx + s * (door_w - wall) / 2.0, cy, height / 2.0],
+            [wall, depth, height],
+            white,
+        );
+    }
+    let inner_w = door_w - 2.0 * wall;
+    let inner_d = depth - wall;
+    let inner_cy = cy - wall / 2.0;
+    b.fixture("fridge/plinth".into(), [cx, inner_cy, plinth / 2.0], [inner_w, inner_d, plinth], white);
+    let ceiling = height - 0.04;
+    b.fixture("fridge/top".into(), [cx, inner_cy, height - 0.02], [inner_w, inner_d, 0.04], white);
+    // Shelves (wire racks as boards), 3 cm short of the front; the levels are the plinth and each.
+    let n_shelves = 2 + b.rng.below(2);
+    let board = 0.015;
+    let grey = [0.6, 0.62, 0.65];
+    let mut levels = vec![plinth];
+    for k in 1..=n_shelves {
+        let z = plinth + k as f64 * (ceiling - plinth) / (n_shelves + 1) as f64;
+        b.fixture(
+            format!("fridge/shelf{}", k - 1),
+            [cx, inner_cy + 0.015, z - board / 2.0],
+            [inner_w, inner_d - 0.03, board],
+            grey,
+        );
+        levels.push(z);
+    }
+    // Stock: standing products side by side from the left, near the front, 2–3 per level.
+    let front_y = back_y - depth;
+    for (i, &z) in levels.iter().enumerate() {
+        let above = levels.get(i + 1).map_or(ceiling, |&n| n - board);
+        let clearance = above - z - 0.01;
+        let mut x = cx - inner_w / 2.0 + 0.01 + b.rng.range(0.0, 0.05);
+        let (want, mut placed) = (2 + b.rng.below(2), 0);
+        while placed < want && !b.full() && x < cx + inner_w / 2.0 - 0.05 {
+            let cat = b.pick_category(&[Supermarket]);
+            let Some(model) = b.model(&cat) else { break };
+            let ext = upright_extent(model.size_m);
+            if ext[2] > clearance || ext[1] > inner_d - 0.06 || x + ext[0] > cx + inner_w / 2.0 - 0.01 {
+                x += 0.03;
+                continue;
+            }
+            let y = front_y + 0.04 + ext[1] / 2.0 + b.rng.range(0.0, 0.05);
+            let yaw = b.rng.range(-0.15, 0.15);
+            b.place(model, upright(yaw), [x + ext[0] / 2.0, y, z + ext[2] / 2.0 + 0.004]);
+            placed += 1;
+            x += ext[0] + b.rng.range(0.02, 0.06);
+        }
+    }
+    // The door: hinged on the right front edge, its panel just in front of the cabinet.
+    let ajar = b.rng.range(60f64, 80.0).to_radians();
+    let hinge = Vector3::new(right_x, front_y - 0.012, door_z0 + door_h / 2.0);
+    let closed_panel = Vector3::new(right_x - door_w / 2.0, hinge.y, hinge.z);
+    let rot = Rotation3::from_axis_angle(&Vector3::z_axis(), ajar);
+    let panel_center = hinge + rot * (closed_panel - hinge);
+    let door_center = hinge + rot * (closed_panel - Vector3::y() * (door_d - DOOR_THICKNESS_M) / 2.0 - hinge);
+    b.fixtures.push(PlannedFixture {
+        name: "fridge/door".into(),
+        world_from_fixture: Pose::new(rot, panel_center),
+        size_m: Vector3::new(0.01, 0.01, 0.01),
+        color_rgba: [white[0], white[1], white[2], 1.0],
+        joint: Some(JointInput {
+            prismatic: false,
+            parent: body,
+            axis_world: Vector3::z(),
+            anchor_world_m: hinge,
+            limits: [-ajar, 1.7 - ajar],
+        }),
+        attached_to: None,
+    });
+    let door_fixture = b.fixtures.len() - 1;
+    b.attach(door, rot * upright(0.0), door_center.into(), door_fixture);
 }
 
 fn household(b: &mut Builder<'_>) {

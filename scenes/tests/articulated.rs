@@ -1,7 +1,9 @@
 //! The articulated tasks in generated household scenes: the drawer's front and the door's panel are
 //! evaluated objects on their fixtures' bodies; planned from their true poses, the drawer opens by
 //! its handle past 15 cm (its contents ride along) and the door is pushed shut from ≥ 60°; a plan
-//! from a pose turned 30° off fails; the same task twice gives the same outcome.
+//! from a pose turned 30° off fails; the same task twice gives the same outcome. A supermarket's
+//! cooler (`fridge = true`) stands stocked with its `fridge_door` opened, and is pushed shut the
+//! same way.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -12,15 +14,20 @@ use posebench_scenes::grasp::{GraspParams, GraspWorld};
 use posebench_scenes::{Catalog, SceneSpec, SettleParams, generate_scene};
 
 fn household(index: u64) -> (Catalog, Scene) {
+    generated(Domain::Household, index, false)
+}
+
+fn generated(domain: Domain, index: u64, fridge: bool) -> (Catalog, Scene) {
     let catalog = Catalog::builtin();
     let spec = SceneSpec {
-        scene_id: format!("household-{index}"),
-        domain: Domain::Household,
+        scene_id: format!("{domain}-{index}"),
+        domain,
         seed: 7,
         index,
-        max_objects: 30,
+        max_objects: if fridge { 40 } else { 30 },
         categories: catalog.category_names().into_iter().map(|c| c.0).collect(),
         owed: Vec::new(),
+        fridge,
     };
     let scene = generate_scene(&spec, &catalog, &SettleParams::default()).unwrap();
     (catalog, scene)
@@ -99,4 +106,37 @@ fn the_door_is_pushed_shut_from_its_pose_and_a_wrong_hinge_fails() {
         world.close_door(door.instance_id, &DoorPush::plan(&wrong, &door.size_m, &closed), &params).unwrap();
     eprintln!("flipped door: {out:?}");
     assert!(!out.success, "{out:?}");
+}
+
+#[test]
+fn a_stocked_cooler_stands_with_its_door_open_and_is_pushed_shut() {
+    let (catalog, scene) = generated(Domain::Supermarket, 3, true);
+    let door = part(&scene, "fridge_door");
+    assert_eq!(door.attached_to.as_deref(), Some("fridge/door"));
+    let j = scene.fixtures.iter().find(|f| f.name == "fridge/door").unwrap().joint.clone().unwrap();
+    let opened = -j.limits[0];
+    assert!((60f64.to_radians() - 1e-9..=80f64.to_radians() + 1e-9).contains(&opened), "{:?}", j.limits);
+    // Stocked: free objects settled inside the cabinet (between its sides, over its plinth).
+    let fixture = |name: &str| scene.fixtures.iter().find(|f| f.name == name).unwrap();
+    let (plinth, back) = (fixture("fridge/plinth"), fixture("fridge/back"));
+    let (c, h) = (plinth.world_from_fixture.translation_m, plinth.size_m / 2.0);
+    let inside = scene
+        .objects
+        .iter()
+        .filter(|o| o.attached_to.is_none())
+        .filter(|o| {
+            let t = o.world_from_object.translation_m;
+            (t.x - c.x).abs() < h.x && (t.y - c.y).abs() < h.y && t.z > c.z + h.z
+        })
+        .count();
+    assert!(inside >= 4, "{inside} objects in the cooler");
+    assert!(back.world_from_fixture.translation_m.z > 0.5);
+    // Shut from its true pose.
+    let world = GraspWorld::from_scene(&scene, &catalog).unwrap();
+    let closed = world.closed_front(door.instance_id).unwrap().unwrap();
+    assert!(closed.dot(&-Vector3::y()) > 0.999, "closed front {closed:?}");
+    let plan = DoorPush::plan(&door.world_from_object, &door.size_m, &closed);
+    let out = world.close_door(door.instance_id, &plan, &GraspParams::default()).unwrap();
+    eprintln!("cooler door: {out:?}");
+    assert!(out.success, "{out:?}");
 }

@@ -16,6 +16,7 @@ fn spec(domain: Domain, index: u64, seed: u64, n: usize) -> SceneSpec {
         max_objects: n,
         categories: catalog.category_names().into_iter().map(|c| c.0).collect(),
         owed: Vec::new(),
+        fridge: false,
     }
 }
 

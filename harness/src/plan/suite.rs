@@ -90,6 +90,11 @@ pub struct ScenesConfig {
     pub count: usize,
     /// Objects per scene (at most; layouts may place fewer when space runs out).
     pub objects: usize,
+    /// Supermarket scenes only: a reach-in cooler with stocked shelves and its door opened 60–80°
+    /// (a `fridge_door`, an evaluated part on a revolute joint: the close-door task). Default
+    /// false.
+    #[serde(default)]
+    pub fridge: bool,
 }
 
 /// A suite file as written (validated, not resolved). No `Default`: the author chooses.
@@ -364,6 +369,12 @@ pub fn read_suite(path: &Path) -> Result<SuiteConfig, SuiteError> {
                 format!("{} is out of range 1..=200", s.objects),
             ));
         }
+        if s.fridge && s.domain != Domain::Supermarket {
+            return Err(invalid(
+                &format!("scenes[{i}].fridge"),
+                format!("true for a {} group: only supermarket scenes have a cooler", s.domain),
+            ));
+        }
     }
     if let Some(b) = config.balance
         && (b.per_category == 0 || b.per_category > 10_000)
@@ -432,6 +443,7 @@ pub fn resolve_suite(path: &Path) -> Result<SuitePlan, SuiteError> {
                 max_objects: group.objects,
                 categories: pool.clone(),
                 owed: Vec::new(),
+                fridge: group.fridge,
             });
             *k += 1;
             index += 1;
@@ -521,5 +533,28 @@ mod tests {
         .unwrap()
         .to_string();
         assert!(err.contains("typo.toml") && err.contains("per_categry"), "{err}");
+    }
+
+    #[test]
+    fn a_cooler_is_asked_for_by_supermarket_groups_only() {
+        let group =
+            |domain: &str| format!("[[scenes]]\ndomain='{domain}'\ncount=2\nobjects=30\nfridge=true\n");
+        let plan = resolve_suite(&write(
+            "fridge.toml",
+            &format!(
+                "name='x'\nseed=1\nsplit='zero_shot'\n{}[[scenes]]\ndomain='household'\ncount=1\nobjects=5\n",
+                group("supermarket")
+            ),
+        ))
+        .unwrap();
+        assert_eq!(plan.scenes.iter().map(|s| s.fridge).collect::<Vec<_>>(), [true, true, false]);
+        let err = resolve_suite(&write(
+            "kitchen-fridge.toml",
+            &format!("name='x'\nseed=1\nsplit='zero_shot'\n{}", group("household")),
+        ))
+        .err()
+        .unwrap()
+        .to_string();
+        assert!(err.contains("kitchen-fridge.toml") && err.contains("scenes[0].fridge"), "{err}");
     }
 }

@@ -1,5 +1,6 @@
-//! The parts of articulated fixtures that are evaluated objects of their own: a drawer's front and
-//! a cabinet door, each with its handle (the thin planar objects the paper names as failure cases).
+//! The parts of articulated fixtures that are evaluated objects of their own: a drawer's front, a
+//! cabinet door and a supermarket fridge's door, each with its handle (the thin planar objects the
+//! paper names as failure cases).
 //! They are zero-shot categories, but no suite's pool holds them: a layout builds one where it
 //! builds its drawer or door (see [`crate::layout`]), attached to the fixture's body on its joint.
 //!
@@ -10,7 +11,7 @@
 
 use super::category::Category;
 use crate::shapes::{Shape, cuboid};
-use posebench_core::Domain::Household;
+use posebench_core::Domain::{Household, Supermarket};
 use posebench_core::Split::ZeroShot;
 use posebench_core::SymmetryGroup;
 
@@ -22,8 +23,8 @@ pub use posebench_core::articulated::{
     DOOR_HANDLE_INSET_M, DOOR_THICKNESS_M, DRAWER_FRONT_THICKNESS_M, HANDLE_BAR_M, HANDLE_DEPTH_M,
 };
 
-/// The two categories' names, in [`PartKind`] order.
-pub const PART_CATEGORIES: [&str; 2] = ["drawer_front", "cabinet_door"];
+/// The categories' names, in [`PartKind`] order.
+pub const PART_CATEGORIES: [&str; 3] = ["drawer_front", "cabinet_door", "fridge_door"];
 
 /// Which part.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -32,6 +33,8 @@ pub enum PartKind {
     DrawerFront = 0,
     /// `cabinet_door`.
     CabinetDoor = 1,
+    /// `fridge_door`: a reach-in cooler's door (a supermarket's), hinged as a cabinet door is.
+    FridgeDoor = 2,
 }
 
 /// A panel of `w × h × t` with its back face at z = 0, and a bar handle standing off its front:
@@ -91,6 +94,28 @@ pub(super) fn categories() -> Vec<Category> {
                 let (w, h) = (r.rangef(0.42, 0.57), r.rangef(0.6, 0.78));
                 let len = r.rangef(0.12, 0.25);
                 let y = r.rangef(0.0, h / 2.0 - len / 2.0 - 0.04);
+                let x = -w / 2.0 + DOOR_HANDLE_INSET_M as f32;
+                panel_with_handle(w, h, DOOR_THICKNESS_M as f32, len, false, x, y)
+            },
+        },
+        Category {
+            name: "fridge_door",
+            domain: Supermarket,
+            split: ZeroShot,
+            symmetry: SymmetryGroup::None,
+            frame: PART_FRAME,
+            // A framed, insulated door of a reach-in cooler (the renderer draws no glass: an
+            // opaque door).
+            density_kg_m3: 700.0,
+            friction: 0.6,
+            restitution: 0.1,
+            colors: rgb![0.92,0.92,0.9; 0.7,0.72,0.75; 0.15,0.15,0.17; 0.85,0.1,0.1],
+            // 50–65 cm wide, 1.1–1.4 m high; a long vertical bar of 30–45 cm near the free (−x)
+            // edge, about mid-height.
+            build: |r| {
+                let (w, h) = (r.rangef(0.5, 0.65), r.rangef(1.1, 1.4));
+                let len = r.rangef(0.3, 0.45);
+                let y = r.rangef(-0.05, 0.1);
                 let x = -w / 2.0 + DOOR_HANDLE_INSET_M as f32;
                 panel_with_handle(w, h, DOOR_THICKNESS_M as f32, len, false, x, y)
             },
