@@ -37,10 +37,10 @@
 //! feasible grasp from the prediction — the small hand first (it fits between neighbours and
 //! squeezes hardest per gram of hand), the wide one for what the small one cannot span, the cup for
 //! what no jaw spans. A pick that is then placed upright (the grasp trials:
-//! [`plan_choice_placing`]) first takes the first kind with a grasp that [`can_place`] — not
+//! [`plan_choice_placing`]) first takes the first jaw with a grasp that [`can_place`] — not
 //! closing along the object's believed up direction, which would leave a finger under it once
 //! turned upright (a can lying on its side held by its ends) — and within a kind ranks those
-//! first.
+//! first; the cup is not chosen over a jaw only to place.
 //!
 //! Every planned grasp carries the planner's belief (`tcp_from_object`, `object_size_m`: the
 //! predicted box in the TCP frame), from which the place stage turns the object upright.
@@ -609,9 +609,9 @@ pub fn can_place(grasp: &Grasp, up: &Vector3<f64>) -> bool {
 
 /// [`plan_choice`] for a pick that is then placed upright: `up` is the object's believed up
 /// direction (the prediction's, by the category's symmetry: `SymLabel::nearest_up`). Within each
-/// kind the grasps that [`can_place`] come first, in score order; `auto` takes the first kind with
-/// such a grasp, and only when no kind has one, the first kind with any feasible grasp (as
-/// [`plan_choice`]).
+/// kind the grasps that [`can_place`] come first, in score order; `auto` takes the first jaw kind
+/// with such a grasp, and otherwise the kind [`plan_choice`] takes: the cup, whose seal is the
+/// least sure hold, is not chosen over a jaw only to place.
 pub fn plan_choice_placing(
     choice: GripperChoice,
     set: &GripperSet,
@@ -624,10 +624,14 @@ pub fn plan_choice_placing(
     let mut first: Option<Plan> = None;
     let mut rejected = Vec::new();
     for &kind in choice.kinds() {
+        let jaw = set.jaw(kind).is_some();
+        if !jaw && first.is_some() {
+            break;
+        }
         let mut p = plan_kind(kind, set, world_from_object, size_m, cloud_world, pre_grasp_m);
         // A stable sort: the score order holds within each half.
         p.grasps.sort_by_key(|g| !can_place(g, up));
-        if p.grasps.first().is_some_and(|g| can_place(g, up)) {
+        if jaw && p.grasps.first().is_some_and(|g| can_place(g, up)) {
             return p;
         }
         if first.is_none() && !p.grasps.is_empty() {
