@@ -1,7 +1,7 @@
 //! The articulated tasks (the paper's second task family): open a drawer by its handle, close an
 //! opened cabinet door, and open a drawer then pick the object inside. Each is planned from the
-//! predicted pose of the part (`drawer_front`, `cabinet_door`) and executed in the true scene
-//! against the fixture's joint (see `posebench_scenes::articulated`).
+//! predicted pose of the part (`drawer_front`, `cabinet_door`, `fridge_door`) and executed in the
+//! true scene against the fixture's joint (see `posebench_scenes::articulated`).
 
 use crate::Pose;
 use nalgebra::Vector3;

@@ -184,7 +184,7 @@ impl Builder<'_> {
         }
     }
 
-    /// A model of an articulated fixture's part (`drawer_front`, `cabinet_door`).
+    /// A model of an articulated fixture's part (`drawer_front`, `cabinet_door`, `fridge_door`).
     fn part_model(&mut self, kind: PartKind) -> ObjectModel {
         let variant = self.parts_rng.next_u64() % 100_000;
         self.catalog.part(kind, variant)

@@ -1,6 +1,6 @@
 //! The articulated tasks of a scene: for each evaluated part of an articulated fixture (a
-//! `drawer_front`, a `cabinet_door`), the task planned from its prediction in the view where it is
-//! most visible and executed in the true scene against the joint (see
+//! `drawer_front`, a `cabinet_door` or `fridge_door`), the task planned from its prediction in the
+//! view where it is most visible and executed in the true scene against the joint (see
 //! `posebench_scenes::articulated`).
 //!
 //! - **open_drawer**: a pull planned by [`DrawerPull::plan`] with the Franka hand; applies when the

@@ -173,8 +173,9 @@ impl Catalog {
         &self.categories
     }
 
-    /// The articulated fixtures' part categories (`drawer_front`, `cabinet_door`): built by layouts
-    /// with their fixtures, never drawn from a pool, so not among [`Catalog::category_names`].
+    /// The articulated fixtures' part categories (`drawer_front`, `cabinet_door`, `fridge_door`):
+    /// built by layouts with their fixtures, never drawn from a pool, so not among
+    /// [`Catalog::category_names`].
     pub fn part_categories(&self) -> &[Category] {
         &self.parts
     }
