@@ -200,6 +200,45 @@ impl Builder<'_> {
         });
     }
 
+    /// Hangs `door` (a part in the cabinet door's frame: hinge along its +x edge) on a revolute
+    /// joint of fixture `body` about the vertical through `hinge` (the panel's right edge at its
+    /// mid-thickness; shut, its front faces −y), opened by `ajar` rad; it opens to 1.7 rad. The
+    /// joint's body is a 1 cm block inside the panel; the panel, an evaluated object, is the rest of
+    /// that body.
+    fn hang_door(
+        &mut self,
+        name: &str,
+        door: ObjectModel,
+        hinge: Vector3<f64>,
+        ajar: f64,
+        body: usize,
+        color: [f32; 3],
+    ) {
+        let [door_w, _, door_d] = door.size_m.map(f64::from);
+        let closed_panel = Vector3::new(hinge.x - door_w / 2.0, hinge.y, hinge.z);
+        let rot = Rotation3::from_axis_angle(&Vector3::z_axis(), ajar);
+        let panel_center = hinge + rot * (closed_panel - hinge);
+        // The object's origin is its box's centre: half the handle's depth in front of the panel's.
+        let door_center =
+            hinge + rot * (closed_panel - Vector3::y() * (door_d - DOOR_THICKNESS_M) / 2.0 - hinge);
+        self.fixtures.push(PlannedFixture {
+            name: name.into(),
+            world_from_fixture: Pose::new(rot, panel_center),
+            size_m: Vector3::new(0.01, 0.01, 0.01),
+            color_rgba: [color[0], color[1], color[2], 1.0],
+            joint: Some(JointInput {
+                prismatic: false,
+                parent: body,
+                axis_world: Vector3::z(),
+                anchor_world_m: hinge,
+                limits: [-ajar, 1.7 - ajar],
+            }),
+            attached_to: None,
+        });
+        let door_fixture = self.fixtures.len() - 1;
+        self.attach(door, rot * upright(0.0), door_center.into(), door_fixture);
+    }
+
     /// Free objects placed so far (a fixture's parts are not among the scene's `max_objects`).
     fn placed(&self) -> usize {
         self.placements.iter().filter(|p| p.attached_to.is_none()).count()
@@ -735,7 +774,7 @@ fn supermarket(b: &mut Builder<'_>, with_fridge: bool) {
 fn fridge(b: &mut Builder<'_>, right_x: f64, back_y: f64) {
     use Domain::Supermarket;
     let door = b.part_model(PartKind::FridgeDoor);
-    let [door_w, door_h, door_d] = door.size_m.map(f64::from);
+    let [door_w, door_h, _] = door.size_m.map(f64::from);
     let (wall, depth, plinth, door_z0) = (0.02, 0.6, 0.1, 0.06);
     let height = door_z0 + door_h + 0.02;
     let (cx, cy) = (right_x - door_w / 2.0, back_y - depth / 2.0);
@@ -800,26 +839,7 @@ fn fridge(b: &mut Builder<'_>, right_x: f64, back_y: f64) {
     // The door: hinged on the right front edge, its panel just in front of the cabinet.
     let ajar = b.rng.range(60f64, 80.0).to_radians();
     let hinge = Vector3::new(right_x, front_y - 0.012, door_z0 + door_h / 2.0);
-    let closed_panel = Vector3::new(right_x - door_w / 2.0, hinge.y, hinge.z);
-    let rot = Rotation3::from_axis_angle(&Vector3::z_axis(), ajar);
-    let panel_center = hinge + rot * (closed_panel - hinge);
-    let door_center = hinge + rot * (closed_panel - Vector3::y() * (door_d - DOOR_THICKNESS_M) / 2.0 - hinge);
-    b.fixtures.push(PlannedFixture {
-        name: "fridge/door".into(),
-        world_from_fixture: Pose::new(rot, panel_center),
-        size_m: Vector3::new(0.01, 0.01, 0.01),
-        color_rgba: [white[0], white[1], white[2], 1.0],
-        joint: Some(JointInput {
-            prismatic: false,
-            parent: body,
-            axis_world: Vector3::z(),
-            anchor_world_m: hinge,
-            limits: [-ajar, 1.7 - ajar],
-        }),
-        attached_to: None,
-    });
-    let door_fixture = b.fixtures.len() - 1;
-    b.attach(door, rot * upright(0.0), door_center.into(), door_fixture);
+    b.hang_door("fridge/door", door, hinge, ajar, body, white);
 }
 
 fn household(b: &mut Builder<'_>) {
@@ -891,33 +911,12 @@ fn household(b: &mut Builder<'_>) {
     b.attach(front, upright(0.0), front_center, drawer);
     // Door: a `cabinet_door` (a panel with a bar handle by its free edge) hinged on the cabinet's
     // right outer edge, ajar by 10–60°, or opened 60–80° when things stand in the bay behind it (the
-    // table stands clear of its swing). The joint's body is a 1 cm block inside the panel; the
-    // panel, an evaluated object, is the rest of that body.
+    // table stands clear of its swing).
     let ajar = if n_cabinet > 0 { b.rng.range(60f64, 80.0) } else { b.rng.range(10f64, 60.0) }.to_radians();
     let door = b.part_model(PartKind::CabinetDoor);
-    let [door_w, door_h, door_d] = door.size_m.map(f64::from);
+    let door_h = f64::from(door.size_m[1]);
     let hinge = Vector3::new(cw / 2.0, cy - cd / 2.0 - 0.012, 0.08 + door_h / 2.0);
-    let closed_panel = Vector3::new(cw / 2.0 - door_w / 2.0, hinge.y, hinge.z);
-    let rot = Rotation3::from_axis_angle(&Vector3::z_axis(), ajar);
-    let panel_center = hinge + rot * (closed_panel - hinge);
-    // The object's origin is its box's centre: half the handle's depth in front of the panel's.
-    let door_center = hinge + rot * (closed_panel - Vector3::y() * (door_d - DOOR_THICKNESS_M) / 2.0 - hinge);
-    b.fixtures.push(PlannedFixture {
-        name: "cabinet/door".into(),
-        world_from_fixture: Pose::new(rot, panel_center),
-        size_m: Vector3::new(0.01, 0.01, 0.01),
-        color_rgba: [wood[0], wood[1], wood[2], 1.0],
-        joint: Some(JointInput {
-            prismatic: false,
-            parent: body,
-            axis_world: Vector3::z(),
-            anchor_world_m: hinge,
-            limits: [-ajar, 1.7 - ajar],
-        }),
-        attached_to: None,
-    });
-    let door_fixture = b.fixtures.len() - 1;
-    b.attach(door, rot * upright(0.0), door_center.into(), door_fixture);
+    b.hang_door("cabinet/door", door, hinge, ajar, body, wood);
     // Things put away: in the open part of the drawer (cutlery, tools, small items, any way they
     // fell), and on the floor of the bay behind the door.
     if n_drawer > 0 {
