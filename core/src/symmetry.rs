@@ -147,6 +147,12 @@ impl SymLabel {
             .unwrap_or_else(|| world_from_object * Vector3::y())
     }
 
+    /// How far an object at `world_from_object` rests from upright, degrees: the angle from
+    /// vertical of [`SymLabel::nearest_up`].
+    pub fn upright_err_deg(&self, world_from_object: &Rotation3<f64>) -> f64 {
+        self.nearest_up(world_from_object).z.clamp(-1.0, 1.0).acos().to_degrees()
+    }
+
     /// A label with one tag on one axis.
     pub fn about(axis: Axis, tag: AxisSymmetry) -> SymLabel {
         let mut label = SymLabel::NONE;
@@ -321,9 +327,6 @@ impl FromStr for SymmetryGroup {
 #[cfg(test)]
 mod tests {
     use super::*;
-    fn err_deg(sym: &SymLabel, r: &Rotation3<f64>) -> f64 {
-        sym.nearest_up(r).z.clamp(-1.0, 1.0).acos().to_degrees()
-    }
 
     fn turn(axis: Vector3<f64>, deg: f64) -> Rotation3<f64> {
         Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), deg.to_radians())
@@ -339,11 +342,11 @@ mod tests {
         assert!((lying * Vector3::z() - Vector3::x()).norm() < 1e-9);
         assert!((lying * Vector3::y() - Vector3::z()).norm() < 1e-9);
         let rolled = turn(Vector3::x(), 22.5) * lying;
-        assert!(err_deg(&cone, &rolled) < 1e-6);
-        assert!((err_deg(&SymLabel::NONE, &rolled) - 22.5).abs() < 1e-6);
+        assert!(cone.upright_err_deg(&rolled) < 1e-6);
+        assert!((SymLabel::NONE.upright_err_deg(&rolled) - 22.5).abs() < 1e-6);
         // Its long axis tipped 30° out of the horizontal: 30° from upright.
         let tipped = turn(Vector3::y(), -30.0) * lying;
-        assert!((err_deg(&cone, &tipped) - 30.0).abs() < 1e-6);
+        assert!((cone.upright_err_deg(&tipped) - 30.0).abs() < 1e-6);
         let up = cone.nearest_up(&tipped);
         assert!(((tipped * Vector3::z()).dot(&up)).abs() < 1e-9, "the nearest up stays across the axis");
     }
@@ -354,7 +357,7 @@ mod tests {
         let upside_down = turn(Vector3::x(), 180.0) * upright;
         let on_side = turn(Vector3::y(), -90.0) * upright; // object x points up
         assert!((on_side * Vector3::x() - Vector3::z()).norm() < 1e-9);
-        let err = |r: &Rotation3<f64>, g: SymmetryGroup| err_deg(&g.canonical_label(), r);
+        let err = |r: &Rotation3<f64>, g: SymmetryGroup| g.canonical_label().upright_err_deg(r);
         assert!((err(&upside_down, SymmetryGroup::None) - 180.0).abs() < 1e-6);
         assert!(err(&upside_down, SymmetryGroup::Box) < 1e-6);
         assert!(err(&upside_down, SymmetryGroup::Cylinder(Axis::Y)) < 1e-6);

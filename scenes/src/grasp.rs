@@ -45,13 +45,13 @@
 //!    table (60 × 60 cm) appears under the hand with its top at the height of the support the object
 //!    was taken from (the workcell is known to the robot; the object's pose is not). From the belief
 //!    alone, the hand turns the object about its believed centre so that its believed up axis
-//!    points up (object y, or of the directions y takes under the category's symmetries the one
-//!    nearest vertical: a lying marker rolls to no purpose otherwise) (raised so that its believed bottom clears the table by 3 cm), lowers it
-//!    until its believed bottom is `place_clearance_m` above the table, creeps on down until the
-//!    object touches the table (a guarded move: what the wrist's force sensor feels; at most
-//!    `place_creep_m` further), releases (fingers open, or
-//!    vacuum off), retreats 10 cm and the object settles for `place_settle_s` — tier 5, *placed
-//!    upright*: it rests with its up axis (any of those directions) within
+//!    points up — of the directions object y takes under the category's symmetries, the one nearest
+//!    vertical (`SymLabel::nearest_up`: a lying marker would roll to no purpose otherwise) — raised
+//!    so that its believed bottom clears the table by 3 cm; lowers it until its believed bottom is
+//!    `place_clearance_m` above the table, creeps on down until the object touches the table (a
+//!    guarded move: what the wrist's force sensor feels; at most `place_creep_m` further), releases
+//!    (fingers open, or vacuum off), retreats 10 cm and the object settles for `place_settle_s` —
+//!    tier 5, *placed upright*: it rests with its up axis (any of those directions) within
 //!    `upright_tol_deg` (10°) of vertical and its centre within `place_tol_m` (2 cm) horizontally of
 //!    the spot the plan set it down on.
 //!
@@ -869,12 +869,6 @@ impl Effector {
     }
 }
 
-/// How far an object at `world_from_object` rests from upright, degrees: the angle from vertical
-/// of [`SymLabel::nearest_up`].
-fn upright_err_deg(world_from_object: &nalgebra::Rotation3<f64>, sym: &SymLabel) -> f64 {
-    sym.nearest_up(world_from_object).z.clamp(-1.0, 1.0).acos().to_degrees()
-}
-
 /// The rotation that turns `u` onto world up; `fallback` is the axis used when `u` points down.
 fn to_up(u: &Vector3<f64>, fallback: &Vector3<f64>) -> nalgebra::Rotation3<f64> {
     let z = Vector3::z();
@@ -1126,7 +1120,6 @@ fn simulate(
     let hand_at = |r: &nalgebra::Rotation3<f64>, c: &Vector3<f64>| {
         Pose::new(r * carried.rotation, c + r * (carried.translation_m - centre))
     };
-
     let mut held_pose = carried;
     for s in ramp(steps_for(p.place_turn_s), smoothstep) {
         let r = nalgebra::Rotation3::from_axis_angle(&axis, angle * s);
@@ -1172,7 +1165,7 @@ fn simulate(
         step(&mut world, &mut effector, retreated, &mut out);
     }
     let fin = from_rapier(world.bodies[target_body].position());
-    let err = upright_err_deg(&fin.rotation, &symmetry);
+    let err = symmetry.upright_err_deg(&fin.rotation);
     let off = (fin.translation_m - spot).xy().norm();
     out.place = Some(PlaceOutcome { upright_err_deg: err, target_err_cm: off * 100.0 });
     out.placed_upright = err <= p.upright_tol_deg && off <= p.place_tol_m;

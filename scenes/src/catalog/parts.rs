@@ -59,6 +59,13 @@ fn panel_with_handle(w: f32, h: f32, t: f32, len: f32, horizontal: bool, bar_x: 
     s
 }
 
+/// A door's panel (`w × h`, [`DOOR_THICKNESS_M`] thick) with a vertical bar of `len` centred at
+/// height `bar_y`, [`DOOR_HANDLE_INSET_M`] in from the free (−x) edge: a cabinet's and a cooler's.
+fn door_panel(w: f32, h: f32, len: f32, bar_y: f32) -> Shape {
+    let x = -w / 2.0 + DOOR_HANDLE_INSET_M as f32;
+    panel_with_handle(w, h, DOOR_THICKNESS_M as f32, len, false, x, bar_y)
+}
+
 pub(super) fn categories() -> Vec<Category> {
     vec![
         Category {
@@ -94,8 +101,7 @@ pub(super) fn categories() -> Vec<Category> {
                 let (w, h) = (r.rangef(0.42, 0.57), r.rangef(0.6, 0.78));
                 let len = r.rangef(0.12, 0.25);
                 let y = r.rangef(0.0, h / 2.0 - len / 2.0 - 0.04);
-                let x = -w / 2.0 + DOOR_HANDLE_INSET_M as f32;
-                panel_with_handle(w, h, DOOR_THICKNESS_M as f32, len, false, x, y)
+                door_panel(w, h, len, y)
             },
         },
         Category {
@@ -115,9 +121,7 @@ pub(super) fn categories() -> Vec<Category> {
             build: |r| {
                 let (w, h) = (r.rangef(0.5, 0.65), r.rangef(1.1, 1.4));
                 let len = r.rangef(0.3, 0.45);
-                let y = r.rangef(-0.05, 0.1);
-                let x = -w / 2.0 + DOOR_HANDLE_INSET_M as f32;
-                panel_with_handle(w, h, DOOR_THICKNESS_M as f32, len, false, x, y)
+                door_panel(w, h, len, r.rangef(-0.05, 0.1))
             },
         },
     ]
