@@ -7,7 +7,10 @@
 //!   the observed object top plus 5 mm where that is lower: [`observed_top_z`]) but with the
 //!   fingertips at least 1 cm above the box bottom and 5 mm above the support the observed points
 //!   show around the object ([`observed_support_z`]; a tilted object's box reaches below the table
-//!   it lies on and above its highest point);
+//!   it lies on and above its highest point) — or only those 5 mm where the box's bottom lies within
+//!   [`STANDS_ON_M`] of that support (a flat object lying on a table); and each of these again
+//!   **shallow**, the pads only half the fingers' depth down the object
+//!   ([`SHALLOW_OVERLAP_FRACTION`]), for objects between lower neighbours;
 //! - **side** (approach horizontally along ±each horizontal axis, closing across the other), the TCP
 //!   at the box centre's height or higher, so that the palm clears the same floor — for tall
 //!   objects and shelves.
@@ -152,6 +155,10 @@ pub const SUPPORT_RING_OUTER_M: f64 = 0.04;
 pub const SUPPORT_CLEARANCE_M: f64 = 0.005;
 /// Thickness of the height layers [`observed_support_z`] counts points in, m.
 pub const SUPPORT_LAYER_M: f64 = 0.005;
+/// A box whose bottom lies within this of the observed support stands on it, m ([`plan`]'s floor).
+pub const STANDS_ON_M: f64 = 0.01;
+/// How deep a shallow top-down grasp holds the object, as a fraction of the finger depth.
+pub const SHALLOW_OVERLAP_FRACTION: f64 = 0.5;
 
 /// The height of the surface a box at `c` (rotation `r`, full sides `size_m`) rests on, as the
 /// observed points say: of the points in a ring [`SUPPORT_RING_INNER_M`]–[`SUPPORT_RING_OUTER_M`]
@@ -240,7 +247,15 @@ pub fn plan(
         .map_or(c.z + hz, |t| (t + 0.005).min(c.z + hz));
     // The hand's floor: 1 cm above the box's bottom or, higher, 5 mm above the observed support it
     // rests on (a tilted object's box reaches below it); the object starts at the higher of the two.
-    let floor = support.map_or(c.z - hz + 0.01, |s| (c.z - hz + 0.01).max(s + SUPPORT_CLEARANCE_M));
+    // A box that stands on the observed support (its bottom within `STANDS_ON_M` of it) lets the
+    // tips down to the support's clearance: a marker lying on a table is held by its lower half too.
+    let floor = support.map_or(c.z - hz + 0.01, |s| {
+        if (s - (c.z - hz)).abs() <= STANDS_ON_M {
+            s + SUPPORT_CLEARANCE_M
+        } else {
+            (c.z - hz + 0.01).max(s + SUPPORT_CLEARANCE_M)
+        }
+    });
     let bottom = support.map_or(c.z - hz, |s| s.max(c.z - hz)).min(top);
     let d = g.finger_depth_m;
     let [axis_a, axis_b] = horizontal_axes(r);
@@ -288,20 +303,30 @@ pub fn plan(
             object_size_m: Some(*size_m),
         });
     };
-    // Top-down: the TCP as low as the palm (5 mm above the top) and the tips (at the floor) allow.
+    // Top-down: the TCP as low as the palm (5 mm above the top) and the tips (at the floor) allow;
+    // and, where that holds the object deeper than `SHALLOW_OVERLAP_FRACTION` of the fingers, the
+    // same grasps with the tips only that deep (between neighbours lower than the object, the deep
+    // fingers meet them; the shallow ones rank after the deep ones by their overlap).
     let tcp_z = (top - d / 2.0 + 0.005).max(floor + d / 2.0);
     let overlap = top - (tcp_z - d / 2.0).max(bottom);
-    for (k, axis) in [axis_a, axis_b].iter().enumerate() {
-        for yaw in TOP_DOWN_YAWS_RAD {
-            let closing = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw) * axis;
-            consider(
-                format!("top-down across axis {} turned {:.0}°", ["a", "b"][k], yaw.to_degrees()),
-                Approach::TopDown,
-                closing,
-                -Vector3::z(),
-                Vector3::new(c.x, c.y, tcp_z),
-                overlap.min(d),
-            );
+    let shallow = (SHALLOW_OVERLAP_FRACTION * d).max(MIN_OVERLAP_M + 0.005);
+    let mut depths = vec![("", tcp_z, overlap.min(d))];
+    if overlap.min(d) > shallow + 0.005 {
+        depths.push((" shallow", top - shallow + d / 2.0, shallow));
+    }
+    for (tag, tcp_z, overlap) in depths {
+        for (k, axis) in [axis_a, axis_b].iter().enumerate() {
+            for yaw in TOP_DOWN_YAWS_RAD {
+                let closing = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw) * axis;
+                consider(
+                    format!("top-down{tag} across axis {} turned {:.0}°", ["a", "b"][k], yaw.to_degrees()),
+                    Approach::TopDown,
+                    closing,
+                    -Vector3::z(),
+                    Vector3::new(c.x, c.y, tcp_z),
+                    overlap,
+                );
+            }
         }
     }
     // Side: horizontal approach; palm (half-height px/2 along TCP x = vertical) at the floor.
@@ -745,16 +770,25 @@ pub fn ungraspable(
             MIN_WIDTH_FRACTION * g.max_opening_m * 1e3
         ));
     }
-    if h < 0.01 + MIN_OVERLAP_M {
+    if h < SUPPORT_CLEARANCE_M + MIN_OVERLAP_M {
         return Some(format!(
             "too flat: {:.1} cm tall, the pads need {:.1} cm",
             h * 100.0,
-            (0.01 + MIN_OVERLAP_M) * 100.0
+            (SUPPORT_CLEARANCE_M + MIN_OVERLAP_M) * 100.0
         ));
     }
     let from_truth = plan(&o.world_from_object, &o.size_m, cloud_world, g, pre_grasp_m);
     if from_truth.grasps.is_empty() {
         let colliding = from_truth.rejected.iter().filter(|r| r.contains("collide")).count();
+        if colliding == 0 {
+            // Tips kept 1 cm above the box's bottom where no support is seen under it, or widths.
+            let why = if from_truth.rejected.iter().any(|r| r.contains("too flat")) {
+                format!("too flat: {:.1} cm tall, and no support seen under it for the tips", h * 100.0)
+            } else {
+                format!("no feasible grasp even from the true box: {}", from_truth.rejected.join("; "))
+            };
+            return Some(why);
+        }
         return Some(format!(
             "blocked: no collision-free grasp even from the true box ({colliding} of {} candidates hit observed points)",
             from_truth.rejected.len()
@@ -852,6 +886,74 @@ mod tests {
         assert!((support.unwrap() - 0.75).abs() < 1e-9, "{support:?}");
         // Nothing dense enough: no support.
         assert_eq!(observed_support_z(&pose.rotation, &size, &pose.translation_m, &cloud[..5]), None);
+    }
+
+    #[test]
+    fn a_marker_lying_on_a_seen_table_is_held_down_to_the_tables_clearance() {
+        let g = GripperSpec::default();
+        // A marker (1.6 cm across, 12 cm long) lying on a table at z 0.75: too flat for tips kept
+        // 1 cm above its box's bottom, held by its lower half too when the table is seen around it.
+        let lying = Rotation3::from_axis_angle(&Vector3::z_axis(), 0.2);
+        let size = Vector3::new(0.12, 0.016, 0.016);
+        let pose = Pose::new(lying, Vector3::new(0.0, 0.0, 0.75 + 0.008));
+        let blind = plan(&pose, &size, &[], &g, 0.1);
+        assert!(blind.grasps.is_empty(), "{:?}", blind.grasps);
+        assert!(blind.rejected.iter().any(|r| r.contains("too flat")), "{:?}", blind.rejected);
+        let table = surface(0.75, -0.12, 0.12, -0.12, 0.12)
+            .into_iter()
+            .filter(|p| p.x.abs() > 0.07 || p.y.abs() > 0.02)
+            .collect::<Vec<_>>();
+        let seen = plan(&pose, &size, &table, &g, 0.1);
+        let best = seen.grasps.first().expect("a grasp with the table seen");
+        let tips = best.world_from_tcp.translation_m.z - g.finger_depth_m / 2.0;
+        assert!((tips - (0.75 + SUPPORT_CLEARANCE_M)).abs() < 1e-9, "tips at {tips}");
+        // The label follows: a trial for it with the table seen, "too flat" without.
+        let o = ObjectInstance {
+            instance_id: 1,
+            category: "marker".into(),
+            model_id: "m".into(),
+            world_from_object: pose,
+            size_m: size,
+            symmetry: Default::default(),
+            split: posebench_core::Split::ZeroShot,
+            material: Default::default(),
+            mass_kg: 0.02,
+            settle: Default::default(),
+            attached_to: None,
+        };
+        assert_eq!(ungraspable(&o, &g, &table, 0.1), None);
+        let why = ungraspable(&o, &g, &[], 0.1).unwrap();
+        assert!(why.starts_with("too flat"), "{why}");
+    }
+
+    #[test]
+    fn a_can_between_lower_neighbours_is_held_by_its_top_half() {
+        let g = GripperSpec::default();
+        // A 5 cm can, 12 cm tall, on a table; around it at 2 cm from its sides, boxes 8 cm tall: the
+        // fingers of a deep grasp (5 cm) would go down into them, a shallow one stays above them.
+        let pose = upright(0.0, Vector3::new(0.0, 0.0, 0.75 + 0.06));
+        let size = Vector3::new(0.05, 0.12, 0.05);
+        let mut cloud = surface(0.75, -0.15, 0.15, -0.15, 0.15);
+        for z in [0.77, 0.79, 0.81, 0.83] {
+            cloud.extend(surface(z, -0.15, 0.15, -0.15, 0.15).into_iter().filter(|p| {
+                let (x, y) = (p.x.abs(), p.y.abs());
+                x.max(y) > 0.045 && x.max(y) < 0.08
+            }));
+        }
+        let p = plan(&pose, &size, &cloud, &g, 0.1);
+        let best = p.grasps.first().expect("a shallow grasp");
+        assert_eq!(best.approach, Approach::TopDown);
+        let tips = best.world_from_tcp.translation_m.z - g.finger_depth_m / 2.0;
+        assert!(tips > 0.83 + 0.005, "tips at {tips}, the neighbours' tops at 0.83");
+        assert!(
+            p.rejected.iter().any(|r| r.starts_with("top-down across") && r.contains("collide")),
+            "{:?}",
+            p.rejected
+        );
+        // Alone on the table, the deep grasp ranks first.
+        let alone = plan(&pose, &size, &cloud[..surface(0.75, -0.15, 0.15, -0.15, 0.15).len()], &g, 0.1);
+        let deep = alone.grasps.first().unwrap();
+        assert!(deep.world_from_tcp.translation_m.z < best.world_from_tcp.translation_m.z - 0.01);
     }
 
     #[test]
