@@ -249,14 +249,15 @@ pub fn plan(
     // rests on (a tilted object's box reaches below it); the object starts at the higher of the two.
     // A box that stands on the observed support (its bottom within `STANDS_ON_M` of it) lets the
     // tips down to the support's clearance: a marker lying on a table is held by its lower half too.
-    let floor = support.map_or(c.z - hz + 0.01, |s| {
-        if (s - (c.z - hz)).abs() <= STANDS_ON_M {
+    let box_bottom = c.z - hz;
+    let floor = support.map_or(box_bottom + 0.01, |s| {
+        if (s - box_bottom).abs() <= STANDS_ON_M {
             s + SUPPORT_CLEARANCE_M
         } else {
-            (c.z - hz + 0.01).max(s + SUPPORT_CLEARANCE_M)
+            (box_bottom + 0.01).max(s + SUPPORT_CLEARANCE_M)
         }
     });
-    let bottom = support.map_or(c.z - hz, |s| s.max(c.z - hz)).min(top);
+    let bottom = support.map_or(box_bottom, |s| s.max(box_bottom)).min(top);
     let d = g.finger_depth_m;
     let [axis_a, axis_b] = horizontal_axes(r);
     let mut out = Plan::default();
@@ -835,6 +836,28 @@ mod tests {
         assert!(plan.rejected.iter().all(|r| r.contains("wide")), "{:?}", plan.rejected);
     }
 
+    /// A free zero-shot object of a category at a pose, with its box and mass (instance id 1).
+    fn instance(
+        category: &str,
+        world_from_object: Pose,
+        size_m: Vector3<f64>,
+        mass_kg: f64,
+    ) -> ObjectInstance {
+        ObjectInstance {
+            instance_id: 1,
+            category: category.into(),
+            model_id: "m".into(),
+            world_from_object,
+            size_m,
+            symmetry: Default::default(),
+            split: posebench_core::Split::ZeroShot,
+            material: Default::default(),
+            mass_kg,
+            settle: Default::default(),
+            attached_to: None,
+        }
+    }
+
     /// Points of a horizontal surface at height `z` on a 5 mm grid over `[x0, x1] × [y0, y1]`.
     fn surface(z: f64, x0: f64, x1: f64, y0: f64, y1: f64) -> Vec<Vector3<f64>> {
         let n = |a: f64, b: f64| ((b - a) / 0.005).round() as i32;
@@ -908,19 +931,7 @@ mod tests {
         let tips = best.world_from_tcp.translation_m.z - g.finger_depth_m / 2.0;
         assert!((tips - (0.75 + SUPPORT_CLEARANCE_M)).abs() < 1e-9, "tips at {tips}");
         // The label follows: a trial for it with the table seen, "too flat" without.
-        let o = ObjectInstance {
-            instance_id: 1,
-            category: "marker".into(),
-            model_id: "m".into(),
-            world_from_object: pose,
-            size_m: size,
-            symmetry: Default::default(),
-            split: posebench_core::Split::ZeroShot,
-            material: Default::default(),
-            mass_kg: 0.02,
-            settle: Default::default(),
-            attached_to: None,
-        };
+        let o = instance("marker", pose, size, 0.02);
         assert_eq!(ungraspable(&o, &g, &table, 0.1), None);
         let why = ungraspable(&o, &g, &[], 0.1).unwrap();
         assert!(why.starts_with("too flat"), "{why}");
@@ -933,7 +944,8 @@ mod tests {
         // fingers of a deep grasp (5 cm) would go down into them, a shallow one stays above them.
         let pose = upright(0.0, Vector3::new(0.0, 0.0, 0.75 + 0.06));
         let size = Vector3::new(0.05, 0.12, 0.05);
-        let mut cloud = surface(0.75, -0.15, 0.15, -0.15, 0.15);
+        let table = surface(0.75, -0.15, 0.15, -0.15, 0.15);
+        let mut cloud = table.clone();
         for z in [0.77, 0.79, 0.81, 0.83] {
             cloud.extend(surface(z, -0.15, 0.15, -0.15, 0.15).into_iter().filter(|p| {
                 let (x, y) = (p.x.abs(), p.y.abs());
@@ -951,7 +963,7 @@ mod tests {
             p.rejected
         );
         // Alone on the table, the deep grasp ranks first.
-        let alone = plan(&pose, &size, &cloud[..surface(0.75, -0.15, 0.15, -0.15, 0.15).len()], &g, 0.1);
+        let alone = plan(&pose, &size, &table, &g, 0.1);
         let deep = alone.grasps.first().unwrap();
         assert!(deep.world_from_tcp.translation_m.z < best.world_from_tcp.translation_m.z - 0.01);
     }
@@ -1063,19 +1075,12 @@ mod tests {
     #[test]
     fn a_carton_is_ungraspable_for_the_hands_but_not_for_auto() {
         let set = GripperSet::default();
-        let o = ObjectInstance {
-            instance_id: 1,
-            category: "shipping_box".into(),
-            model_id: "m".into(),
-            world_from_object: upright(0.0, Vector3::new(0.0, 0.0, 0.1)),
-            size_m: Vector3::new(0.30, 0.20, 0.30),
-            symmetry: Default::default(),
-            split: posebench_core::Split::ZeroShot,
-            material: Default::default(),
-            mass_kg: 1.0,
-            settle: Default::default(),
-            attached_to: None,
-        };
+        let o = instance(
+            "shipping_box",
+            upright(0.0, Vector3::new(0.0, 0.0, 0.1)),
+            Vector3::new(0.30, 0.20, 0.30),
+            1.0,
+        );
         let franka = ungraspable_choice(GripperChoice::Franka, &set, &o, &[], 0.1, None).unwrap();
         assert!(franka.starts_with("too wide"), "{franka}");
         let wide = ungraspable_choice(GripperChoice::Wide, &set, &o, &[], 0.1, None).unwrap();
