@@ -33,7 +33,7 @@ fn oracle_grasps_succeed_and_more_noise_grasps_worse() {
     let rate = g["success_rate"].as_f64().unwrap();
     eprintln!("oracle: {n} trials, tier-1 {rate:.3}, tiers {}", g["tiers"]);
     // The faithful scenes leave few objects the Franka hand alone can take (lying, too wide;
-    // `--gripper auto` adds the wide gripper and the cup): 124 at this commit, the fingers pre-shaped
+    // `--gripper auto` adds the wide gripper, the pad and the cups): 124 at this commit, the fingers pre-shaped
     // to the planned width (fewer candidates blocked by neighbours than at full stroke).
     assert!(n >= 100, "only {n} graspable trials");
     // 0.86, not 0.90: measured 0.887. Leaning dominoes (4 g, 6 mm thick) get trials, and 13 of the
@@ -118,12 +118,12 @@ fn auto_grippers_cover_the_scene_and_every_tier_is_binned_per_gripper() {
     let g = &read_json(&out.join("metrics.json"))["grasp"];
     let n = g["n_trials"].as_u64().unwrap() as f64;
     let listed = g["ungraspable"].as_array().unwrap().len() as f64;
-    // With the wide gripper and the cup, most evaluated objects get a trial (franka alone: about a
-    // quarter); measured 76.8 % (395 of 514: the cup's seal judged on the true surface), this bound
-    // leaves room for scene changes.
-    assert!(n / (n + listed) >= 0.7, "auto covers {n} of {} objects", n + listed);
+    // With the wide gripper, the pad and the cups, most evaluated objects get a trial (franka alone:
+    // about a quarter); measured 87.0 % (447 of 514, the cups' seal judged on the true surface), this
+    // bound leaves room for scene changes.
+    assert!(n / (n + listed) >= 0.8, "auto covers {n} of {} objects", n + listed);
     let per = g["per_gripper"].as_object().unwrap();
-    for kind in ["franka", "wide", "suction"] {
+    for kind in ["franka", "wide", "pad", "bellows"] {
         assert!(per[kind]["n_trials"].as_u64().unwrap() > 10, "{kind}: {}", per[kind]);
     }
     // The tiers nest, overall and per gripper, and every bin carries every tier.
@@ -137,9 +137,9 @@ fn auto_grippers_cover_the_scene_and_every_tier_is_binned_per_gripper() {
         assert!(tiers.iter().all(|x| b["tiers"].get(x).is_some()), "{b}");
     }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
-    assert!(html.contains("Gripper suction") && html.contains("placed upright"), "per-gripper plots");
+    assert!(html.contains("Gripper bellows") && html.contains("placed upright"), "per-gripper plots");
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
-    assert!(md.contains("| suction") && md.contains("placed_upright"), "{md}");
+    assert!(md.contains("| pad") && md.contains("placed_upright"), "{md}");
 }
 
 #[test]
@@ -148,5 +148,8 @@ fn an_unknown_gripper_is_refused_before_anything_runs() {
     let args = ["run", "suites/smoke.toml", "--predictor", "oracle", "--grasp", "--gripper", "pincer"];
     let (code, _, stderr) = posebench(&[&args[..], &["--out", out.to_str().unwrap()]].concat());
     assert_eq!(code, 2, "{stderr}");
-    assert!(stderr.contains("pincer") && stderr.contains("franka, wide, suction, auto"), "{stderr}");
+    assert!(
+        stderr.contains("pincer") && stderr.contains("franka, wide, suction, bellows, pad, auto"),
+        "{stderr}"
+    );
 }

@@ -1,5 +1,5 @@
-//! Grasps: the grippers' geometry (two parallel-jaw hands and a suction cup), a planned grasp, and
-//! what became of it.
+//! Grasps: the grippers' geometry (two parallel-jaw hands and two suction cups), a planned grasp,
+//! and what became of it.
 //!
 //! **TCP frame** of a parallel-jaw hand (as the Franka hand's): `z` is the approach direction (from
 //! the palm towards the object), `y` the closing direction (the fingers move along ±y), `x = y × z`
@@ -118,6 +118,14 @@ pub struct SuctionSpec {
     pub seal_break_m: f64,
     /// Tilt of the object from where the cup took it that breaks the seal, degrees. Default 8.
     pub seal_break_deg: f64,
+    /// Whether the cup is planned on sideways faces too (shelves, stacked cartons), or only from
+    /// above. Default true; the bellows cup: false.
+    #[serde(default = "yes")]
+    pub side_faces: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Default for SuctionSpec {
@@ -134,11 +142,38 @@ impl Default for SuctionSpec {
             tool_length_m: 0.15,
             seal_break_m: 0.005,
             seal_break_deg: 8.0,
+            side_faces: true,
         }
     }
 }
 
 impl SuctionSpec {
+    /// A soft 2.5-fold bellows cup of the class sold for fruit, vegetables and cans: the same 40 mm
+    /// lip and vacuum as the default cup, a soft lip that closes over a surface up to 4 mm out of
+    /// plane (a lying can, a lemon: the flat cup's lip seals within 1.5 mm only), a deeper cup
+    /// (12 mm) and a longer stroke (25 mm) that follow a curved or tilted surface up to 30°. Its
+    /// hold is modelled as the flat cup's (the same spring, peel and drift limits). Planned from
+    /// above only: held sideways, a bellows' folds let the load sag and peel, and a flat cup is the
+    /// tool for vertical faces.
+    pub fn bellows() -> Self {
+        SuctionSpec {
+            bellows_m: 0.025,
+            seal_flatness_m: 0.004,
+            cup_depth_m: 0.012,
+            seal_max_tilt_deg: 30.0,
+            side_faces: false,
+            ..SuctionSpec::default()
+        }
+    }
+
+    /// A large flat vacuum pad for cartons: 80 mm across (four times the 40 mm cup's area: its pull,
+    /// and a peeling moment eight times as large), with the flat cup's lip and a 10 mm stroke, on a
+    /// 45 mm tool. Seals only on a flat face at least 9 cm wide; planned on faces turned up and
+    /// sideways.
+    pub fn pad() -> Self {
+        SuctionSpec { cup_radius_m: 0.04, bellows_m: 0.01, tool_radius_m: 0.045, ..SuctionSpec::default() }
+    }
+
     /// The vacuum's pull over the whole sealed cup, N.
     pub fn max_pull_n(&self) -> f64 {
         self.vacuum_pa * std::f64::consts::PI * self.cup_radius_m * self.cup_radius_m
@@ -154,13 +189,24 @@ pub enum GripperKind {
     Franka,
     /// The wide parallel gripper ([`GripperSpec::wide`]).
     Wide,
-    /// The suction cup ([`SuctionSpec`]).
+    /// The flat suction cup ([`SuctionSpec::default`]).
     Suction,
+    /// The soft bellows cup ([`SuctionSpec::bellows`]).
+    Bellows,
+    /// The large flat vacuum pad ([`SuctionSpec::pad`]).
+    Pad,
 }
 
 impl GripperKind {
-    /// Every kind, in the order `auto` tries them.
-    pub const ALL: [GripperKind; 3] = [GripperKind::Franka, GripperKind::Wide, GripperKind::Suction];
+    /// Every kind, in the order `auto` tries them: the jaws, the pad for wide flat faces, the
+    /// bellows cup from above, then the flat cup (which also takes sideways faces).
+    pub const ALL: [GripperKind; 5] = [
+        GripperKind::Franka,
+        GripperKind::Wide,
+        GripperKind::Pad,
+        GripperKind::Bellows,
+        GripperKind::Suction,
+    ];
 
     /// The name used on the command line, in suites and in results.
     pub fn name(self) -> &'static str {
@@ -168,7 +214,14 @@ impl GripperKind {
             GripperKind::Franka => "franka",
             GripperKind::Wide => "wide",
             GripperKind::Suction => "suction",
+            GripperKind::Bellows => "bellows",
+            GripperKind::Pad => "pad",
         }
+    }
+
+    /// Whether the kind is a suction cup (held by a seal, not by jaws).
+    pub fn is_cup(self) -> bool {
+        matches!(self, GripperKind::Suction | GripperKind::Bellows | GripperKind::Pad)
     }
 }
 
@@ -178,7 +231,7 @@ impl std::fmt::Display for GripperKind {
     }
 }
 
-/// The gripper of a run: one of the three, or `auto` (chosen per object from its prediction).
+/// The gripper of a run: one of the four, or `auto` (chosen per object from its prediction).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum GripperChoice {
@@ -187,10 +240,14 @@ pub enum GripperChoice {
     Franka,
     /// The wide parallel gripper.
     Wide,
-    /// The suction cup.
+    /// The flat suction cup.
     Suction,
-    /// Per object, the first of franka, wide, suction whose planner finds a feasible grasp from the
-    /// prediction.
+    /// The soft bellows cup.
+    Bellows,
+    /// The large flat vacuum pad.
+    Pad,
+    /// Per object, the first of franka, wide, pad, bellows, suction whose planner finds a feasible
+    /// grasp from the prediction.
     Auto,
 }
 
@@ -200,7 +257,9 @@ impl GripperChoice {
         match self {
             GripperChoice::Franka => &GripperKind::ALL[0..1],
             GripperChoice::Wide => &GripperKind::ALL[1..2],
-            GripperChoice::Suction => &GripperKind::ALL[2..3],
+            GripperChoice::Pad => &GripperKind::ALL[2..3],
+            GripperChoice::Bellows => &GripperKind::ALL[3..4],
+            GripperChoice::Suction => &GripperKind::ALL[4..5],
             GripperChoice::Auto => &GripperKind::ALL,
         }
     }
@@ -213,8 +272,12 @@ impl std::str::FromStr for GripperChoice {
             "franka" => Ok(GripperChoice::Franka),
             "wide" => Ok(GripperChoice::Wide),
             "suction" => Ok(GripperChoice::Suction),
+            "bellows" => Ok(GripperChoice::Bellows),
+            "pad" => Ok(GripperChoice::Pad),
             "auto" => Ok(GripperChoice::Auto),
-            other => Err(format!("unknown gripper {other:?}; expected one of: franka, wide, suction, auto")),
+            other => Err(format!(
+                "unknown gripper {other:?}; expected one of: franka, wide, suction, bellows, pad, auto"
+            )),
         }
     }
 }
@@ -225,13 +288,16 @@ impl std::fmt::Display for GripperChoice {
             GripperChoice::Franka => "franka",
             GripperChoice::Wide => "wide",
             GripperChoice::Suction => "suction",
+            GripperChoice::Bellows => "bellows",
+            GripperChoice::Pad => "pad",
             GripperChoice::Auto => "auto",
         })
     }
 }
 
-/// The three grippers' specifications. `Default`: [`GripperSpec::franka`], [`GripperSpec::wide`],
-/// [`SuctionSpec::default`] (a derived one would make the wide gripper a second Franka hand).
+/// The four grippers' specifications. `Default`: [`GripperSpec::franka`], [`GripperSpec::wide`],
+/// [`SuctionSpec::default`], [`SuctionSpec::bellows`] (a derived one would make the wide gripper a
+/// second Franka hand).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GripperSet {
     /// The Franka hand.
@@ -239,9 +305,15 @@ pub struct GripperSet {
     /// The wide parallel gripper.
     #[serde(default = "GripperSpec::wide")]
     pub wide: GripperSpec,
-    /// The suction cup.
+    /// The flat suction cup.
     #[serde(default)]
     pub suction: SuctionSpec,
+    /// The bellows cup.
+    #[serde(default = "SuctionSpec::bellows")]
+    pub bellows: SuctionSpec,
+    /// The vacuum pad.
+    #[serde(default = "SuctionSpec::pad")]
+    pub pad: SuctionSpec,
 }
 
 impl Default for GripperSet {
@@ -250,17 +322,29 @@ impl Default for GripperSet {
             franka: GripperSpec::franka(),
             wide: GripperSpec::wide(),
             suction: SuctionSpec::default(),
+            bellows: SuctionSpec::bellows(),
+            pad: SuctionSpec::pad(),
         }
     }
 }
 
 impl GripperSet {
-    /// The parallel-jaw hand of a kind (`None` for the suction cup).
+    /// The parallel-jaw hand of a kind (`None` for the cups).
     pub fn jaw(&self, kind: GripperKind) -> Option<&GripperSpec> {
         match kind {
             GripperKind::Franka => Some(&self.franka),
             GripperKind::Wide => Some(&self.wide),
-            GripperKind::Suction => None,
+            GripperKind::Suction | GripperKind::Bellows | GripperKind::Pad => None,
+        }
+    }
+
+    /// The suction cup of a kind (`None` for the jaws).
+    pub fn cup(&self, kind: GripperKind) -> Option<&SuctionSpec> {
+        match kind {
+            GripperKind::Suction => Some(&self.suction),
+            GripperKind::Bellows => Some(&self.bellows),
+            GripperKind::Pad => Some(&self.pad),
+            GripperKind::Franka | GripperKind::Wide => None,
         }
     }
 }

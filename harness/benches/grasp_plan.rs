@@ -1,9 +1,9 @@
 //! Grasp planning, the part of a grasp trial before the physics: in a settled 30-object scene of
 //! each domain, rendered from its cameras (perfect depth), every free object they see, from the
 //! camera it covers most pixels in, is planned for with `--gripper auto` as the trial plans it
-//! (`plan_choice_placing`: franka, wide, suction, grasps that can place upright first) from its true
-//! box against that view's point cloud (`plan_auto`), and labelled as the run labels it
-//! (`ungraspable_choice` from the true box, the cup's seal judged on the true surface of the settled
+//! (`plan_choice_placing`: franka, wide, pad, bellows, suction, grasps that can place upright first)
+//! from its true box against that view's point cloud (`plan_auto`), and labelled as the run labels it
+//! (`ungraspable_choice` from the true box, the cups' seal judged on the true surface of the settled
 //! scene: `label_auto`). Throughput is objects.
 //!
 //! Run: `cargo bench -p posebench --bench grasp_plan`. Figures are in `reports/grasp-bench.md`.
@@ -89,8 +89,8 @@ fn bench(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("label_auto", d), |b| {
             b.iter(|| {
                 for (o, k) in &objects {
-                    let seals = |tcp: &posebench_core::Pose| -> Result<(), String> {
-                        world.seals(o.instance_id, tcp, &set.suction, &params).map_err(|e| e.to_string())?
+                    let seals = |tcp: &posebench_core::Pose, cup: &posebench_core::SuctionSpec| {
+                        world.seals(o.instance_id, tcp, cup, &params).map_err(|e| e.to_string())?
                     };
                     black_box(ungraspable_choice(
                         GripperChoice::Auto,

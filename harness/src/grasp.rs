@@ -27,23 +27,30 @@
 //!
 //! Suction candidates ([`plan_suction`]): the cup on the centre of each face of the predicted box
 //! whose outward normal is within 30° of up (approach along the normal, `SuctionTop`) or within 20°
-//! of horizontal (`SuctionSide`, for shelves and stacked cartons). A face is rejected when it is
-//! narrower than the cup's diameter plus 5 mm each side, or when the tool, swept from the
-//! pre-grasp to the face (a cylinder of the tool's radius plus 3 mm, from 1.5 cm in front of the face
-//! back), would contain more than [`COLLISION_POINTS`] observed points, or when the observed points
-//! under the lip say it would not seal (not seen, not closed, tilted, a hole or an opening, a surface
-//! rising into the cup: [`OBSERVED_LIP_TOL_M`]); the cup then goes to the observed surface. Ranked by
-//! `score = base + 0.2·min(1, width / 4r) + 0.2·cos(tilt)`, base 1.0 for top faces and 0.6 for side
-//! faces.
+//! of horizontal (`SuctionSide`, for shelves and stacked cartons; only for a cup with
+//! `side_faces`), and, where no face is turned up (a round fruit, a can lying on its side whose box
+//! is turned about its axis), straight down onto the box's top over its centre. A placement is
+//! rejected when the box is narrower there than the cup's diameter plus 5 mm each side, or when the
+//! tool, swept from the pre-grasp to the face (a cylinder of the tool's radius plus 3 mm, from 1.5
+//! cm in front of the face back), would contain more than [`COLLISION_POINTS`] observed points, or
+//! when the observed points under the lip say it would not seal (not seen, not closed within the
+//! cup's `seal_flatness_m` plus [`OBSERVED_LIP_ROOM_M`], tilted, a hole or an opening, a surface
+//! rising into the cup); the cup then goes to the observed surface. Ranked by
+//! `score = base + 0.2·min(1, width / 4r) + 0.2·cos(tilt)`, base 1.0 for placements from above and
+//! 0.6 for side faces. The two cups — the flat one and the soft bellows cup
+//! (`SuctionSpec::bellows`: its lip closes over a surface 4 mm out of plane, from above only) —
+//! are planned the same way with their own geometry.
 //!
-//! **`auto`** ([`plan_choice`]): per object, the first of franka, wide, suction whose planner finds a
-//! feasible grasp from the prediction — the small hand first (it fits between neighbours and
-//! squeezes hardest per gram of hand), the wide one for what the small one cannot span, the cup for
-//! what no jaw spans. A pick that is then placed upright (the grasp trials:
+//! **`auto`** ([`plan_choice`]): per object, the first of franka, wide, bellows, suction whose
+//! planner finds a feasible grasp from the prediction — the small hand first (it fits between
+//! neighbours and squeezes hardest per gram of hand), the wide one for what the small one cannot
+//! span, the bellows cup from above for what no jaw spans (it seals on the flat tops the flat cup
+//! seals on and on the curved ones it does not), the flat cup for the sideways faces left (cartons
+//! on shelves). A pick that is then placed upright (the grasp trials:
 //! [`plan_choice_placing`]) first takes the first jaw with a grasp that [`can_place`] — not
 //! closing along the object's believed up direction, which would leave a finger under it once
 //! turned upright (a can lying on its side held by its ends) — and within a kind ranks those
-//! first; the cup is not chosen over a jaw only to place.
+//! first; a cup is not chosen over a jaw only to place.
 //!
 //! Every planned grasp carries the planner's belief (`tcp_from_object`, `object_size_m`: the
 //! predicted box in the TCP frame), from which the place stage turns the object upright.
@@ -372,15 +379,15 @@ fn points_in_tool(tcp: &Pose, cloud: &[Vector3<f64>], s: &SuctionSpec, pre_grasp
         .count()
 }
 
-/// Largest deviation (90th percentile) of the observed points on the lip's circle from their plane
-/// for a cup placement, m: the seal tolerance plus room for depth noise.
-pub const OBSERVED_LIP_TOL_M: f64 = 0.004;
+/// Room for depth noise over a cup's `seal_flatness_m` in the largest deviation (90th percentile)
+/// of the observed points on the lip's circle from their plane, m (the flat cup: 4 mm in all).
+pub const OBSERVED_LIP_ROOM_M: f64 = 0.0025;
 
 /// What the observed points say of a cup at `tcp` (lip centre, axis z into the surface): `Ok(d)`, the
 /// observed lip plane's offset along the axis at the centre, or why the cup would not seal there. The
 /// points within 4 cm of the face plane are split into the lip's annulus (radius −4 mm to +2 mm) and
 /// the inside. The annulus must be seen in at least 9 of 12 sectors and fit a plane within
-/// [`OBSERVED_LIP_TOL_M`] (90th percentile) tilted at most `seal_max_tilt_deg`; the inside must be seen
+/// `seal_flatness_m` plus [`OBSERVED_LIP_ROOM_M`] (90th percentile) tilted at most `seal_max_tilt_deg`; the inside must be seen
 /// (3 points or more) with at most a tenth of its points more than 1 cm behind the lip plane (a hole,
 /// an open mug) and its 90th percentile rising into the cup by at most `cup_depth_m`.
 fn observed_seal(tcp: &Pose, cloud: &[Vector3<f64>], s: &SuctionSpec) -> Result<f64, String> {
@@ -419,7 +426,7 @@ fn observed_seal(tcp: &Pose, cloud: &[Vector3<f64>], s: &SuctionSpec) -> Result<
         v[((v.len() as f64 * 0.9) as usize).min(v.len() - 1)]
     };
     let residual = p90(ring.iter().map(|q| (q.z - plane(q)).abs()).collect());
-    if residual > OBSERVED_LIP_TOL_M {
+    if residual > s.seal_flatness_m + OBSERVED_LIP_ROOM_M {
         return Err(format!("the observed lip is not closed: {:.1} mm from a plane", residual * 1e3));
     }
     let tilt_deg = c.xy().norm().atan().to_degrees();
@@ -440,22 +447,70 @@ fn observed_seal(tcp: &Pose, cloud: &[Vector3<f64>], s: &SuctionSpec) -> Result<
     Ok(c.z)
 }
 
-/// Plans suction grasps of a box at `world_from_object` with full sides `size_m` (both predicted),
-/// against the observed points `cloud_world` (which must also say the cup would seal).
+/// Plans grasps of the cup `s` (of gripper `kind`) on a box at `world_from_object` with full sides
+/// `size_m` (both predicted), against the observed points `cloud_world` (which must also say the cup
+/// would seal).
 pub fn plan_suction(
+    kind: GripperKind,
     world_from_object: &Pose,
     size_m: &Vector3<f64>,
     cloud_world: &[Vector3<f64>],
     s: &SuctionSpec,
     pre_grasp_m: f64,
 ) -> Plan {
-    suction_plan(world_from_object, size_m, cloud_world, s, pre_grasp_m, true)
+    suction_plan(kind, world_from_object, size_m, cloud_world, s, pre_grasp_m, true)
+}
+
+/// A cup placement: where the lip's centre goes, the surface's outward normal there (the cup
+/// approaches against it), the box's narrowest width across it and its name.
+struct CupPlacement {
+    name: String,
+    face: Vector3<f64>,
+    normal: Vector3<f64>,
+    width: f64,
+}
+
+/// The cup placements of [`suction_plan`] on a box, before any test: the centre of each face turned
+/// up (or sideways, with `side_faces`), and straight down over the centre where no face is turned up.
+fn cup_placements(world_from_object: &Pose, size_m: &Vector3<f64>, s: &SuctionSpec) -> Vec<CupPlacement> {
+    let r = &world_from_object.rotation;
+    let c = world_from_object.translation_m;
+    let mut out = Vec::new();
+    let mut any_up = false;
+    for k in 0..3 {
+        for sign in [1.0, -1.0] {
+            let n = r.matrix().column(k) * sign;
+            if n.z >= 30f64.to_radians().cos() {
+                any_up = true;
+            } else if !(s.side_faces && n.z.abs() <= 20f64.to_radians().sin()) {
+                continue;
+            }
+            let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+            out.push(CupPlacement {
+                name: format!("cup on face {}{}", if sign > 0.0 { "+" } else { "-" }, ['x', 'y', 'z'][k]),
+                face: c + n * (size_m[k] / 2.0),
+                normal: n.into_owned(),
+                width: size_m[a].min(size_m[b]),
+            });
+        }
+    }
+    if !any_up {
+        let [a, b] = horizontal_axes(r);
+        out.push(CupPlacement {
+            name: "cup straight down (no face turned up)".into(),
+            face: c + Vector3::z() * half_extent(r, size_m, &Vector3::z()),
+            normal: Vector3::z(),
+            width: 2.0 * half_extent(r, size_m, &a).min(half_extent(r, size_m, &b)),
+        });
+    }
+    out
 }
 
 /// The cup placements on a box free of observed points; with `observe_surface`, only those where the
 /// observed points also say the cup would seal (the planner), otherwise whatever they say of the seal
 /// (the evaluation-side label, which judges the seal on the true surface instead).
 fn suction_plan(
+    kind: GripperKind,
     world_from_object: &Pose,
     size_m: &Vector3<f64>,
     cloud_world: &[Vector3<f64>],
@@ -463,71 +518,56 @@ fn suction_plan(
     pre_grasp_m: f64,
     observe_surface: bool,
 ) -> Plan {
-    let r = &world_from_object.rotation;
     let c = world_from_object.translation_m;
     let near = near_points(cloud_world, &c, size_m.norm() / 2.0 + pre_grasp_m + s.tool_length_m + 0.05);
     let need = 2.0 * (s.cup_radius_m + CUP_EDGE_MARGIN_M);
     let mut out = Plan::default();
-    for k in 0..3 {
-        for sign in [1.0, -1.0] {
-            let n = r.matrix().column(k) * sign;
-            let up = n.z;
-            let approach = if up >= 30f64.to_radians().cos() {
-                Approach::SuctionTop
-            } else if up.abs() <= 20f64.to_radians().sin() {
-                Approach::SuctionSide
-            } else {
-                continue;
-            };
-            let name = format!("cup on face {}{}", if sign > 0.0 { "+" } else { "-" }, ['x', 'y', 'z'][k]);
-            let (a, b) = ((k + 1) % 3, (k + 2) % 3);
-            let width = size_m[a].min(size_m[b]);
-            if width < need {
-                out.rejected.push(format!(
-                    "{name}: face {:.1} cm wide, the cup needs {:.1} cm",
-                    width * 100.0,
-                    need * 100.0
-                ));
-                continue;
-            }
-            let face = c + n * (size_m[k] / 2.0);
-            let z = -n.into_owned();
-            let across = if z.z.abs() < 0.9 { z.cross(&Vector3::z()) } else { z.cross(&Vector3::x()) };
-            let x = across.normalize();
-            let y = z.cross(&x);
-            let tcp = Pose::new(
-                Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[x, y, z])),
-                face,
-            );
-            let hits = points_in_tool(&tcp, &near, s, pre_grasp_m);
-            if hits > COLLISION_POINTS {
-                out.rejected.push(format!("{name}: the tool would collide with {hits} observed points"));
-                continue;
-            }
-            // With observed points, the cup goes where they say the surface is, if they say it seals.
-            let tcp = if cloud_world.is_empty() || !observe_surface {
-                tcp
-            } else {
-                match observed_seal(&tcp, &near, s) {
-                    Ok(d) => Pose::new(tcp.rotation, tcp.translation_m + z * d),
-                    Err(why) => {
-                        out.rejected.push(format!("{name}: {why}"));
-                        continue;
-                    }
-                }
-            };
-            let base = if approach == Approach::SuctionTop { 1.0 } else { 0.6 };
-            let score = base + 0.2 * (width / (4.0 * s.cup_radius_m)).min(1.0) + 0.2 * up.abs();
-            out.grasps.push(Grasp {
-                world_from_tcp: tcp,
-                approach,
-                width_m: width,
-                score,
-                gripper: GripperKind::Suction,
-                tcp_from_object: Some(tcp.inverse().compose(world_from_object)),
-                object_size_m: Some(*size_m),
-            });
+    for CupPlacement { name, face, normal: n, width } in cup_placements(world_from_object, size_m, s) {
+        let up = n.z;
+        let approach =
+            if up >= 30f64.to_radians().cos() { Approach::SuctionTop } else { Approach::SuctionSide };
+        if width < need {
+            out.rejected.push(format!(
+                "{name}: face {:.1} cm wide, the cup needs {:.1} cm",
+                width * 100.0,
+                need * 100.0
+            ));
+            continue;
         }
+        let z = -n;
+        let across = if z.z.abs() < 0.9 { z.cross(&Vector3::z()) } else { z.cross(&Vector3::x()) };
+        let x = across.normalize();
+        let y = z.cross(&x);
+        let tcp =
+            Pose::new(Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[x, y, z])), face);
+        let hits = points_in_tool(&tcp, &near, s, pre_grasp_m);
+        if hits > COLLISION_POINTS {
+            out.rejected.push(format!("{name}: the tool would collide with {hits} observed points"));
+            continue;
+        }
+        // With observed points, the cup goes where they say the surface is, if they say it seals.
+        let tcp = if cloud_world.is_empty() || !observe_surface {
+            tcp
+        } else {
+            match observed_seal(&tcp, &near, s) {
+                Ok(d) => Pose::new(tcp.rotation, tcp.translation_m + z * d),
+                Err(why) => {
+                    out.rejected.push(format!("{name}: {why}"));
+                    continue;
+                }
+            }
+        };
+        let base = if approach == Approach::SuctionTop { 1.0 } else { 0.6 };
+        let score = base + 0.2 * (width / (4.0 * s.cup_radius_m)).min(1.0) + 0.2 * up.abs();
+        out.grasps.push(Grasp {
+            world_from_tcp: tcp,
+            approach,
+            width_m: width,
+            score,
+            gripper: kind,
+            tcp_from_object: Some(tcp.inverse().compose(world_from_object)),
+            object_size_m: Some(*size_m),
+        });
     }
     out.grasps.sort_by(|x, y| y.score.total_cmp(&x.score));
     out
@@ -542,15 +582,16 @@ pub fn plan_kind(
     cloud_world: &[Vector3<f64>],
     pre_grasp_m: f64,
 ) -> Plan {
-    match set.jaw(kind) {
-        Some(g) => {
+    match (set.jaw(kind), set.cup(kind)) {
+        (Some(g), _) => {
             let mut p = plan(world_from_object, size_m, cloud_world, g, pre_grasp_m);
             for x in &mut p.grasps {
                 x.gripper = kind;
             }
             p
         }
-        None => plan_suction(world_from_object, size_m, cloud_world, &set.suction, pre_grasp_m),
+        (None, Some(cup)) => plan_suction(kind, world_from_object, size_m, cloud_world, cup, pre_grasp_m),
+        (None, None) => unreachable!("every gripper kind is a jaw or a cup"),
     }
 }
 
@@ -628,7 +669,7 @@ pub const PLACE_AXIS_COS: f64 = std::f64::consts::FRAC_1_SQRT_2;
 pub fn can_place(grasp: &Grasp, up: &Vector3<f64>) -> bool {
     let r = grasp.world_from_tcp.rotation;
     match grasp.gripper {
-        GripperKind::Suction => (r * Vector3::z()).dot(up) < PLACE_AXIS_COS,
+        k if k.is_cup() => (r * Vector3::z()).dot(up) < PLACE_AXIS_COS,
         _ => (r * Vector3::y()).dot(up).abs() < PLACE_AXIS_COS,
     }
 }
@@ -672,9 +713,9 @@ pub fn plan_choice_placing(
     first.unwrap_or(Plan { grasps: Vec::new(), rejected })
 }
 
-/// Judges a cup placement (lip centre, axis into the surface) on the true geometry: `Ok` when it
-/// would seal, else why not (`posebench_scenes::grasp::GraspWorld::seals`).
-pub type SealOracle<'a> = &'a (dyn Fn(&Pose) -> Result<(), String> + Sync);
+/// Judges a placement of a cup (lip centre, axis into the surface) on the true geometry: `Ok` when
+/// it would seal, else why not (`posebench_scenes::grasp::GraspWorld::seals`).
+pub type SealOracle<'a> = &'a (dyn Fn(&Pose, &SuctionSpec) -> Result<(), String> + Sync);
 
 /// Why no grasp of a run's gripper choice can take the object, judged from its true box (and, for
 /// the cup, with `seals`, its true surface): `None` when one of its kinds can; otherwise each kind's
@@ -689,9 +730,10 @@ pub fn ungraspable_choice(
 ) -> Option<String> {
     let mut reasons = Vec::new();
     for &kind in choice.kinds() {
-        let why = match set.jaw(kind) {
-            Some(g) => ungraspable(o, g, cloud_world, pre_grasp_m),
-            None => ungraspable_suction(o, &set.suction, cloud_world, pre_grasp_m, seals),
+        let why = match (set.jaw(kind), set.cup(kind)) {
+            (Some(g), _) => ungraspable(o, g, cloud_world, pre_grasp_m),
+            (None, Some(cup)) => ungraspable_suction(o, cup, cloud_world, pre_grasp_m, seals),
+            (None, None) => unreachable!("every gripper kind is a jaw or a cup"),
         };
         match why {
             None => return None,
@@ -711,21 +753,27 @@ pub fn ungraspable_suction(
     pre_grasp_m: f64,
     seals: Option<SealOracle<'_>>,
 ) -> Option<String> {
-    let from_truth = suction_plan(&o.world_from_object, &o.size_m, cloud_world, s, pre_grasp_m, false);
+    // The kind only names the grasps, which are not kept.
+    let from_truth = suction_plan(
+        GripperKind::Suction,
+        &o.world_from_object,
+        &o.size_m,
+        cloud_world,
+        s,
+        pre_grasp_m,
+        false,
+    );
     if !from_truth.grasps.is_empty() {
         // Without a seal oracle, a placement free of observed points is enough.
         let seals = seals?;
         let mut why = Vec::new();
         for g in &from_truth.grasps {
-            match seals(&g.world_from_tcp) {
+            match seals(&g.world_from_tcp, s) {
                 Ok(()) => return None,
                 Err(e) => why.push(e),
             }
         }
         return Some(format!("no seal on its true surface: {}", why.join("; ")));
-    }
-    if from_truth.rejected.is_empty() {
-        return Some("no face turned up or sideways for the cup".into());
     }
     if from_truth.rejected.iter().all(|r| r.contains("wide, the cup needs")) {
         return Some(format!(
@@ -988,17 +1036,19 @@ mod tests {
     }
 
     #[test]
-    fn auto_takes_the_small_hand_then_the_wide_one_then_the_cup() {
+    fn auto_takes_the_small_hand_then_the_wide_one_then_a_cup() {
         let set = GripperSet::default();
         let pick = |size: Vector3<f64>| {
             let pose = upright(0.0, Vector3::new(0.0, 0.0, size.y / 2.0));
             let p = plan_choice(GripperChoice::Auto, &set, &pose, &size, &[], 0.1);
             p.grasps.first().map(|g| (g.gripper, g.approach))
         };
-        // A can, a 11 cm box, a 30 cm carton.
+        // A can, a 11 cm box, a 30 cm carton (the pad), an 8 cm tile 1 cm thick with no table seen
+        // under it (too flat for the pads, narrower than the pad: the bellows cup).
         assert_eq!(pick(Vector3::new(0.06, 0.12, 0.06)).map(|x| x.0), Some(GripperKind::Franka));
         assert_eq!(pick(Vector3::new(0.11, 0.15, 0.11)).map(|x| x.0), Some(GripperKind::Wide));
-        assert_eq!(pick(Vector3::new(0.30, 0.20, 0.30)), Some((GripperKind::Suction, Approach::SuctionTop)));
+        assert_eq!(pick(Vector3::new(0.30, 0.20, 0.30)), Some((GripperKind::Pad, Approach::SuctionTop)));
+        assert_eq!(pick(Vector3::new(0.08, 0.01, 0.08)), Some((GripperKind::Bellows, Approach::SuctionTop)));
         // Each planned grasp carries the belief it was planned from.
         let pose = upright(0.0, Vector3::new(0.0, 0.0, 0.1));
         let size = Vector3::new(0.30, 0.20, 0.30);
@@ -1118,14 +1168,66 @@ mod tests {
             }
             out
         };
-        let flat = plan_suction(&pose, &size, &top(false, false), &s, 0.1);
+        let flat = plan_suction(GripperKind::Suction, &pose, &size, &top(false, false), &s, 0.1);
         let best = flat.grasps.first().expect("a flat top seals");
         assert_eq!(best.approach, Approach::SuctionTop);
         assert!((best.world_from_tcp.translation_m.z - 0.2).abs() < 1e-6, "the cup goes to the surface");
-        let open = plan_suction(&pose, &size, &top(true, false), &s, 0.1);
+        let open = plan_suction(GripperKind::Suction, &pose, &size, &top(true, false), &s, 0.1);
         assert!(open.grasps.iter().all(|g| g.approach != Approach::SuctionTop));
         assert!(open.rejected.iter().any(|r| r.contains("hole or opening")), "{:?}", open.rejected);
-        let bent = plan_suction(&pose, &size, &top(false, true), &s, 0.1);
+        let bent = plan_suction(GripperKind::Suction, &pose, &size, &top(false, true), &s, 0.1);
         assert!(bent.rejected.iter().any(|r| r.contains("not closed")), "{:?}", bent.rejected);
+    }
+
+    #[test]
+    fn a_cup_goes_straight_down_where_no_face_is_turned_up_and_the_bellows_only_from_above() {
+        // A 12 cm cube turned 45° about world x: two faces lean 45° either way, none is up.
+        let turned = Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_4);
+        let pose = Pose::new(turned, Vector3::new(0.0, 0.0, 0.3));
+        let size = Vector3::new(0.12, 0.12, 0.12);
+        for kind in [GripperKind::Suction, GripperKind::Bellows] {
+            let set = GripperSet::default();
+            let p = plan_suction(kind, &pose, &size, &[], set.cup(kind).unwrap(), 0.1);
+            let down = p.grasps.iter().find(|g| g.approach == Approach::SuctionTop).expect("straight down");
+            assert_eq!(down.gripper, kind);
+            // On the box's top edge (0.3 + 6 √2 cm), the axis down.
+            assert!((down.world_from_tcp.translation_m.z - (0.3 + 0.06 * 2f64.sqrt())).abs() < 1e-9);
+            assert!((down.world_from_tcp.rotation * Vector3::z() + Vector3::z()).norm() < 1e-9);
+            let sides = p.grasps.iter().filter(|g| g.approach == Approach::SuctionSide).count();
+            // The flat cup also takes the two faces that stand sideways (±x); the bellows does not.
+            assert_eq!(sides, if kind == GripperKind::Suction { 2 } else { 0 }, "{kind}");
+        }
+        // A face within 30° of up: no straight-down placement besides it.
+        let pose =
+            Pose::new(Rotation3::from_axis_angle(&Vector3::x_axis(), 0.3), Vector3::new(0.0, 0.0, 0.3));
+        let p = plan_suction(GripperKind::Bellows, &pose, &size, &[], &SuctionSpec::bellows(), 0.1);
+        assert_eq!(p.grasps.len(), 1);
+        assert!((p.grasps[0].world_from_tcp.rotation * Vector3::z()).z < -0.9);
+    }
+
+    #[test]
+    fn the_bellows_cup_is_planned_on_a_lying_can_the_flat_cups_would_not_seal() {
+        // Observed points on a can of 4 cm radius lying along world y, its top at z = 0.2, a 2 mm
+        // grid: curved out of plane under a 40 mm lip, and narrower than the pad's 80 mm.
+        let radius = 0.04;
+        let mut cloud = Vec::new();
+        for i in -19..=19 {
+            for j in -40..=40 {
+                let (x, y) = (f64::from(i) * 0.002, f64::from(j) * 0.002);
+                cloud.push(Vector3::new(x, y, 0.2 - radius + (radius * radius - x * x).sqrt()));
+            }
+        }
+        let pose = Pose::new(Rotation3::identity(), Vector3::new(0.0, 0.0, 0.2 - radius));
+        let size = Vector3::new(2.0 * radius, 0.16, 2.0 * radius);
+        let set = GripperSet::default();
+        let bellows = plan_suction(GripperKind::Bellows, &pose, &size, &cloud, &set.bellows, 0.1);
+        assert!(!bellows.grasps.is_empty(), "{:?}", bellows.rejected);
+        let pad = plan_suction(GripperKind::Pad, &pose, &size, &cloud, &set.pad, 0.1);
+        assert!(pad.grasps.is_empty(), "{:?}", pad.grasps);
+        assert!(
+            pad.rejected.iter().any(|r| r.contains("cm wide") || r.contains("not closed")),
+            "{:?}",
+            pad.rejected
+        );
     }
 }

@@ -1,7 +1,8 @@
 //! One grasp trial (approach, close or seal, lift 10 cm, hold 1 s, five tugs, the 30 cm transport and
 //! the place stage) in a settled 30-object scene of each domain: the Franka hand top-down on the
-//! true box of each upright object narrow enough for it (`grasp_trial`), and the suction cup on the
-//! top face of each upright object at least 5 cm across (`suction_trial`).
+//! true box of each upright object narrow enough for it (`grasp_trial`), the flat suction cup and the
+//! bellows cup on the top face of each upright object at least 5 cm across (`suction_trial`,
+//! `bellows_trial`), and the vacuum pad on each at least 9 cm across (`pad_trial`).
 //!
 //! The articulated tasks from the parts' true poses in household scenes: `articulated_task`.
 //!
@@ -49,8 +50,18 @@ fn top_down(o: &ObjectInstance) -> Option<Grasp> {
 
 /// The cup on the centre of the top face of an upright object at least 5 cm across.
 fn cup_on_top(o: &ObjectInstance) -> Option<Grasp> {
+    cup_on_top_of(o, 0.05)
+}
+
+/// The pad on the centre of the top face of an upright object at least 9 cm across.
+fn pad_on_top(o: &ObjectInstance) -> Option<Grasp> {
+    cup_on_top_of(o, 0.09)
+}
+
+/// A cup on the centre of the top face of an upright object at least `min_width_m` across.
+fn cup_on_top_of(o: &ObjectInstance, min_width_m: f64) -> Option<Grasp> {
     let r = o.world_from_object.rotation;
-    if (r * Vector3::y()).z < 0.95 || o.size_m.x.min(o.size_m.z) < 0.05 {
+    if (r * Vector3::y()).z < 0.95 || o.size_m.x.min(o.size_m.z) < min_width_m {
         return None;
     }
     let top = o.world_from_object.translation_m + Vector3::z() * o.size_m.y / 2.0;
@@ -125,6 +136,8 @@ fn bench_trial(c: &mut Criterion) {
     let catalog = Catalog::builtin();
     bench_group(c, &catalog, "grasp_trial", top_down, Tool::Jaw(&GripperSpec::default()));
     bench_group(c, &catalog, "suction_trial", cup_on_top, Tool::Suction(&SuctionSpec::default()));
+    bench_group(c, &catalog, "bellows_trial", cup_on_top, Tool::Suction(&SuctionSpec::bellows()));
+    bench_group(c, &catalog, "pad_trial", pad_on_top, Tool::Suction(&SuctionSpec::pad()));
     bench_articulated(c, &catalog);
 }
 

@@ -1,5 +1,6 @@
 //! Executes a planned grasp in the **true** settled scene with rapier: a parallel-jaw hand (the
-//! Franka hand or the wide gripper) or a suction cup.
+//! Franka hand or the wide gripper) or a suction cup (the flat cup or the soft bellows cup: the same
+//! model with its own lip, stroke and depth, `SuctionSpec::bellows`).
 //!
 //! **Parallel jaw.** The hand is a kinematic (position-driven) palm; the two fingers are dynamic
 //! bodies on prismatic joints, pre-shaped to the planned width plus 1 cm each side, closed by
@@ -12,7 +13,8 @@
 //! rapier's soft contacts let a 70 N squeeze sink the pads in by a few millimetres, until they
 //! meet inside a thin object.
 //!
-//! **Suction cup.** The tool is a kinematic rigid cylinder behind the cup's bellows. At the end of
+//! **Suction cup** (the flat cup, the bellows cup and the pad are one model with their own
+//! `SuctionSpec`). The tool is a kinematic rigid cylinder behind the cup's bellows. At the end of
 //! the approach the cup stops where its axis meets the true surface, and the **seal** is judged on
 //! the true geometry under the lip: 31 rays along the axis (24 on the lip, 6 at half its radius, the
 //! centre) must all meet the target first; the lip's points must fit a plane within
@@ -205,6 +207,8 @@ impl<'a> Tool<'a> {
             GripperKind::Franka => Tool::Jaw(&set.franka),
             GripperKind::Wide => Tool::Jaw(&set.wide),
             GripperKind::Suction => Tool::Suction(&set.suction),
+            GripperKind::Bellows => Tool::Suction(&set.bellows),
+            GripperKind::Pad => Tool::Suction(&set.pad),
         }
     }
 }

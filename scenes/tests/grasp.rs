@@ -358,4 +358,12 @@ fn a_suction_cup_does_not_seal_across_a_lying_cans_side_and_says_why() {
     let label =
         world.seals(1, &grasp.world_from_tcp, &SuctionSpec::default(), &GraspParams::default()).unwrap();
     assert!(label.unwrap_err().starts_with("surface under the lip not closed"));
+    // The soft bellows cup closes its lip over the same curve, and lifts the can.
+    let bellows = SuctionSpec::bellows();
+    assert!(radius > 0.025, "a can of {radius} m radius: the bellows' lip would not close over it");
+    assert_eq!(world.seals(1, &grasp.world_from_tcp, &bellows, &GraspParams::default()).unwrap(), Ok(()));
+    let grasp = Grasp { gripper: GripperKind::Bellows, ..grasp };
+    let out =
+        world.execute_with_poses(1, &grasp, Tool::Suction(&bellows), &GraspParams::default()).unwrap().0;
+    assert!(out.lifted && out.held, "{out:?}");
 }

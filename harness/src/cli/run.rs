@@ -89,10 +89,12 @@ pub struct Args {
     /// `[grasp] enabled = true`).
     #[arg(long)]
     grasp: bool,
-    /// With grasps: the gripper — the Franka hand, a wide 140 mm parallel gripper, a suction cup,
-    /// or `auto` (per object, the first of those three whose planner finds a feasible grasp from the
-    /// prediction). Default: the suite's `[grasp] gripper`, else franka.
-    #[arg(long, value_name = "franka|wide|suction|auto")]
+    /// With grasps: the gripper — the Franka hand, a wide 140 mm parallel gripper, a 40 mm flat
+    /// suction cup, a 40 mm soft bellows cup (from above, for curved tops), an 80 mm vacuum pad (for
+    /// cartons), or `auto` (per object, the first of franka, wide, pad, bellows, suction whose
+    /// planner finds a feasible grasp from the prediction). Default: the suite's `[grasp] gripper`,
+    /// else franka.
+    #[arg(long, value_name = "franka|wide|suction|bellows|pad|auto")]
     gripper: Option<posebench_core::GripperChoice>,
     /// With grasps: also clutter rounds (observe, predict, grasp the best candidate, take out what was
     /// lifted, settle again, until cleared or two failures in a row) and report percent cleared.

@@ -25,7 +25,7 @@
 //! [grasp]                             # optional: grasp trials in every run of this suite
 //! enabled = true                      # (`posebench run --grasp` enables them for one run)
 //! clutter = true                      # also clutter rounds (`--grasp-clutter`)
-//! gripper = "auto"                    # franka | wide | suction | auto (`--gripper`; default franka)
+//! gripper = "auto"                    # franka | wide | suction | bellows | pad | auto (`--gripper`)
 //!
 //! [balance]                           # optional: category-balanced draws
 //! per_category = 40                   # placements each category of the pool is owed, spread over

@@ -316,8 +316,8 @@ fn drawer_then_pick(
     };
     // Judged from the true box (from above) and, for the cup, on the true surface of `w`.
     let graspable = |w: &GraspWorld, o: &ObjectInstance, cloud: &[Vector3<f64>]| {
-        let seals = |tcp: &posebench_core::Pose| -> Result<(), String> {
-            w.seals(o.instance_id, tcp, &set.suction, params).map_err(|e| e.to_string())?
+        let seals = |tcp: &posebench_core::Pose, cup: &posebench_core::SuctionSpec| -> Result<(), String> {
+            w.seals(o.instance_id, tcp, cup, params).map_err(|e| e.to_string())?
         };
         crate::grasp::ungraspable_choice(choice, set, o, cloud, params.pre_grasp_m, Some(&seals)).is_none()
             && !pick_plan(&o.world_from_object, &o.size_m, cloud).grasps.is_empty()

@@ -205,12 +205,11 @@ pub fn grasp_trials(
             // comes from (or the first view when there is no prediction): which objects get a trial
             // does not move with the sensor model.
             let cloud = &truth_clouds[input.map_or(0, |i| i.view_index)];
-            let seals = |tcp: &posebench_core::Pose| -> Result<(), String> {
-                let world = world.as_ref().map_err(|e| e.to_string())?;
-                world
-                    .seals(o.instance_id, tcp, &settings.grippers.suction, &settings.params)
-                    .map_err(|e| e.to_string())?
-            };
+            let seals =
+                |tcp: &posebench_core::Pose, cup: &posebench_core::SuctionSpec| -> Result<(), String> {
+                    let world = world.as_ref().map_err(|e| e.to_string())?;
+                    world.seals(o.instance_id, tcp, cup, &settings.params).map_err(|e| e.to_string())?
+                };
             trial.ungraspable = crate::grasp::ungraspable_choice(
                 settings.choice,
                 &settings.grippers,
