@@ -386,7 +386,7 @@ pub const OBSERVED_LIP_ROOM_M: f64 = 0.0025;
 /// What the observed points say of a cup at `tcp` (lip centre, axis z into the surface): `Ok(d)`, the
 /// observed lip plane's offset along the axis at the centre, or why the cup would not seal there. The
 /// points within 4 cm of the face plane are split into the lip's annulus (radius −4 mm to +2 mm) and
-/// the inside. The annulus must be seen in at least 9 of 12 sectors and fit a plane within
+/// the inside. The annulus must be seen in at least 8 of 12 sectors (two thirds) and fit a plane within
 /// `seal_flatness_m` plus [`OBSERVED_LIP_ROOM_M`] (90th percentile) tilted at most `seal_max_tilt_deg`; the inside must be seen
 /// (3 points or more) with at most a tenth of its points more than 1 cm behind the lip plane (a hole,
 /// an open mug) and its 90th percentile rising into the cup by at most `cup_depth_m`.
@@ -411,7 +411,7 @@ fn observed_seal(tcp: &Pose, cloud: &[Vector3<f64>], s: &SuctionSpec) -> Result<
         }
     }
     let seen = sectors.iter().filter(|x| **x).count();
-    if seen < 9 || inside.len() < 3 {
+    if seen < 8 || inside.len() < 3 {
         return Err(format!(
             "the surface under the cup is not seen ({seen} of 12 lip sectors, {} points inside)",
             inside.len()
