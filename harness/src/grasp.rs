@@ -37,20 +37,21 @@
 //! cup's `seal_flatness_m` plus [`OBSERVED_LIP_ROOM_M`], tilted, a hole or an opening, a surface
 //! rising into the cup); the cup then goes to the observed surface. Ranked by
 //! `score = base + 0.2·min(1, width / 4r) + 0.2·cos(tilt)`, base 1.0 for placements from above and
-//! 0.6 for side faces. The two cups — the flat one and the soft bellows cup
-//! (`SuctionSpec::bellows`: its lip closes over a surface 4 mm out of plane, from above only) —
-//! are planned the same way with their own geometry.
+//! 0.6 for side faces. The three cups — the flat 40 mm cup, the soft bellows cup
+//! (`SuctionSpec::bellows`: its lip closes over a surface 4 mm out of plane, from above only) and
+//! the 80 mm vacuum pad (`SuctionSpec::pad`: faces at least 9 cm wide) — are planned the same way
+//! with their own geometry.
 //!
-//! **`auto`** ([`plan_choice`]): per object, the first of franka, wide, bellows, suction whose
+//! **`auto`** ([`plan_choice`]): per object, the first of franka, wide, pad, bellows, suction whose
 //! planner finds a feasible grasp from the prediction — the small hand first (it fits between
 //! neighbours and squeezes hardest per gram of hand), the wide one for what the small one cannot
-//! span, the bellows cup from above for what no jaw spans (it seals on the flat tops the flat cup
-//! seals on and on the curved ones it does not), the flat cup for the sideways faces left (cartons
-//! on shelves). A pick that is then placed upright (the grasp trials:
-//! [`plan_choice_placing`]) first takes the first jaw with a grasp that [`can_place`] — not
-//! closing along the object's believed up direction, which would leave a finger under it once
-//! turned upright (a can lying on its side held by its ends) — and within a kind ranks those
-//! first; a cup is not chosen over a jaw only to place.
+//! span, the pad for the wide flat faces of what no jaw spans (cartons: the most hold), the
+//! bellows cup from above for the rest (it seals on the flat tops the flat cup seals on and on the
+//! curved ones it does not), the flat cup for the sideways faces left. A pick that is then placed
+//! upright (the grasp trials: [`plan_choice_placing`]) first takes the first jaw with a grasp that
+//! [`can_place`] — not closing along the object's believed up direction, which would leave a
+//! finger under it once turned upright (a can lying on its side held by its ends) — and within a
+//! kind ranks those first; a cup is not chosen over a jaw only to place.
 //!
 //! Every planned grasp carries the planner's belief (`tcp_from_object`, `object_size_m`: the
 //! predicted box in the TCP frame), from which the place stage turns the object upright.
@@ -386,10 +387,11 @@ pub const OBSERVED_LIP_ROOM_M: f64 = 0.0025;
 /// What the observed points say of a cup at `tcp` (lip centre, axis z into the surface): `Ok(d)`, the
 /// observed lip plane's offset along the axis at the centre, or why the cup would not seal there. The
 /// points within 4 cm of the face plane are split into the lip's annulus (radius −4 mm to +2 mm) and
-/// the inside. The annulus must be seen in at least 8 of 12 sectors (two thirds) and fit a plane within
-/// `seal_flatness_m` plus [`OBSERVED_LIP_ROOM_M`] (90th percentile) tilted at most `seal_max_tilt_deg`; the inside must be seen
-/// (3 points or more) with at most a tenth of its points more than 1 cm behind the lip plane (a hole,
-/// an open mug) and its 90th percentile rising into the cup by at most `cup_depth_m`.
+/// the inside. The annulus must be seen in at least 8 of 12 sectors (two thirds) and fit a plane
+/// within `seal_flatness_m` plus [`OBSERVED_LIP_ROOM_M`] (90th percentile) tilted at most
+/// `seal_max_tilt_deg`; the inside must be seen (3 points or more) with at most a tenth of its points
+/// more than 1 cm behind the lip plane (a hole, an open mug) and its 90th percentile rising into the
+/// cup by at most `cup_depth_m`.
 fn observed_seal(tcp: &Pose, cloud: &[Vector3<f64>], s: &SuctionSpec) -> Result<f64, String> {
     let inv = tcp.inverse();
     let r = s.cup_radius_m;
@@ -677,7 +679,7 @@ pub fn can_place(grasp: &Grasp, up: &Vector3<f64>) -> bool {
 /// [`plan_choice`] for a pick that is then placed upright: `up` is the object's believed up
 /// direction (the prediction's, by the category's symmetry: `SymLabel::nearest_up`). Within each
 /// kind the grasps that [`can_place`] come first, in score order; `auto` takes the first jaw kind
-/// with such a grasp, and otherwise the kind [`plan_choice`] takes: the cup, whose seal is the
+/// with such a grasp, and otherwise the kind [`plan_choice`] takes: a cup, whose seal is the
 /// least sure hold, is not chosen over a jaw only to place.
 pub fn plan_choice_placing(
     choice: GripperChoice,
