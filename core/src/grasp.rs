@@ -167,11 +167,18 @@ impl SuctionSpec {
     }
 
     /// A large flat vacuum pad for cartons: 80 mm across (four times the 40 mm cup's area: its pull,
-    /// and a peeling moment eight times as large), with the flat cup's lip and a 10 mm stroke, on a
-    /// 45 mm tool. Seals only on a flat face at least 9 cm wide; planned on faces turned up and
-    /// sideways.
+    /// and a peeling moment eight times as large), with the flat cup's lip, a shallow 5 mm cup (a
+    /// dome such as a 20 cm ball's rises 8 mm into an 80 mm lip: the bellows takes it) and a 10 mm
+    /// stroke, on a 45 mm tool. Seals only on a flat face at least 9 cm wide; planned on faces turned
+    /// up and sideways.
     pub fn pad() -> Self {
-        SuctionSpec { cup_radius_m: 0.04, bellows_m: 0.01, tool_radius_m: 0.045, ..SuctionSpec::default() }
+        SuctionSpec {
+            cup_radius_m: 0.04,
+            bellows_m: 0.01,
+            cup_depth_m: 0.005,
+            tool_radius_m: 0.045,
+            ..SuctionSpec::default()
+        }
     }
 
     /// The vacuum's pull over the whole sealed cup, N.

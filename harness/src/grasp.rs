@@ -435,6 +435,14 @@ fn observed_seal(tcp: &Pose, cloud: &[Vector3<f64>], s: &SuctionSpec) -> Result<
     if tilt_deg > s.seal_max_tilt_deg {
         return Err(format!("the observed surface is tilted {tilt_deg:.0}° from the cup's axis"));
     }
+    // The lip must follow the tilt within the stroke: across its diameter the plane rises 2r·tan.
+    let span = 2.0 * r * c.xy().norm();
+    if span > s.bellows_m {
+        return Err(format!(
+            "the observed surface is tilted {tilt_deg:.0}°: the lip would have to conform over {:.1} mm, beyond the stroke",
+            span * 1e3
+        ));
+    }
     let behind = inside.iter().filter(|q| q.z - plane(q) > 0.01).count();
     if behind * 10 > inside.len() {
         return Err(format!(
