@@ -1,4 +1,4 @@
-//! Grasps: the grippers' geometry (two parallel-jaw hands and two suction cups), a planned grasp,
+//! Grasps: the grippers' geometry (two parallel-jaw hands and three suction cups), a planned grasp,
 //! and what became of it.
 //!
 //! **TCP frame** of a parallel-jaw hand (as the Franka hand's): `z` is the approach direction (from
@@ -238,7 +238,7 @@ impl std::fmt::Display for GripperKind {
     }
 }
 
-/// The gripper of a run: one of the four, or `auto` (chosen per object from its prediction).
+/// The gripper of a run: one of the five, or `auto` (chosen per object from its prediction).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum GripperChoice {
@@ -302,8 +302,9 @@ impl std::fmt::Display for GripperChoice {
     }
 }
 
-/// The four grippers' specifications. `Default`: [`GripperSpec::franka`], [`GripperSpec::wide`],
-/// [`SuctionSpec::default`], [`SuctionSpec::bellows`] (a derived one would make the wide gripper a
+/// The five grippers' specifications (`posebench_scenes::grasp::Tool::of` gives a kind's).
+/// `Default`: [`GripperSpec::franka`], [`GripperSpec::wide`], [`SuctionSpec::default`],
+/// [`SuctionSpec::bellows`], [`SuctionSpec::pad`] (a derived one would make the wide gripper a
 /// second Franka hand).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GripperSet {
@@ -331,27 +332,6 @@ impl Default for GripperSet {
             suction: SuctionSpec::default(),
             bellows: SuctionSpec::bellows(),
             pad: SuctionSpec::pad(),
-        }
-    }
-}
-
-impl GripperSet {
-    /// The parallel-jaw hand of a kind (`None` for the cups).
-    pub fn jaw(&self, kind: GripperKind) -> Option<&GripperSpec> {
-        match kind {
-            GripperKind::Franka => Some(&self.franka),
-            GripperKind::Wide => Some(&self.wide),
-            GripperKind::Suction | GripperKind::Bellows | GripperKind::Pad => None,
-        }
-    }
-
-    /// The suction cup of a kind (`None` for the jaws).
-    pub fn cup(&self, kind: GripperKind) -> Option<&SuctionSpec> {
-        match kind {
-            GripperKind::Suction => Some(&self.suction),
-            GripperKind::Bellows => Some(&self.bellows),
-            GripperKind::Pad => Some(&self.pad),
-            GripperKind::Franka | GripperKind::Wide => None,
         }
     }
 }

@@ -60,6 +60,7 @@ use nalgebra::{Rotation3, Vector3};
 use posebench_core::{
     Approach, Grasp, GripperChoice, GripperKind, GripperSet, GripperSpec, ObjectInstance, Pose, SuctionSpec,
 };
+use posebench_scenes::grasp::Tool;
 
 /// Clearance between a pad and the box on each side, m.
 pub const WIDTH_CLEARANCE_M: f64 = 0.003;
@@ -472,9 +473,10 @@ pub fn plan_suction(
 }
 
 /// A cup placement: where the lip's centre goes, the surface's outward normal there (the cup
-/// approaches against it), the box's narrowest width across it and its name.
+/// approaches against it), from above or the side, the box's narrowest width across it and its name.
 struct CupPlacement {
     name: String,
+    approach: Approach,
     face: Vector3<f64>,
     normal: Vector3<f64>,
     width: f64,
@@ -490,14 +492,18 @@ fn cup_placements(world_from_object: &Pose, size_m: &Vector3<f64>, s: &SuctionSp
     for k in 0..3 {
         for sign in [1.0, -1.0] {
             let n = r.matrix().column(k) * sign;
-            if n.z >= 30f64.to_radians().cos() {
+            let approach = if n.z >= 30f64.to_radians().cos() {
                 any_up = true;
-            } else if !(s.side_faces && n.z.abs() <= 20f64.to_radians().sin()) {
+                Approach::SuctionTop
+            } else if s.side_faces && n.z.abs() <= 20f64.to_radians().sin() {
+                Approach::SuctionSide
+            } else {
                 continue;
-            }
+            };
             let (a, b) = ((k + 1) % 3, (k + 2) % 3);
             out.push(CupPlacement {
                 name: format!("cup on face {}{}", if sign > 0.0 { "+" } else { "-" }, ['x', 'y', 'z'][k]),
+                approach,
                 face: c + n * (size_m[k] / 2.0),
                 normal: n.into_owned(),
                 width: size_m[a].min(size_m[b]),
@@ -508,6 +514,7 @@ fn cup_placements(world_from_object: &Pose, size_m: &Vector3<f64>, s: &SuctionSp
         let [a, b] = horizontal_axes(r);
         out.push(CupPlacement {
             name: "cup straight down (no face turned up)".into(),
+            approach: Approach::SuctionTop,
             face: c + Vector3::z() * half_extent(r, size_m, &Vector3::z()),
             normal: Vector3::z(),
             width: 2.0 * half_extent(r, size_m, &a).min(half_extent(r, size_m, &b)),
@@ -532,10 +539,10 @@ fn suction_plan(
     let near = near_points(cloud_world, &c, size_m.norm() / 2.0 + pre_grasp_m + s.tool_length_m + 0.05);
     let need = 2.0 * (s.cup_radius_m + CUP_EDGE_MARGIN_M);
     let mut out = Plan::default();
-    for CupPlacement { name, face, normal: n, width } in cup_placements(world_from_object, size_m, s) {
+    for CupPlacement { name, approach, face, normal: n, width } in
+        cup_placements(world_from_object, size_m, s)
+    {
         let up = n.z;
-        let approach =
-            if up >= 30f64.to_radians().cos() { Approach::SuctionTop } else { Approach::SuctionSide };
         if width < need {
             out.rejected.push(format!(
                 "{name}: face {:.1} cm wide, the cup needs {:.1} cm",
@@ -592,16 +599,15 @@ pub fn plan_kind(
     cloud_world: &[Vector3<f64>],
     pre_grasp_m: f64,
 ) -> Plan {
-    match (set.jaw(kind), set.cup(kind)) {
-        (Some(g), _) => {
+    match Tool::of(kind, set) {
+        Tool::Jaw(g) => {
             let mut p = plan(world_from_object, size_m, cloud_world, g, pre_grasp_m);
             for x in &mut p.grasps {
                 x.gripper = kind;
             }
             p
         }
-        (None, Some(cup)) => plan_suction(kind, world_from_object, size_m, cloud_world, cup, pre_grasp_m),
-        (None, None) => unreachable!("every gripper kind is a jaw or a cup"),
+        Tool::Suction(cup) => plan_suction(kind, world_from_object, size_m, cloud_world, cup, pre_grasp_m),
     }
 }
 
@@ -701,7 +707,7 @@ pub fn plan_choice_placing(
     let mut first: Option<Plan> = None;
     let mut rejected = Vec::new();
     for &kind in choice.kinds() {
-        let jaw = set.jaw(kind).is_some();
+        let jaw = !kind.is_cup();
         if !jaw && first.is_some() {
             break;
         }
@@ -740,10 +746,9 @@ pub fn ungraspable_choice(
 ) -> Option<String> {
     let mut reasons = Vec::new();
     for &kind in choice.kinds() {
-        let why = match (set.jaw(kind), set.cup(kind)) {
-            (Some(g), _) => ungraspable(o, g, cloud_world, pre_grasp_m),
-            (None, Some(cup)) => ungraspable_suction(o, cup, cloud_world, pre_grasp_m, seals),
-            (None, None) => unreachable!("every gripper kind is a jaw or a cup"),
+        let why = match Tool::of(kind, set) {
+            Tool::Jaw(g) => ungraspable(o, g, cloud_world, pre_grasp_m),
+            Tool::Suction(cup) => ungraspable_suction(kind, o, cup, cloud_world, pre_grasp_m, seals),
         };
         match why {
             None => return None,
@@ -754,25 +759,18 @@ pub fn ungraspable_choice(
     Some(reasons.join("; "))
 }
 
-/// Why the suction cup cannot take the object, judged from its true box and the observed points
-/// (placements free of them) and, with `seals`, on its true surface (no placement seals).
+/// Why the cup `s` (of gripper `kind`) cannot take the object, judged from its true box and the
+/// observed points (placements free of them) and, with `seals`, on its true surface (no placement
+/// seals).
 pub fn ungraspable_suction(
+    kind: GripperKind,
     o: &ObjectInstance,
     s: &SuctionSpec,
     cloud_world: &[Vector3<f64>],
     pre_grasp_m: f64,
     seals: Option<SealOracle<'_>>,
 ) -> Option<String> {
-    // The kind only names the grasps, which are not kept.
-    let from_truth = suction_plan(
-        GripperKind::Suction,
-        &o.world_from_object,
-        &o.size_m,
-        cloud_world,
-        s,
-        pre_grasp_m,
-        false,
-    );
+    let from_truth = suction_plan(kind, &o.world_from_object, &o.size_m, cloud_world, s, pre_grasp_m, false);
     if !from_truth.grasps.is_empty() {
         // Without a seal oracle, a placement free of observed points is enough.
         let seals = seals?;
@@ -1197,7 +1195,8 @@ mod tests {
         let size = Vector3::new(0.12, 0.12, 0.12);
         for kind in [GripperKind::Suction, GripperKind::Bellows] {
             let set = GripperSet::default();
-            let p = plan_suction(kind, &pose, &size, &[], set.cup(kind).unwrap(), 0.1);
+            let Tool::Suction(cup) = Tool::of(kind, &set) else { panic!("{kind} is a cup") };
+            let p = plan_suction(kind, &pose, &size, &[], cup, 0.1);
             let down = p.grasps.iter().find(|g| g.approach == Approach::SuctionTop).expect("straight down");
             assert_eq!(down.gripper, kind);
             // On the box's top edge (0.3 + 6 √2 cm), the axis down.

@@ -1,6 +1,6 @@
 //! Executes a planned grasp in the **true** settled scene with rapier: a parallel-jaw hand (the
-//! Franka hand or the wide gripper) or a suction cup (the flat cup or the soft bellows cup: the same
-//! model with its own lip, stroke and depth, `SuctionSpec::bellows`).
+//! Franka hand or the wide gripper) or a suction cup (the flat cup, the soft bellows cup or the
+//! vacuum pad: one model, each with its own `SuctionSpec`).
 //!
 //! **Parallel jaw.** The hand is a kinematic (position-driven) palm; the two fingers are dynamic
 //! bodies on prismatic joints, pre-shaped to the planned width plus 1 cm each side, closed by
