@@ -55,6 +55,16 @@
 //!
 //! Every planned grasp carries the planner's belief (`tcp_from_object`, `object_size_m`: the
 //! predicted box in the TCP frame), from which the place stage turns the object upright.
+//!
+//! **Which objects count** ([`ungraspable_choice`], an evaluation-side label from the true box and
+//! the view's true depth): an object counts when one of the run's kinds has a grasp that the
+//! planner itself would make from the true box — the jaws' candidates as above; a cup placement
+//! that is free of observed points, seals on the true surface (`GraspWorld::seals`) **and** whose
+//! surface the view shows well enough for the planner's seal test. A seal no view can confirm
+//! (a parcel's top hidden from a conveyor camera, a bread slice's top at grazing incidence) is no
+//! grasp any pose estimate could lead to: such an object is listed as ungraspable ("its seal is
+//! not seen"), not counted as a failed trial. So, from oracle poses and perfect depth, every counted
+//! object has a plan.
 
 use nalgebra::{Rotation3, Vector3};
 use posebench_core::{
@@ -760,8 +770,9 @@ pub fn ungraspable_choice(
 }
 
 /// Why the cup `s` (of gripper `kind`) cannot take the object, judged from its true box and the
-/// observed points (placements free of them) and, with `seals`, on its true surface (no placement
-/// seals).
+/// observed points (placements free of them) and, with `seals`, on its true surface: no placement
+/// seals, or none that seals is seen well enough for the planner's seal test (`observed_seal`, on
+/// `cloud_world` where it has points).
 pub fn ungraspable_suction(
     kind: GripperKind,
     o: &ObjectInstance,
@@ -774,12 +785,28 @@ pub fn ungraspable_suction(
     if !from_truth.grasps.is_empty() {
         // Without a seal oracle, a placement free of observed points is enough.
         let seals = seals?;
+        let near = near_points(
+            cloud_world,
+            &o.world_from_object.translation_m,
+            o.size_m.norm() / 2.0 + pre_grasp_m + s.tool_length_m + 0.05,
+        );
         let mut why = Vec::new();
+        let mut unseen = Vec::new();
         for g in &from_truth.grasps {
-            match seals(&g.world_from_tcp, s) {
-                Ok(()) => return None,
-                Err(e) => why.push(e),
+            if let Err(e) = seals(&g.world_from_tcp, s) {
+                why.push(e);
+                continue;
             }
+            // It seals; the view must also show the surface it seals on, as the planner needs it
+            // to (`observed_seal`): a seal that no view of perfect depth can confirm is no grasp a
+            // planner could choose, whatever the pose estimate.
+            match observed_seal(&g.world_from_tcp, &near, s) {
+                Err(e) if !cloud_world.is_empty() => unseen.push(e),
+                _ => return None,
+            }
+        }
+        if !unseen.is_empty() {
+            return Some(format!("its seal is not seen: {}", unseen.join("; ")));
         }
         return Some(format!("no seal on its true surface: {}", why.join("; ")));
     }
@@ -807,6 +834,11 @@ pub fn ungraspable(
     cloud_world: &[Vector3<f64>],
     pre_grasp_m: f64,
 ) -> Option<String> {
+    // What the planner would do from the true box; the reasons below say why it finds nothing.
+    let from_truth = plan(&o.world_from_object, &o.size_m, cloud_world, g, pre_grasp_m);
+    if !from_truth.grasps.is_empty() {
+        return None;
+    }
     let r = &o.world_from_object.rotation;
     let [a, b] = horizontal_axes(r);
     let wa = 2.0 * half_extent(r, &o.size_m, &a);
@@ -834,24 +866,20 @@ pub fn ungraspable(
             (SUPPORT_CLEARANCE_M + MIN_OVERLAP_M) * 100.0
         ));
     }
-    let from_truth = plan(&o.world_from_object, &o.size_m, cloud_world, g, pre_grasp_m);
-    if from_truth.grasps.is_empty() {
-        let colliding = from_truth.rejected.iter().filter(|r| r.contains("collide")).count();
-        if colliding == 0 {
-            // Tips kept 1 cm above the box's bottom where no support is seen under it, or widths.
-            let why = if from_truth.rejected.iter().any(|r| r.contains("too flat")) {
-                format!("too flat: {:.1} cm tall, and no support seen under it for the tips", h * 100.0)
-            } else {
-                format!("no feasible grasp even from the true box: {}", from_truth.rejected.join("; "))
-            };
-            return Some(why);
-        }
-        return Some(format!(
-            "blocked: no collision-free grasp even from the true box ({colliding} of {} candidates hit observed points)",
-            from_truth.rejected.len()
-        ));
+    let colliding = from_truth.rejected.iter().filter(|r| r.contains("collide")).count();
+    if colliding == 0 {
+        // Tips kept 1 cm above the box's bottom where no support is seen under it, or widths.
+        let why = if from_truth.rejected.iter().any(|r| r.contains("too flat")) {
+            format!("too flat: {:.1} cm tall, and no support seen under it for the tips", h * 100.0)
+        } else {
+            format!("no feasible grasp even from the true box: {}", from_truth.rejected.join("; "))
+        };
+        return Some(why);
     }
-    None
+    Some(format!(
+        "blocked: no collision-free grasp even from the true box ({colliding} of {} candidates hit observed points)",
+        from_truth.rejected.len()
+    ))
 }
 
 #[cfg(test)]
@@ -1153,6 +1181,47 @@ mod tests {
             None,
             "the hands take it"
         );
+    }
+
+    #[test]
+    fn a_seal_the_view_does_not_show_is_no_grasp_for_the_label() {
+        // A carton too wide for the hands; its true top seals (the oracle says so). Seen on a 2 mm
+        // grid over all of the top, the cup takes it; seen only on a strip along one edge (the
+        // rest hidden, as a grazing or occluded view hides it), no planner could choose the seal.
+        let set = GripperSet::default();
+        let o = instance(
+            "shipping_box",
+            upright(0.0, Vector3::new(0.0, 0.0, 0.1)),
+            Vector3::new(0.30, 0.20, 0.20),
+            1.0,
+        );
+        let top = |strip: bool| -> Vec<Vector3<f64>> {
+            let mut out = Vec::new();
+            for i in -70..=70 {
+                for j in -45..=45 {
+                    let (x, y) = (f64::from(i) * 0.002, f64::from(j) * 0.002);
+                    if !strip || y > 0.012 {
+                        out.push(Vector3::new(x, y, 0.2));
+                    }
+                }
+            }
+            out
+        };
+        let seals = |_: &Pose, _: &SuctionSpec| -> Result<(), String> { Ok(()) };
+        let cup = |cloud: &[Vector3<f64>]| {
+            ungraspable_choice(GripperChoice::Suction, &set, &o, cloud, 0.1, Some(&seals))
+        };
+        assert_eq!(cup(&top(false)), None);
+        let why = cup(&top(true)).expect("the seal is not seen");
+        assert!(why.starts_with("its seal is not seen"), "{why}");
+        // The planner from the true box agrees: it finds no cup there either.
+        let Tool::Suction(s) = Tool::of(GripperKind::Suction, &set) else { panic!("a cup") };
+        let p = plan_suction(GripperKind::Suction, &o.world_from_object, &o.size_m, &top(true), s, 0.1);
+        assert!(p.grasps.iter().all(|g| g.approach != Approach::SuctionTop), "{:?}", p.grasps);
+        // A seal the true surface refuses stays the reason where nothing seals.
+        let never = |_: &Pose, _: &SuctionSpec| -> Result<(), String> { Err("a seam".into()) };
+        let why = ungraspable_choice(GripperChoice::Suction, &set, &o, &top(true), 0.1, Some(&never));
+        assert!(why.unwrap().starts_with("no seal on its true surface: a seam"));
     }
 
     #[test]
