@@ -15,6 +15,11 @@
 //!   at the box centre's height or higher, so that the palm clears the same floor — for tall
 //!   objects and shelves.
 //!
+//! - **pinch** ([`plan_pinch`]), only for a flat object that neither hand takes otherwise (a
+//!   domino, a box cutter, pliers lying on a table): top-down as above with the fingertips 2 mm
+//!   above the support the observed points show, at least 4 mm of pad on the object, where the
+//!   view shows the object across at least half the box's width between the pads.
+//!
 //! A candidate is rejected when the box is wider across the closing axis than the opening allows
 //! (5 mm clearance each side), when the pads would overlap the object by less than 1 cm (too flat),
 //! or when the open fingers (pre-shaped to the width plus 1 cm each side,
@@ -42,10 +47,12 @@
 //! the 80 mm vacuum pad (`SuctionSpec::pad`: faces at least 9 cm wide) — are planned the same way
 //! with their own geometry.
 //!
-//! **`auto`** ([`plan_choice`]): per object, the first of franka, wide, pad, bellows, suction whose
-//! planner finds a feasible grasp from the prediction — the small hand first (it fits between
-//! neighbours and squeezes hardest per gram of hand), the wide one for what the small one cannot
-//! span, the pad for the wide flat faces of what no jaw spans (cartons: the most hold), the
+//! **`auto`** ([`plan_choice`]): per object, the first of franka, wide, pinch (each hand in turn),
+//! pad, bellows, suction whose planner finds a feasible grasp from the prediction — the small hand
+//! first (it fits between neighbours and squeezes hardest per gram of hand), the wide one for what
+//! the small one cannot span, a pinch for what lies too flat for either (before a cup: the cups'
+//! seal test reads a flat tool's holes, a table 1 cm below, as its surface), the pad for the wide
+//! flat faces of what no jaw spans (cartons: the most hold), the
 //! bellows cup from above for the rest (it seals on the flat tops the flat cup seals on and on the
 //! curved ones it does not), the flat cup for the sideways faces left. A pick that is then placed
 //! upright (the grasp trials: [`plan_choice_placing`]) first takes the first jaw with a grasp that
@@ -374,6 +381,116 @@ pub fn plan(
     out
 }
 
+/// Fingertips' clearance above the observed support in a pinch ([`plan_pinch`]), m.
+pub const PINCH_CLEARANCE_M: f64 = 0.002;
+/// Shortest pad overlap of a pinch, m.
+pub const PINCH_MIN_OVERLAP_M: f64 = 0.004;
+/// How much of the box's width across the closing axis a pinch needs the view to show filled by
+/// the object between the pads: a flat solid (a domino, a phone) fills it, pliers' jaws and
+/// handles more than half of it (0.53–1.0 on grasp-validation-60); scissors, whose box is set by
+/// their rings, show converging shanks there (0–0.11), which a squeeze drives out along their
+/// length.
+pub const PINCH_FILL: f64 = 0.5;
+
+/// Pinches for a flat object lying on a support that [`plan`]'s fingertips, kept
+/// [`SUPPORT_CLEARANCE_M`] above the support with [`MIN_OVERLAP_M`] of pad, cannot take (a domino,
+/// scissors, a box cutter): top-down across each horizontal axis of the predicted box (and turned
+/// by [`TOP_DOWN_YAWS_RAD`]), the fingertips [`PINCH_CLEARANCE_M`] above the support, at least
+/// [`PINCH_MIN_OVERLAP_M`] of pad on the object. Only for a box whose bottom lies within
+/// [`STANDS_ON_M`] of the observed support, and where the view shows the object across
+/// [`PINCH_FILL`] of the box's width between the pads; the collision test leaves out the points
+/// below the fingertips (the support, which they never go below). Ranked
+/// `0.2 + 0.4·(1 − width / max_opening)`; used only where no other grasp of the run's gripper
+/// choice is found ([`plan_choice_where`]).
+pub fn plan_pinch(
+    world_from_object: &Pose,
+    size_m: &Vector3<f64>,
+    cloud_world: &[Vector3<f64>],
+    g: &GripperSpec,
+    pre_grasp_m: f64,
+) -> Plan {
+    let r = &world_from_object.rotation;
+    let c = world_from_object.translation_m;
+    let near = near_points(cloud_world, &c, size_m.norm() / 2.0 + g.palm_size_m[1] + pre_grasp_m + 0.05);
+    let hz = half_extent(r, size_m, &Vector3::z());
+    let mut out = Plan::default();
+    let Some(support) = observed_support_z(r, size_m, &c, &near) else {
+        out.rejected.push("pinch: no support seen under it".into());
+        return out;
+    };
+    if (support - (c.z - hz)).abs() > STANDS_ON_M {
+        out.rejected.push(format!(
+            "pinch: it does not lie on the support seen ({:.1} cm from it)",
+            (support - (c.z - hz)).abs() * 100.0
+        ));
+        return out;
+    }
+    let top = observed_top_z(world_from_object, size_m, &near, support + SUPPORT_LAYER_M)
+        .map_or(c.z + hz, |t| (t + 0.005).min(c.z + hz));
+    let tips = support + PINCH_CLEARANCE_M;
+    let overlap = (top - tips).min(g.finger_depth_m);
+    if overlap < PINCH_MIN_OVERLAP_M {
+        out.rejected.push(format!("pinch: {:.1} mm of pad on it, too flat", overlap * 1e3));
+        return out;
+    }
+    let above: Vec<Vector3<f64>> = near.into_iter().filter(|p| p.z >= tips).collect();
+    let [axis_a, axis_b] = horizontal_axes(r);
+    for (k, axis) in [axis_a, axis_b].iter().enumerate() {
+        for yaw in TOP_DOWN_YAWS_RAD {
+            let name = format!("pinch across axis {} turned {:.0}°", ["a", "b"][k], yaw.to_degrees());
+            let closing = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw) * axis;
+            let width = 2.0 * half_extent(r, size_m, &closing);
+            if width + 2.0 * WIDTH_CLEARANCE_M > g.max_opening_m {
+                out.rejected.push(format!("{name}: box {:.1} cm wide", width * 100.0));
+                continue;
+            }
+            if width < MIN_WIDTH_FRACTION * g.max_opening_m {
+                out.rejected.push(format!("{name}: box {:.1} mm thin", width * 1e3));
+                continue;
+            }
+            let tcp =
+                tcp_frame(closing, -Vector3::z(), Vector3::new(c.x, c.y, tips + g.finger_depth_m / 2.0));
+            let hits = points_in_hand(&tcp, &above, g, pre_grasp_m, width);
+            if hits > COLLISION_POINTS {
+                out.rejected.push(format!("{name}: the hand would collide with {hits} observed points"));
+                continue;
+            }
+            // What the view shows between the pads, across the closing axis.
+            let inv = tcp.inverse();
+            let (lo, hi) = above
+                .iter()
+                .map(|p| inv.transform_point(&(*p).into()).coords)
+                .filter(|q| {
+                    q.x.abs() <= g.finger_width_m / 2.0
+                        && q.y.abs() <= width / 2.0 + 0.002
+                        && q.z <= g.finger_depth_m / 2.0 - 0.001
+                        && q.z >= g.finger_depth_m / 2.0 - overlap - 0.003
+                })
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| (lo.min(q.y), hi.max(q.y)));
+            let filled = (hi - lo).max(0.0);
+            if filled < PINCH_FILL * width {
+                out.rejected.push(format!(
+                    "{name}: the view shows it {:.1} of the box's {:.1} cm between the pads",
+                    filled * 100.0,
+                    width * 100.0
+                ));
+                continue;
+            }
+            out.grasps.push(Grasp {
+                world_from_tcp: tcp,
+                approach: Approach::TopDown,
+                width_m: width,
+                score: 0.2 + 0.4 * (1.0 - width / g.max_opening_m),
+                gripper: GripperKind::Franka,
+                tcp_from_object: Some(tcp.inverse().compose(world_from_object)),
+                object_size_m: Some(*size_m),
+            });
+        }
+    }
+    out.grasps.sort_by(|x, y| y.score.total_cmp(&x.score));
+    out
+}
+
 /// Edge margin between the cup's lip and a face's border, m.
 pub const CUP_EDGE_MARGIN_M: f64 = 0.005;
 
@@ -664,8 +781,9 @@ pub fn plan_choice_where(
     only: Option<Approaches>,
 ) -> Plan {
     let mut rejected = Vec::new();
-    for &kind in choice.kinds() {
-        let mut p = plan_kind(kind, set, world_from_object, size_m, cloud_world, pre_grasp_m);
+    let stages = Stage::of(choice);
+    for &stage in &stages {
+        let mut p = stage.plan(choice, set, world_from_object, size_m, cloud_world, pre_grasp_m);
         if let Some(only) = only {
             let (kept, dropped): (Vec<Grasp>, Vec<Grasp>) =
                 p.grasps.into_iter().partition(|g| only.allows(g.approach));
@@ -676,7 +794,84 @@ pub fn plan_choice_where(
         if !p.grasps.is_empty() {
             return p;
         }
-        if choice.kinds().len() == 1 {
+        if choice.kinds().len() == 1 && stage != Stage::Pinch {
+            rejected = p.rejected;
+        } else {
+            rejected.extend(p.rejected.into_iter().map(|r| format!("{stage}: {r}")));
+        }
+    }
+    Plan { grasps: Vec::new(), rejected }
+}
+
+/// One step of a gripper choice's planning: a kind's own planner, or the pinch of its jaws.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Stage {
+    /// [`plan_kind`].
+    Kind(GripperKind),
+    /// [`plan_pinch`] with each jaw kind of the choice, in order: the first with a pinch.
+    Pinch,
+}
+
+impl std::fmt::Display for Stage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Stage::Kind(k) => write!(f, "{k}"),
+            Stage::Pinch => f.write_str("pinch"),
+        }
+    }
+}
+
+impl Stage {
+    /// A choice's steps: its jaw kinds, then (with a jaw among them) the pinch, then its cups —
+    /// a flat object no jaw takes otherwise is pinched before a cup is tried on it.
+    fn of(choice: GripperChoice) -> Vec<Stage> {
+        let kinds = choice.kinds();
+        let mut out: Vec<Stage> = kinds.iter().filter(|k| !k.is_cup()).map(|&k| Stage::Kind(k)).collect();
+        if !out.is_empty() {
+            out.push(Stage::Pinch);
+        }
+        out.extend(kinds.iter().filter(|k| k.is_cup()).map(|&k| Stage::Kind(k)));
+        out
+    }
+
+    fn is_cup(self) -> bool {
+        matches!(self, Stage::Kind(k) if k.is_cup())
+    }
+
+    fn plan(
+        self,
+        choice: GripperChoice,
+        set: &GripperSet,
+        world_from_object: &Pose,
+        size_m: &Vector3<f64>,
+        cloud_world: &[Vector3<f64>],
+        pre_grasp_m: f64,
+    ) -> Plan {
+        match self {
+            Stage::Kind(k) => plan_kind(k, set, world_from_object, size_m, cloud_world, pre_grasp_m),
+            Stage::Pinch => plan_pinches(choice, set, world_from_object, size_m, cloud_world, pre_grasp_m),
+        }
+    }
+}
+
+/// The last pass of a gripper choice ([`plan_pinch`]): its jaw kinds in order, the first with a
+/// pinch; with none, each kind's rejections, named.
+fn plan_pinches(
+    choice: GripperChoice,
+    set: &GripperSet,
+    world_from_object: &Pose,
+    size_m: &Vector3<f64>,
+    cloud_world: &[Vector3<f64>],
+    pre_grasp_m: f64,
+) -> Plan {
+    let mut rejected = Vec::new();
+    for &kind in choice.kinds() {
+        let Tool::Jaw(g) = Tool::of(kind, set) else { continue };
+        let mut p = plan_pinch(world_from_object, size_m, cloud_world, g, pre_grasp_m);
+        for x in &mut p.grasps {
+            x.gripper = kind;
+        }
+        if !p.grasps.is_empty() {
             return p;
         }
         rejected.extend(p.rejected.into_iter().map(|r| format!("{kind}: {r}")));
@@ -716,12 +911,16 @@ pub fn plan_choice_placing(
 ) -> Plan {
     let mut first: Option<Plan> = None;
     let mut rejected = Vec::new();
-    for &kind in choice.kinds() {
-        let jaw = !kind.is_cup();
+    for stage in Stage::of(choice) {
+        let jaw = !stage.is_cup();
         if !jaw && first.is_some() {
             break;
         }
-        let mut p = plan_kind(kind, set, world_from_object, size_m, cloud_world, pre_grasp_m);
+        if stage == Stage::Pinch && first.is_some() {
+            // A pinch only where no jaw has a grasp at all, placing or not.
+            continue;
+        }
+        let mut p = stage.plan(choice, set, world_from_object, size_m, cloud_world, pre_grasp_m);
         // A stable sort: the score order holds within each half.
         p.grasps.sort_by_key(|g| !can_place(g, up));
         if jaw && p.grasps.first().is_some_and(|g| can_place(g, up)) {
@@ -730,9 +929,10 @@ pub fn plan_choice_placing(
         if first.is_none() && !p.grasps.is_empty() {
             first = Some(p);
         } else if first.is_none() {
-            rejected.extend(p.rejected.iter().map(|r| format!("{kind}: {r}")));
-            if choice.kinds().len() == 1 {
-                return p;
+            if choice.kinds().len() == 1 && stage != Stage::Pinch {
+                rejected = p.rejected;
+            } else {
+                rejected.extend(p.rejected.into_iter().map(|r| format!("{stage}: {r}")));
             }
         }
     }
@@ -762,10 +962,16 @@ pub fn ungraspable_choice(
         };
         match why {
             None => return None,
-            Some(w) if choice.kinds().len() == 1 => return Some(w),
+            Some(w) if choice.kinds().len() == 1 => reasons.push(w),
             Some(w) => reasons.push(format!("{kind}: {w}")),
         }
     }
+    // The planner's last pass: a pinch from the true box.
+    let pinches = plan_pinches(choice, set, &o.world_from_object, &o.size_m, cloud_world, pre_grasp_m);
+    if !pinches.grasps.is_empty() {
+        return None;
+    }
+    reasons.extend(pinches.rejected.into_iter().take(2));
     Some(reasons.join("; "))
 }
 
@@ -1019,6 +1225,74 @@ mod tests {
         assert_eq!(ungraspable(&o, &g, &table, 0.1), None);
         let why = ungraspable(&o, &g, &[], 0.1).unwrap();
         assert!(why.starts_with("too flat"), "{why}");
+    }
+
+    #[test]
+    fn a_domino_lying_on_a_seen_table_is_pinched_only_where_nothing_else_takes_it() {
+        let set = GripperSet::default();
+        let g = &set.franka;
+        // A domino (5 × 2.5 × 0.6 cm) lying on a table at z 0.75, the table seen around it.
+        let size = Vector3::new(0.05, 0.025, 0.006);
+        let pose =
+            Pose::new(Rotation3::from_axis_angle(&Vector3::z_axis(), 0.3), Vector3::new(0.0, 0.0, 0.753));
+        let inv = pose.inverse();
+        let on_box = |p: &Vector3<f64>, margin: f64| {
+            let q = inv.transform_point(&(*p).into()).coords;
+            q.x.abs() <= size.x / 2.0 + margin && q.y.abs() <= size.y / 2.0 + margin
+        };
+        // The table around it, and its top on a 2.5 mm grid (`strip`: only its middle 8 mm across).
+        let seen = |strip: bool| -> Vec<Vector3<f64>> {
+            let mut out: Vec<Vector3<f64>> =
+                surface(0.75, -0.12, 0.12, -0.12, 0.12).into_iter().filter(|p| !on_box(p, 0.002)).collect();
+            for i in -10..=10 {
+                for j in -5..=5 {
+                    let (x, y) = (f64::from(i) * 0.0025, f64::from(j) * 0.0025);
+                    if !strip || y.abs() <= 0.004 {
+                        out.push(pose.transform_point(&Vector3::new(x, y, 0.003).into()).coords);
+                    }
+                }
+            }
+            out
+        };
+        let table = seen(false);
+        assert!(plan(&pose, &size, &table, g, 0.1).grasps.is_empty(), "too flat for the pads' 1 cm");
+        let pinch = plan_pinch(&pose, &size, &table, g, 0.1);
+        let best = pinch.grasps.first().expect("a pinch");
+        let tips = best.world_from_tcp.translation_m.z - g.finger_depth_m / 2.0;
+        assert!((tips - (0.75 + PINCH_CLEARANCE_M)).abs() < 1e-9, "tips at {tips}");
+        assert!((best.width_m - 0.025).abs() < 1e-9, "across its narrow side: {}", best.width_m);
+        // The choice takes the pinch, with the kind that gave it; the label counts the domino.
+        let p = plan_choice(GripperChoice::Auto, &set, &pose, &size, &table, 0.1);
+        assert_eq!(p.grasps[0].gripper, GripperKind::Franka);
+        assert!(
+            (p.grasps[0].world_from_tcp.translation_m.z - best.world_from_tcp.translation_m.z).abs() < 1e-12
+        );
+        let o = instance("domino", pose, size, 0.01);
+        assert_eq!(ungraspable_choice(GripperChoice::Franka, &set, &o, &table, 0.1, None), None);
+        // Unseen table: no pinch (the tips could not be set above it).
+        let blind = plan_pinch(&pose, &size, &[], g, 0.1);
+        assert!(blind.grasps.is_empty() && blind.rejected[0].contains("no support"), "{:?}", blind.rejected);
+        // Lying on something 2 cm above the table seen around it: not on the support, no pinch.
+        let mut raised = pose;
+        raised.translation_m.z += 0.02;
+        let off = plan_pinch(&raised, &size, &table, g, 0.1);
+        assert!(off.grasps.is_empty(), "{:?}", off.grasps);
+        // Seen filling only a third of its width where the pads close (as scissors' shanks between
+        // the rings that set their box): no pinch across it.
+        let narrow = Vector3::new(-0.3f64.sin(), 0.3f64.cos(), 0.0);
+        let across = |x: &Grasp| (x.world_from_tcp.rotation * Vector3::y()).dot(&narrow).abs();
+        let thin = plan_pinch(&pose, &size, &seen(true), g, 0.1);
+        assert!(thin.grasps.iter().all(|x| across(x) < 0.999), "{:?}", thin.grasps);
+        assert!(thin.rejected.iter().any(|r| r.contains("the view shows it")), "{:?}", thin.rejected);
+        // A neighbour's points beside its long side, where the fingers closing across the narrow
+        // side go down, block those pinches; the ones across its length remain.
+        let mut crowded = table.clone();
+        crowded
+            .extend((0..40).map(|k| narrow * 0.0245 + Vector3::new(0.0, 0.0, 0.752 + 0.0005 * f64::from(k))));
+        let left = plan_pinch(&pose, &size, &crowded, g, 0.1);
+        assert!(left.grasps.iter().all(|x| across(x) < 0.999), "{:?}", left.grasps);
+        assert!(left.grasps.iter().any(|x| across(x) < 1e-9), "{:?}", left.rejected);
+        assert!(left.rejected.iter().any(|r| r.contains("collide")), "{:?}", left.rejected);
     }
 
     #[test]
