@@ -172,6 +172,54 @@ fn near_points(cloud: &[Vector3<f64>], centre: &Vector3<f64>, reach: f64) -> Vec
     cloud.iter().filter(|p| (*p - centre).norm() <= reach).copied().collect()
 }
 
+/// The observed points the hand `g`, planned on a box of full sides `size_m` centred at `centre`
+/// from `pre_grasp_m` back, can meet.
+fn near_hand(
+    cloud: &[Vector3<f64>],
+    centre: &Vector3<f64>,
+    size_m: &Vector3<f64>,
+    g: &GripperSpec,
+    pre_grasp_m: f64,
+) -> Vec<Vector3<f64>> {
+    near_points(cloud, centre, size_m.norm() / 2.0 + g.palm_size_m[1] + pre_grasp_m + 0.05)
+}
+
+/// Why the hand `g` cannot close across `width_m` of a box (candidate `name`): wider than its
+/// opening less the clearances, or thinner than is worth closing on.
+fn width_refused(name: &str, width_m: f64, g: &GripperSpec) -> Option<String> {
+    if width_m + 2.0 * WIDTH_CLEARANCE_M > g.max_opening_m {
+        return Some(format!(
+            "{name}: box {:.1} cm wide, the hand opens {:.1} cm",
+            width_m * 100.0,
+            g.max_opening_m * 100.0
+        ));
+    }
+    (width_m < MIN_WIDTH_FRACTION * g.max_opening_m)
+        .then(|| format!("{name}: box {:.1} mm thin, below the 10 % success opening", width_m * 1e3))
+}
+
+/// A planned grasp of `gripper` at `tcp`, carrying the belief it was planned from (the box at
+/// `world_from_object`, full sides `size_m`).
+fn planned(
+    tcp: Pose,
+    approach: Approach,
+    width_m: f64,
+    score: f64,
+    gripper: GripperKind,
+    world_from_object: &Pose,
+    size_m: &Vector3<f64>,
+) -> Grasp {
+    Grasp {
+        world_from_tcp: tcp,
+        approach,
+        width_m,
+        score,
+        gripper,
+        tcp_from_object: Some(tcp.inverse().compose(world_from_object)),
+        object_size_m: Some(*size_m),
+    }
+}
+
 /// Ring around a box's footprint in which [`observed_support_z`] looks for the support, m: from
 /// this far outside the footprint ...
 pub const SUPPORT_RING_INNER_M: f64 = 0.005;
@@ -252,6 +300,39 @@ pub fn observed_top_z(
     Some(zs[((zs.len() as f64 * 0.98) as usize).min(zs.len() - 1)])
 }
 
+/// What the observed points say around a box, for a hand planned on it.
+struct Observed {
+    /// The points the hand can meet ([`near_hand`]).
+    near: Vec<Vector3<f64>>,
+    /// Half the box's vertical extent, m.
+    hz: f64,
+    /// The support it rests on ([`observed_support_z`]).
+    support: Option<f64>,
+    /// The top the hand works to: the box's, or lower, 5 mm above the observed object's
+    /// ([`observed_top_z`], above the support; the margin keeps the hand where the box put it
+    /// unless the box's top clearly overshoots the object).
+    top: f64,
+}
+
+impl Observed {
+    fn of(
+        world_from_object: &Pose,
+        size_m: &Vector3<f64>,
+        cloud_world: &[Vector3<f64>],
+        g: &GripperSpec,
+        pre_grasp_m: f64,
+    ) -> Observed {
+        let (r, c) = (&world_from_object.rotation, world_from_object.translation_m);
+        let near = near_hand(cloud_world, &c, size_m, g, pre_grasp_m);
+        let hz = half_extent(r, size_m, &Vector3::z());
+        let support = observed_support_z(r, size_m, &c, &near);
+        let above = support.map_or(f64::NEG_INFINITY, |s| s + SUPPORT_LAYER_M);
+        let top = observed_top_z(world_from_object, size_m, &near, above)
+            .map_or(c.z + hz, |t| (t + 0.005).min(c.z + hz));
+        Observed { near, hz, support, top }
+    }
+}
+
 /// Plans grasps of a box at `world_from_object` with full sides `size_m` (both predicted), against the
 /// observed points `cloud_world` (any points; those far from the box are ignored).
 pub fn plan(
@@ -263,14 +344,8 @@ pub fn plan(
 ) -> Plan {
     let r = &world_from_object.rotation;
     let c = world_from_object.translation_m;
-    let near = near_points(cloud_world, &c, size_m.norm() / 2.0 + g.palm_size_m[1] + pre_grasp_m + 0.05);
-    let hz = half_extent(r, size_m, &Vector3::z());
-    let support = observed_support_z(r, size_m, &c, &near);
-    // The top: the box's, or lower, 5 mm above the observed object's ([`observed_top_z`]; the margin
-    // keeps the hand where the box put it unless the box's top clearly overshoots the object).
-    let above = support.map_or(f64::NEG_INFINITY, |s| s + SUPPORT_LAYER_M);
-    let top = observed_top_z(world_from_object, size_m, &near, above)
-        .map_or(c.z + hz, |t| (t + 0.005).min(c.z + hz));
+    let Observed { near, hz, support, top } =
+        Observed::of(world_from_object, size_m, cloud_world, g, pre_grasp_m);
     // The hand's floor: 1 cm above the box's bottom or, higher, 5 mm above the observed support it
     // rests on (a tilted object's box reaches below it); the object starts at the higher of the two.
     // A box that stands on the observed support (its bottom within `STANDS_ON_M` of it) lets the
@@ -294,17 +369,8 @@ pub fn plan(
                         origin: Vector3<f64>,
                         overlap: f64| {
         let width = 2.0 * half_extent(r, size_m, &closing);
-        if width + 2.0 * WIDTH_CLEARANCE_M > g.max_opening_m {
-            out.rejected.push(format!(
-                "{name}: box {:.1} cm wide, the hand opens {:.1} cm",
-                width * 100.0,
-                g.max_opening_m * 100.0
-            ));
-            return;
-        }
-        if width < MIN_WIDTH_FRACTION * g.max_opening_m {
-            out.rejected
-                .push(format!("{name}: box {:.1} mm thin, below the 10 % success opening", width * 1e3));
+        if let Some(why) = width_refused(&name, width, g) {
+            out.rejected.push(why);
             return;
         }
         if overlap < MIN_OVERLAP_M {
@@ -320,15 +386,7 @@ pub fn plan(
         }
         let base = if approach == Approach::TopDown { 1.0 } else { 0.6 };
         let score = base + 0.4 * (1.0 - width / g.max_opening_m) + 0.2 * (overlap / d).min(1.0);
-        out.grasps.push(Grasp {
-            world_from_tcp: tcp,
-            approach,
-            width_m: width,
-            score,
-            gripper: GripperKind::Franka,
-            tcp_from_object: Some(tcp.inverse().compose(world_from_object)),
-            object_size_m: Some(*size_m),
-        });
+        out.grasps.push(planned(tcp, approach, width, score, GripperKind::Franka, world_from_object, size_m));
     };
     // Top-down: the TCP as low as the palm (5 mm above the top) and the tips (at the floor) allow;
     // and, where that holds the object deeper than `SHALLOW_OVERLAP_FRACTION` of the fingers, the
@@ -411,10 +469,10 @@ pub fn plan_pinch(
 ) -> Plan {
     let r = &world_from_object.rotation;
     let c = world_from_object.translation_m;
-    let near = near_points(cloud_world, &c, size_m.norm() / 2.0 + g.palm_size_m[1] + pre_grasp_m + 0.05);
-    let hz = half_extent(r, size_m, &Vector3::z());
+    let Observed { near, hz, support, top } =
+        Observed::of(world_from_object, size_m, cloud_world, g, pre_grasp_m);
     let mut out = Plan::default();
-    let Some(support) = observed_support_z(r, size_m, &c, &near) else {
+    let Some(support) = support else {
         out.rejected.push("pinch: no support seen under it".into());
         return out;
     };
@@ -425,8 +483,6 @@ pub fn plan_pinch(
         ));
         return out;
     }
-    let top = observed_top_z(world_from_object, size_m, &near, support + SUPPORT_LAYER_M)
-        .map_or(c.z + hz, |t| (t + 0.005).min(c.z + hz));
     let tips = support + PINCH_CLEARANCE_M;
     let overlap = (top - tips).min(g.finger_depth_m);
     if overlap < PINCH_MIN_OVERLAP_M {
@@ -440,12 +496,8 @@ pub fn plan_pinch(
             let name = format!("pinch across axis {} turned {:.0}°", ["a", "b"][k], yaw.to_degrees());
             let closing = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw) * axis;
             let width = 2.0 * half_extent(r, size_m, &closing);
-            if width + 2.0 * WIDTH_CLEARANCE_M > g.max_opening_m {
-                out.rejected.push(format!("{name}: box {:.1} cm wide", width * 100.0));
-                continue;
-            }
-            if width < MIN_WIDTH_FRACTION * g.max_opening_m {
-                out.rejected.push(format!("{name}: box {:.1} mm thin", width * 1e3));
+            if let Some(why) = width_refused(&name, width, g) {
+                out.rejected.push(why);
                 continue;
             }
             let tcp =
@@ -476,15 +528,16 @@ pub fn plan_pinch(
                 ));
                 continue;
             }
-            out.grasps.push(Grasp {
-                world_from_tcp: tcp,
-                approach: Approach::TopDown,
-                width_m: width,
-                score: 0.2 + 0.4 * (1.0 - width / g.max_opening_m),
-                gripper: GripperKind::Franka,
-                tcp_from_object: Some(tcp.inverse().compose(world_from_object)),
-                object_size_m: Some(*size_m),
-            });
+            let score = 0.2 + 0.4 * (1.0 - width / g.max_opening_m);
+            out.grasps.push(planned(
+                tcp,
+                Approach::TopDown,
+                width,
+                score,
+                GripperKind::Franka,
+                world_from_object,
+                size_m,
+            ));
         }
     }
     out.grasps.sort_by(|x, y| y.score.total_cmp(&x.score));
@@ -703,15 +756,7 @@ fn suction_plan(
         };
         let base = if approach == Approach::SuctionTop { 1.0 } else { 0.6 };
         let score = base + 0.2 * (width / (4.0 * s.cup_radius_m)).min(1.0) + 0.2 * up.abs();
-        out.grasps.push(Grasp {
-            world_from_tcp: tcp,
-            approach,
-            width_m: width,
-            score,
-            gripper: kind,
-            tcp_from_object: Some(tcp.inverse().compose(world_from_object)),
-            object_size_m: Some(*size_m),
-        });
+        out.grasps.push(planned(tcp, approach, width, score, kind, world_from_object, size_m));
     }
     out.grasps.sort_by(|x, y| y.score.total_cmp(&x.score));
     out
