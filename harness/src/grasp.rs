@@ -184,6 +184,32 @@ fn near_hand(
     near_points(cloud, centre, size_m.norm() / 2.0 + g.palm_size_m[1] + pre_grasp_m + 0.05)
 }
 
+/// The observed points the cup `s`, placed on a box of full sides `size_m` centred at `centre`
+/// from `pre_grasp_m` back, can meet.
+fn near_tool(
+    cloud: &[Vector3<f64>],
+    centre: &Vector3<f64>,
+    size_m: &Vector3<f64>,
+    s: &SuctionSpec,
+    pre_grasp_m: f64,
+) -> Vec<Vector3<f64>> {
+    near_points(cloud, centre, size_m.norm() / 2.0 + pre_grasp_m + s.tool_length_m + 0.05)
+}
+
+/// The top-down closing axes tried on a box of rotation `r`: each of its horizontal axes, turned
+/// by each of [`TOP_DOWN_YAWS_RAD`], named ("across axis a turned 30°").
+fn top_down_closings(r: &Rotation3<f64>) -> Vec<(String, Vector3<f64>)> {
+    let axes = horizontal_axes(r);
+    let mut out = Vec::new();
+    for (k, axis) in axes.iter().enumerate() {
+        for yaw in TOP_DOWN_YAWS_RAD {
+            let closing = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw) * axis;
+            out.push((format!("across axis {} turned {:.0}°", ["a", "b"][k], yaw.to_degrees()), closing));
+        }
+    }
+    out
+}
+
 /// Why the hand `g` cannot close across `width_m` of a box (candidate `name`): wider than its
 /// opening less the clearances, or thinner than is worth closing on.
 fn width_refused(name: &str, width_m: f64, g: &GripperSpec) -> Option<String> {
@@ -399,19 +425,17 @@ pub fn plan(
     if overlap.min(d) > shallow + 0.005 {
         depths.push((" shallow", top - shallow + d / 2.0, shallow));
     }
+    let closings = top_down_closings(r);
     for (tag, tcp_z, overlap) in depths {
-        for (k, axis) in [axis_a, axis_b].iter().enumerate() {
-            for yaw in TOP_DOWN_YAWS_RAD {
-                let closing = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw) * axis;
-                consider(
-                    format!("top-down{tag} across axis {} turned {:.0}°", ["a", "b"][k], yaw.to_degrees()),
-                    Approach::TopDown,
-                    closing,
-                    -Vector3::z(),
-                    Vector3::new(c.x, c.y, tcp_z),
-                    overlap,
-                );
-            }
+        for (which, closing) in &closings {
+            consider(
+                format!("top-down{tag} {which}"),
+                Approach::TopDown,
+                *closing,
+                -Vector3::z(),
+                Vector3::new(c.x, c.y, tcp_z),
+                overlap,
+            );
         }
     }
     // Side: horizontal approach; palm (half-height px/2 along TCP x = vertical) at the floor.
@@ -458,8 +482,8 @@ pub const PINCH_FILL: f64 = 0.5;
 /// [`STANDS_ON_M`] of the observed support, and where the view shows the object across
 /// [`PINCH_FILL`] of the box's width between the pads; the collision test leaves out the points
 /// below the fingertips (the support, which they never go below). Ranked
-/// `0.2 + 0.4·(1 − width / max_opening)`; used only where no other grasp of the run's gripper
-/// choice is found ([`plan_choice_where`]).
+/// `0.2 + 0.4·(1 − width / max_opening)`; tried after both hands' own grasps and before the cups
+/// ([`plan_choice_where`]).
 pub fn plan_pinch(
     world_from_object: &Pose,
     size_m: &Vector3<f64>,
@@ -490,55 +514,50 @@ pub fn plan_pinch(
         return out;
     }
     let above: Vec<Vector3<f64>> = near.into_iter().filter(|p| p.z >= tips).collect();
-    let [axis_a, axis_b] = horizontal_axes(r);
-    for (k, axis) in [axis_a, axis_b].iter().enumerate() {
-        for yaw in TOP_DOWN_YAWS_RAD {
-            let name = format!("pinch across axis {} turned {:.0}°", ["a", "b"][k], yaw.to_degrees());
-            let closing = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw) * axis;
-            let width = 2.0 * half_extent(r, size_m, &closing);
-            if let Some(why) = width_refused(&name, width, g) {
-                out.rejected.push(why);
-                continue;
-            }
-            let tcp =
-                tcp_frame(closing, -Vector3::z(), Vector3::new(c.x, c.y, tips + g.finger_depth_m / 2.0));
-            let hits = points_in_hand(&tcp, &above, g, pre_grasp_m, width);
-            if hits > COLLISION_POINTS {
-                out.rejected.push(format!("{name}: the hand would collide with {hits} observed points"));
-                continue;
-            }
-            // What the view shows between the pads, across the closing axis.
-            let inv = tcp.inverse();
-            let (lo, hi) = above
-                .iter()
-                .map(|p| inv.transform_point(&(*p).into()).coords)
-                .filter(|q| {
-                    q.x.abs() <= g.finger_width_m / 2.0
-                        && q.y.abs() <= width / 2.0 + 0.002
-                        && q.z <= g.finger_depth_m / 2.0 - 0.001
-                        && q.z >= g.finger_depth_m / 2.0 - overlap - 0.003
-                })
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| (lo.min(q.y), hi.max(q.y)));
-            let filled = (hi - lo).max(0.0);
-            if filled < PINCH_FILL * width {
-                out.rejected.push(format!(
-                    "{name}: the view shows it {:.1} of the box's {:.1} cm between the pads",
-                    filled * 100.0,
-                    width * 100.0
-                ));
-                continue;
-            }
-            let score = 0.2 + 0.4 * (1.0 - width / g.max_opening_m);
-            out.grasps.push(planned(
-                tcp,
-                Approach::TopDown,
-                width,
-                score,
-                GripperKind::Franka,
-                world_from_object,
-                size_m,
-            ));
+    for (which, closing) in top_down_closings(r) {
+        let name = format!("pinch {which}");
+        let width = 2.0 * half_extent(r, size_m, &closing);
+        if let Some(why) = width_refused(&name, width, g) {
+            out.rejected.push(why);
+            continue;
         }
+        let tcp = tcp_frame(closing, -Vector3::z(), Vector3::new(c.x, c.y, tips + g.finger_depth_m / 2.0));
+        let hits = points_in_hand(&tcp, &above, g, pre_grasp_m, width);
+        if hits > COLLISION_POINTS {
+            out.rejected.push(format!("{name}: the hand would collide with {hits} observed points"));
+            continue;
+        }
+        // What the view shows between the pads, across the closing axis.
+        let inv = tcp.inverse();
+        let (lo, hi) = above
+            .iter()
+            .map(|p| inv.transform_point(&(*p).into()).coords)
+            .filter(|q| {
+                q.x.abs() <= g.finger_width_m / 2.0
+                    && q.y.abs() <= width / 2.0 + 0.002
+                    && q.z <= g.finger_depth_m / 2.0 - 0.001
+                    && q.z >= g.finger_depth_m / 2.0 - overlap - 0.003
+            })
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| (lo.min(q.y), hi.max(q.y)));
+        let filled = (hi - lo).max(0.0);
+        if filled < PINCH_FILL * width {
+            out.rejected.push(format!(
+                "{name}: the view shows it {:.1} of the box's {:.1} cm between the pads",
+                filled * 100.0,
+                width * 100.0
+            ));
+            continue;
+        }
+        let score = 0.2 + 0.4 * (1.0 - width / g.max_opening_m);
+        out.grasps.push(planned(
+            tcp,
+            Approach::TopDown,
+            width,
+            score,
+            GripperKind::Franka,
+            world_from_object,
+            size_m,
+        ));
     }
     out.grasps.sort_by(|x, y| y.score.total_cmp(&x.score));
     out
@@ -716,7 +735,7 @@ fn suction_plan(
     observe_surface: bool,
 ) -> Plan {
     let c = world_from_object.translation_m;
-    let near = near_points(cloud_world, &c, size_m.norm() / 2.0 + pre_grasp_m + s.tool_length_m + 0.05);
+    let near = near_tool(cloud_world, &c, size_m, s, pre_grasp_m);
     let need = 2.0 * (s.cup_radius_m + CUP_EDGE_MARGIN_M);
     let mut out = Plan::default();
     for CupPlacement { name, approach, face, normal: n, width } in
@@ -826,8 +845,7 @@ pub fn plan_choice_where(
     only: Option<Approaches>,
 ) -> Plan {
     let mut rejected = Vec::new();
-    let stages = Stage::of(choice);
-    for &stage in &stages {
+    for stage in Stage::of(choice) {
         let mut p = stage.plan(choice, set, world_from_object, size_m, cloud_world, pre_grasp_m);
         if let Some(only) = only {
             let (kept, dropped): (Vec<Grasp>, Vec<Grasp>) =
@@ -899,7 +917,7 @@ impl Stage {
     }
 }
 
-/// The last pass of a gripper choice ([`plan_pinch`]): its jaw kinds in order, the first with a
+/// The pinch step of a gripper choice ([`plan_pinch`]): its jaw kinds in order, the first with a
 /// pinch; with none, each kind's rejections, named.
 fn plan_pinches(
     choice: GripperChoice,
@@ -1011,7 +1029,7 @@ pub fn ungraspable_choice(
             Some(w) => reasons.push(format!("{kind}: {w}")),
         }
     }
-    // The planner's last pass: a pinch from the true box.
+    // The planner's pinch, from the true box.
     let pinches = plan_pinches(choice, set, &o.world_from_object, &o.size_m, cloud_world, pre_grasp_m);
     if !pinches.grasps.is_empty() {
         return None;
@@ -1036,11 +1054,7 @@ pub fn ungraspable_suction(
     if !from_truth.grasps.is_empty() {
         // Without a seal oracle, a placement free of observed points is enough.
         let seals = seals?;
-        let near = near_points(
-            cloud_world,
-            &o.world_from_object.translation_m,
-            o.size_m.norm() / 2.0 + pre_grasp_m + s.tool_length_m + 0.05,
-        );
+        let near = near_tool(cloud_world, &o.world_from_object.translation_m, &o.size_m, s, pre_grasp_m);
         let mut why = Vec::new();
         let mut unseen = Vec::new();
         for g in &from_truth.grasps {
