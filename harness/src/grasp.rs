@@ -18,7 +18,10 @@
 //! - **pinch** ([`plan_pinch`]), only for a flat object that neither hand takes otherwise (a
 //!   domino, a box cutter, pliers lying on a table): top-down as above with the fingertips 2 mm
 //!   above the support the observed points show, at least 4 mm of pad on the object, where the
-//!   view shows the object across at least half the box's width between the pads.
+//!   view shows the object across at least half the box's width between the pads; where no such
+//!   pinch exists, **slid** along the pads' axis and closing on the section the view shows there
+//!   (its widest observed point from the box's plane, a side the pads lie flat against, at least
+//!   6 mm of it between them): a box cutter whose middle the view shows hollow, pliers by a jaw.
 //!
 //! A candidate is rejected when the box is wider across the closing axis than the opening allows
 //! (5 mm clearance each side), when the pads would overlap the object by less than 1 cm (too flat),
@@ -482,7 +485,8 @@ pub const PINCH_FILL: f64 = 0.5;
 /// [`STANDS_ON_M`] of the observed support, and where the view shows the object across
 /// [`PINCH_FILL`] of the box's width between the pads; the collision test leaves out the points
 /// below the fingertips (the support, which they never go below). Ranked
-/// `0.2 + 0.4·(1 − width / max_opening)`; tried after both hands' own grasps and before the cups
+/// `0.2 + 0.4·(1 − width / max_opening)`; where none is kept, the slid pinches
+/// (`PinchSite::sections`) instead. Tried after both hands' own grasps and before the cups
 /// ([`plan_choice_where`]).
 pub fn plan_pinch(
     world_from_object: &Pose,
@@ -559,8 +563,136 @@ pub fn plan_pinch(
             size_m,
         ));
     }
+    if out.grasps.is_empty() {
+        let slid = PinchSite { world_from_object, size_m, above: &above, tips, g, pre_grasp_m };
+        slid.sections(&mut out);
+    }
     out.grasps.sort_by(|x, y| y.score.total_cmp(&x.score));
     out
+}
+
+/// Step between the offsets along the box at which a slid pinch is tried, m.
+pub const PINCH_STEP_M: f64 = 0.01;
+/// Fewest observed points of the object between the pads for a slid pinch.
+pub const PINCH_MIN_POINTS: usize = 10;
+/// Least height of the object a slid pinch's section fills between the pads, m: the squeeze of a
+/// narrow section needs more of the object's side than the centred pinch's [`PINCH_MIN_OVERLAP_M`]
+/// on a domino's whole face — a scissors blade 6 mm thick, 4 mm of it above the fingertips, slips
+/// out from under the pads (0 of 3 lifted on grasp-validation-60).
+pub const PINCH_SECTION_MIN_M: f64 = 0.006;
+/// How near its widest point the object's section must come to count as under a pad, m.
+pub const PINCH_CONTACT_M: f64 = 0.003;
+/// How much of the pads' width, and of the height the object fills between them, the patch under a
+/// pad must span in a slid pinch: a side parallel to the pad spans both; a round or tapered one
+/// (a can's rim closed on across a chord, a wedge) touches along a line, turned away from the
+/// closing axis, and the squeeze drives it out of the pads.
+pub const PINCH_PATCH: f64 = 0.5;
+
+/// Where [`plan_pinch`] pinches: the box, the observed points above the fingertips, the
+/// fingertips' height, and the hand.
+struct PinchSite<'a> {
+    world_from_object: &'a Pose,
+    size_m: &'a Vector3<f64>,
+    above: &'a [Vector3<f64>],
+    tips: f64,
+    g: &'a GripperSpec,
+    pre_grasp_m: f64,
+}
+
+impl PinchSite<'_> {
+    /// Slid pinches, for a flat object no pinch at its box's centre takes (a box cutter whose
+    /// middle the view shows hollow, a phone whose box is wider than the hand turned 30°): top-down
+    /// across each closing axis of [`top_down_closings`], the pads centred on the box's vertical
+    /// plane along that axis, slid along their own axis in steps of [`PINCH_STEP_M`] (the centre
+    /// first) — closing on the **section the view shows** there, not on the box: twice the
+    /// farthest observed point of the object (inside the box, above the fingertips) from that plane
+    /// within the pads' width and depth (the near side's silhouette stands for the far side no view
+    /// sees). Kept where at least [`PINCH_MIN_POINTS`] points lie between the pads, filling
+    /// [`PINCH_SECTION_MIN_M`] of their depth, the section's
+    /// widest part spans [`PINCH_PATCH`] of the pads' width and of the height it fills (a side the
+    /// pad lies flat against), and the hand meets no more than [`COLLISION_POINTS`] observed points
+    /// above the fingertips. Ranked `0.4·(1 − width / max_opening) − 0.2·|offset| / reach`
+    /// (the middle first, where the weight hangs least off the pads).
+    fn sections(&self, out: &mut Plan) {
+        let (r, c, g) = (&self.world_from_object.rotation, self.world_from_object.translation_m, self.g);
+        let inv = self.world_from_object.inverse();
+        let (d, w) = (g.finger_depth_m, g.finger_width_m);
+        let object: Vec<Vector3<f64>> = self
+            .above
+            .iter()
+            .filter(|p| {
+                let q = inv.transform_point(&(**p).into()).coords;
+                p.z <= self.tips + d
+                    && (0..3).all(|k| q[k].abs() <= self.size_m[k] / 2.0 + COLLISION_MARGIN_M)
+            })
+            .copied()
+            .collect();
+        let spread = |v: &mut dyn Iterator<Item = f64>| {
+            let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)));
+            (hi - lo).max(0.0)
+        };
+        let mut tried = 0;
+        for (_, closing) in top_down_closings(r) {
+            let along = closing.cross(&Vector3::z());
+            let reach = (half_extent(r, self.size_m, &along) - w / 2.0).max(0.0);
+            let n = (reach / PINCH_STEP_M).floor() as i64;
+            // (across, along, height) of the object's points.
+            let local: Vec<[f64; 3]> = object
+                .iter()
+                .map(|p| {
+                    let q = p - c;
+                    [q.dot(&closing), q.dot(&along), p.z]
+                })
+                .collect();
+            for k in std::iter::once(0).chain((1..=n).flat_map(|k| [k, -k])) {
+                let offset = k as f64 * PINCH_STEP_M;
+                let section: Vec<&[f64; 3]> =
+                    local.iter().filter(|q| (q[1] - offset).abs() <= w / 2.0 + COLLISION_MARGIN_M).collect();
+                if section.len() < PINCH_MIN_POINTS {
+                    continue;
+                }
+                tried += 1;
+                let half = section.iter().map(|q| q[0].abs()).fold(0.0, f64::max);
+                let width = 2.0 * half;
+                if width_refused("", width, g).is_some() {
+                    continue;
+                }
+                let filled = spread(&mut section.iter().map(|q| q[2]));
+                if filled < PINCH_SECTION_MIN_M {
+                    continue;
+                }
+                let side: Vec<&&[f64; 3]> =
+                    section.iter().filter(|q| q[0].abs() >= half - PINCH_CONTACT_M).collect();
+                if spread(&mut side.iter().map(|q| q[1])) < PINCH_PATCH * w
+                    || spread(&mut side.iter().map(|q| q[2])) < PINCH_PATCH * filled
+                {
+                    continue;
+                }
+                let origin = c + along * offset;
+                let tcp =
+                    tcp_frame(closing, -Vector3::z(), Vector3::new(origin.x, origin.y, self.tips + d / 2.0));
+                if points_in_hand(&tcp, self.above, g, self.pre_grasp_m, width) > COLLISION_POINTS {
+                    continue;
+                }
+                let score =
+                    0.4 * (1.0 - width / g.max_opening_m) - 0.2 * offset.abs() / reach.max(PINCH_STEP_M);
+                out.grasps.push(planned(
+                    tcp,
+                    Approach::TopDown,
+                    width,
+                    score,
+                    GripperKind::Franka,
+                    self.world_from_object,
+                    self.size_m,
+                ));
+            }
+        }
+        if out.grasps.is_empty() {
+            out.rejected.push(format!(
+                "pinch slid along it: none of {tried} sections the view shows is narrow, even and free enough"
+            ));
+        }
+    }
 }
 
 /// Edge margin between the cup's lip and a face's border, m.
@@ -1352,6 +1484,66 @@ mod tests {
         assert!(left.grasps.iter().all(|x| across(x) < 0.999), "{:?}", left.grasps);
         assert!(left.grasps.iter().any(|x| across(x) < 1e-9), "{:?}", left.rejected);
         assert!(left.rejected.iter().any(|r| r.contains("collide")), "{:?}", left.rejected);
+    }
+
+    #[test]
+    fn a_flat_tool_seen_hollow_in_its_middle_is_pinched_where_the_view_shows_it_solid() {
+        let set = GripperSet::default();
+        let g = &set.franka;
+        // A box cutter's box (16 × 3 × 1.2 cm) lying on a table at z 0.75, of which the view shows
+        // one end solid: 6 cm of it, 2.4 cm wide (narrower than the box), its top and both sides;
+        // the middle and the other end show nothing (a slot, a blade too thin to be seen).
+        let yaw = 0.3;
+        let seen = |thick: f64| -> (Pose, Vector3<f64>, Vec<Vector3<f64>>) {
+            let size = Vector3::new(0.16, 0.03, thick);
+            let pose = Pose::new(
+                Rotation3::from_axis_angle(&Vector3::z_axis(), yaw),
+                Vector3::new(0.0, 0.0, 0.75 + thick / 2.0),
+            );
+            let inv = pose.inverse();
+            let mut out: Vec<Vector3<f64>> = surface(0.75, -0.15, 0.15, -0.15, 0.15)
+                .into_iter()
+                .filter(|p| {
+                    let q = inv.transform_point(&(*p).into()).coords;
+                    q.x.abs() > size.x / 2.0 + 0.002 || q.y.abs() > size.y / 2.0 + 0.002
+                })
+                .collect();
+            let top = thick / 2.0;
+            for i in 0..=24 {
+                let x = 0.02 + f64::from(i) * 0.0025;
+                for j in -4..=4 {
+                    out.push(pose.transform_point(&Vector3::new(x, f64::from(j) * 0.003, top).into()).coords);
+                }
+                for k in 0..=((thick / 0.001).round() as i32) {
+                    let z = -top + f64::from(k) * 0.001;
+                    for y in [-0.012, 0.012] {
+                        out.push(pose.transform_point(&Vector3::new(x, y, z).into()).coords);
+                    }
+                }
+            }
+            (pose, size, out)
+        };
+        let (pose, size, cloud) = seen(0.012);
+        let p = plan_pinch(&pose, &size, &cloud, g, 0.1);
+        assert!(p.rejected.iter().any(|r| r.contains("the view shows it")), "centred: {:?}", p.rejected);
+        let best = p.grasps.first().expect("a slid pinch");
+        let tips = best.world_from_tcp.translation_m.z - g.finger_depth_m / 2.0;
+        assert!((tips - (0.75 + PINCH_CLEARANCE_M)).abs() < 1e-9, "tips at {tips}");
+        // Across the narrow side, on the section seen (2.4 cm), not the box's 3 cm; over the solid end.
+        assert!((best.width_m - 0.024).abs() < 1e-6, "{}", best.width_m);
+        let axis = Vector3::new(yaw.cos(), yaw.sin(), 0.0);
+        assert!((best.world_from_tcp.rotation * Vector3::y()).dot(&axis).abs() < 1e-9);
+        let along = best.world_from_tcp.translation_m.dot(&axis);
+        // (the nearest offset with half the pads on it: the centre of the pads 2 cm along).
+        assert!((0.019..=0.08).contains(&along), "pads at {along} along it");
+        // The label counts it through the same planner.
+        let o = instance("box_cutter", pose, size, 0.05);
+        assert_eq!(ungraspable_choice(GripperChoice::Franka, &set, &o, &cloud, 0.1, None), None);
+        // 6 mm thick, 4 mm of it above the fingertips: too little side for a narrow squeeze.
+        let (pose, size, cloud) = seen(0.006);
+        let p = plan_pinch(&pose, &size, &cloud, g, 0.1);
+        assert!(p.grasps.is_empty(), "{:?}", p.grasps);
+        assert!(p.rejected.iter().any(|r| r.contains("slid along it")), "{:?}", p.rejected);
     }
 
     #[test]
