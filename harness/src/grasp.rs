@@ -34,9 +34,11 @@
 //! with its own geometry.
 //!
 //! Suction candidates ([`plan_suction`]): the cup on the centre of each face of the predicted box
-//! whose outward normal is within 30° of up (approach along the normal, `SuctionTop`) or within 20°
-//! of horizontal (`SuctionSide`, for shelves and stacked cartons; only for a cup with
-//! `side_faces`), and, where no face is turned up (a round fruit, a can lying on its side whose box
+//! whose outward normal is within 30° of up (approach along the normal, `SuctionTop`), within 60°
+//! of up for a cup with `side_faces` (the flat cup and the pad on a carton leaning in a bin, also
+//! along the normal: [`CUP_LEANING_FACE_DEG`]) or within 20° of horizontal (`SuctionSide`, for
+//! shelves and stacked cartons; only for a cup with `side_faces`), and, where no face is within 30°
+//! of up (a round fruit, a can lying on its side whose box
 //! is turned about its axis), straight down onto the box's top over its centre. A placement is
 //! rejected when the box is narrower there than the cup's diameter plus 5 mm each side, or when the
 //! tool, swept from the pre-grasp to the face (a cylinder of the tool's radius plus 3 mm, from 1.5
@@ -815,6 +817,15 @@ struct CupPlacement {
 
 /// The cup placements of [`suction_plan`] on a box, before any test: the centre of each face turned
 /// up (or sideways, with `side_faces`), and straight down over the centre where no face is turned up.
+/// Largest angle from up of a face a cup is planned on from above, degrees.
+pub const CUP_UP_FACE_DEG: f64 = 30.0;
+/// Largest angle from up of a leaning face (a carton propped against a bin's wall, a phone against
+/// its neighbour) on which a rigid-lipped cup (`SuctionSpec::side_faces`: the flat cup, the pad) is
+/// planned along the face's normal, degrees. Not the bellows: held off the vertical, its folds let
+/// the load sag and peel (on grasp-validation-60 the bellows on such faces lifted 11 of 20 and
+/// peeled the rest; the flat cup and the pad 22 of 30).
+pub const CUP_LEANING_FACE_DEG: f64 = 60.0;
+
 fn cup_placements(world_from_object: &Pose, size_m: &Vector3<f64>, s: &SuctionSpec) -> Vec<CupPlacement> {
     let r = &world_from_object.rotation;
     let c = world_from_object.translation_m;
@@ -823,8 +834,10 @@ fn cup_placements(world_from_object: &Pose, size_m: &Vector3<f64>, s: &SuctionSp
     for k in 0..3 {
         for sign in [1.0, -1.0] {
             let n = r.matrix().column(k) * sign;
-            let approach = if n.z >= 30f64.to_radians().cos() {
+            let approach = if n.z >= CUP_UP_FACE_DEG.to_radians().cos() {
                 any_up = true;
+                Approach::SuctionTop
+            } else if s.side_faces && n.z >= CUP_LEANING_FACE_DEG.to_radians().cos() {
                 Approach::SuctionTop
             } else if s.side_faces && n.z.abs() <= 20f64.to_radians().sin() {
                 Approach::SuctionSide
@@ -1797,8 +1810,21 @@ mod tests {
             assert!((down.world_from_tcp.translation_m.z - (0.3 + 0.06 * 2f64.sqrt())).abs() < 1e-9);
             assert!((down.world_from_tcp.rotation * Vector3::z() + Vector3::z()).norm() < 1e-9);
             let sides = p.grasps.iter().filter(|g| g.approach == Approach::SuctionSide).count();
-            // The flat cup also takes the two faces that stand sideways (±x); the bellows does not.
+            // The flat cup also takes the two faces that stand sideways (±x) and, along their
+            // normals, the two that lean 45°; the bellows does neither.
             assert_eq!(sides, if kind == GripperKind::Suction { 2 } else { 0 }, "{kind}");
+            let leaning: Vec<&Grasp> = p
+                .grasps
+                .iter()
+                .filter(|g| {
+                    (g.world_from_tcp.rotation * Vector3::z()).z > -0.99 && g.approach == Approach::SuctionTop
+                })
+                .collect();
+            assert_eq!(leaning.len(), if kind == GripperKind::Suction { 2 } else { 0 }, "{kind}");
+            for g in leaning {
+                let axis = g.world_from_tcp.rotation * Vector3::z();
+                assert!((axis.z + std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-9, "along the normal: {axis}");
+            }
         }
         // A face within 30° of up: no straight-down placement besides it.
         let pose =
