@@ -638,18 +638,21 @@ impl PinchSite<'_> {
             let along = closing.cross(&Vector3::z());
             let reach = (half_extent(r, self.size_m, &along) - w / 2.0).max(0.0);
             let n = (reach / PINCH_STEP_M).floor() as i64;
-            // (across, along, height) of the object's points.
-            let local: Vec<[f64; 3]> = object
+            // (across, along, height) of the object's points, in order along the pads' axis.
+            let mut local: Vec<[f64; 3]> = object
                 .iter()
                 .map(|p| {
                     let q = p - c;
                     [q.dot(&closing), q.dot(&along), p.z]
                 })
                 .collect();
+            local.sort_by(|a, b| a[1].total_cmp(&b[1]));
             for k in std::iter::once(0).chain((1..=n).flat_map(|k| [k, -k])) {
                 let offset = k as f64 * PINCH_STEP_M;
-                let section: Vec<&[f64; 3]> =
-                    local.iter().filter(|q| (q[1] - offset).abs() <= w / 2.0 + COLLISION_MARGIN_M).collect();
+                let half_pad = w / 2.0 + COLLISION_MARGIN_M;
+                let lo = local.partition_point(|q| q[1] < offset - half_pad);
+                let hi = local.partition_point(|q| q[1] <= offset + half_pad);
+                let section: Vec<&[f64; 3]> = local[lo..hi].iter().collect();
                 if section.len() < PINCH_MIN_POINTS {
                     continue;
                 }
@@ -815,8 +818,6 @@ struct CupPlacement {
     width: f64,
 }
 
-/// The cup placements of [`suction_plan`] on a box, before any test: the centre of each face turned
-/// up (or sideways, with `side_faces`), and straight down over the centre where no face is turned up.
 /// Largest angle from up of a face a cup is planned on from above, degrees.
 pub const CUP_UP_FACE_DEG: f64 = 30.0;
 /// Largest angle from up of a leaning face (a carton propped against a bin's wall, a phone against
@@ -826,6 +827,9 @@ pub const CUP_UP_FACE_DEG: f64 = 30.0;
 /// peeled the rest; the flat cup and the pad 22 of 30).
 pub const CUP_LEANING_FACE_DEG: f64 = 60.0;
 
+/// The cup placements of [`suction_plan`] on a box, before any test: the centre of each face turned
+/// up (or, with `side_faces`, leaning or sideways), and straight down over the centre where no face
+/// is turned up.
 fn cup_placements(world_from_object: &Pose, size_m: &Vector3<f64>, s: &SuctionSpec) -> Vec<CupPlacement> {
     let r = &world_from_object.rotation;
     let c = world_from_object.translation_m;
