@@ -97,6 +97,7 @@ fn a_short_training_lowers_the_loss_and_resumes_to_the_same_weights() {
     assert!(stderr.contains("does not use it: run it as --predictor flow"), "{stderr}");
     // Resumable: 60 steps in one sitting, and in two (stopped at step 30, resumed from the
     // checkpoint), end with byte-identical weights; the cached samples are shared, not regenerated.
+    // The one sitting runs its kernels on two threads, the other on one: the same weights.
     let data = out.join("data");
     let train = |dir: &std::path::Path, extra: &[&str]| {
         let mut a = vec!["train", config.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--steps", "60"];
@@ -107,9 +108,9 @@ fn a_short_training_lowers_the_loss_and_resumes_to_the_same_weights() {
         (stdout, stderr)
     };
     let (whole, split) = (dir.join("whole"), dir.join("split"));
-    let (_, stderr) = train(&whole, &[]);
+    let (_, stderr) = train(&whole, &["--threads", "2"]);
     assert!(stderr.contains("read from"), "the cache is reused: {stderr}");
-    let (stdout, _) = train(&split, &["--stop-at", "30"]);
+    let (stdout, _) = train(&split, &["--stop-at", "30", "--threads", "1"]);
     assert!(stdout.contains("--resume"), "{stdout}");
     assert!(!split.join("flow.safetensors").exists(), "a sitting that ends early writes no model");
     let (code, stdout, stderr) =
@@ -128,6 +129,8 @@ fn a_short_training_lowers_the_loss_and_resumes_to_the_same_weights() {
     assert_eq!(b["sittings"].as_array().unwrap().len(), 2);
     assert!(b["command"].as_str().unwrap().contains("--stop-at 30"), "the command that started it");
     assert!(b["sittings"][0]["steps_per_s"].as_f64().unwrap() > 0.0);
+    assert_eq!(a["sittings"][0]["threads"], 2, "--threads 2");
+    assert_eq!(b["sittings"][0]["threads"], 1, "--threads 1");
 }
 
 #[test]

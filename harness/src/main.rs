@@ -50,38 +50,58 @@ enum Command {
 /// Mesa's drivers print `error: XDG_RUNTIME_DIR is invalid or not set in the environment` when the
 /// variable is missing (a fresh container, a cron job, a Slurm task), which reads as a failure on a
 /// healthy run. Then the binary makes itself a private runtime folder (`$TMPDIR/posebench-runtime-UID`,
-/// mode 0700) and starts again with the variable set (an `exec`, before any thread or file exists:
-/// the variable cannot be set in place without `unsafe`). When that fails it goes on as it is.
-fn ensure_runtime_dir() {
+/// mode 0700) to start again with ([`restart_with`]). `None` where the variable is fine, or where
+/// no such folder can be had (the run goes on as it is).
+fn runtime_dir() -> Option<std::path::PathBuf> {
     use std::os::unix::fs::{MetadataExt, PermissionsExt};
-    use std::os::unix::process::CommandExt;
     let usable = |d: &std::path::Path| std::fs::metadata(d).is_ok_and(|m| m.is_dir());
     if std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| usable(d.as_ref())) {
-        return;
+        return None;
     }
-    let Ok(uid) = std::fs::metadata("/proc/self").map(|m| m.uid()) else { return };
+    let uid = std::fs::metadata("/proc/self").ok()?.uid();
     let dir = std::env::temp_dir().join(format!("posebench-runtime-{uid}"));
     let _ = std::fs::create_dir(&dir);
     // Ours and private, or not used.
-    let Ok(meta) = std::fs::symlink_metadata(&dir) else { return };
+    let meta = std::fs::symlink_metadata(&dir).ok()?;
     if !meta.is_dir() || meta.uid() != uid {
-        return;
+        return None;
     }
     if meta.mode() & 0o777 != 0o700
         && std::fs::set_permissions(&dir, PermissionsExt::from_mode(0o700)).is_err()
     {
+        return None;
+    }
+    Some(dir)
+}
+
+/// Starts the binary again with these environment variables set: an `exec`, before any thread or
+/// file exists (a variable cannot be set in place without `unsafe`). Nothing to set, or a failed
+/// `exec`: it returns and the process goes on as it is.
+fn restart_with(vars: &[(&str, std::ffi::OsString)]) {
+    use std::os::unix::process::CommandExt;
+    if vars.is_empty() {
         return;
     }
     let Ok(exe) = std::env::current_exe() else { return };
     let mut args = std::env::args_os();
     let arg0 = args.next().unwrap_or_else(|| exe.clone().into_os_string());
     // `exec` returns only when it failed.
-    let _ = std::process::Command::new(&exe).arg0(arg0).args(args).env("XDG_RUNTIME_DIR", &dir).exec();
+    let _ = std::process::Command::new(&exe).arg0(arg0).args(args).envs(vars.iter().cloned()).exec();
 }
 
 fn main() -> ExitCode {
-    ensure_runtime_dir();
     let cli = Cli::parse();
+    let mut env: Vec<(&str, std::ffi::OsString)> = Vec::new();
+    if let Some(dir) = runtime_dir() {
+        env.push(("XDG_RUNTIME_DIR", dir.into_os_string()));
+    }
+    // candle's CPU kernels take their thread count from `RAYON_NUM_THREADS` on every call.
+    if let Command::Train(args) = &cli.command
+        && let Some(n) = cli::train::threads_to_set(args)
+    {
+        env.push(("RAYON_NUM_THREADS", n.to_string().into()));
+    }
+    restart_with(&env);
     // Warnings by default; the libraries' own chatter (wgpu, naga) only from -vv on.
     let level = match (cli.quiet, cli.verbose) {
         (true, _) => "error",

@@ -153,12 +153,18 @@ pub fn generate(
             ));
         }
     }
-    let scenes: Vec<(bool, anyhow::Result<posebench_core::Scene>)> = specs
-        .par_iter()
-        .map(|(val, s)| {
-            (*val, generate_scene(s, &catalog, &SettleParams::default()).map_err(anyhow::Error::from))
-        })
-        .collect();
+    // Scenes settle on every core, whatever thread count the training's kernels are given
+    // (`RAYON_NUM_THREADS`, which rayon's global pool also reads).
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(cores).build()?;
+    let scenes: Vec<(bool, anyhow::Result<posebench_core::Scene>)> = pool.install(|| {
+        specs
+            .par_iter()
+            .map(|(val, s)| {
+                (*val, generate_scene(s, &catalog, &SettleParams::default()).map_err(anyhow::Error::from))
+            })
+            .collect()
+    });
     let mut out = Dataset { train: Vec::new(), validation: Vec::new(), categories, scenes: scenes.len() };
     for (k, (val, scene)) in scenes.into_iter().enumerate() {
         let scene = scene?;

@@ -54,6 +54,21 @@ pub struct Args {
     /// End this sitting (checkpointed, resumable) after this many seconds of training.
     #[arg(long, value_name = "SECONDS")]
     for_s: Option<f64>,
+    /// Threads of the training loop's tensor kernels (default candle's: `RAYON_NUM_THREADS`, else
+    /// every core). On the 2-core build machine one training runs 8.2 steps/s on two threads and 7.5
+    /// on one, two side by side on one thread each 15.6 together: give each of several trainings
+    /// `--threads 1` (`reports/flow.md`). The weights are byte-identical for any count; the data
+    /// generation settles scenes on every core either way.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
+    threads: Option<u16>,
+}
+
+/// The `RAYON_NUM_THREADS` value `posebench train --threads N` must start with, where it is not
+/// already the one in force (`None`: nothing to set).
+pub fn threads_to_set(args: &Args) -> Option<u16> {
+    let want = args.threads?;
+    let current = std::env::var("RAYON_NUM_THREADS").ok().and_then(|v| v.trim().parse::<u16>().ok());
+    (current != Some(want)).then_some(want)
 }
 
 /// Validation objects the validation curve is measured on (the first ones; the final error uses all).
