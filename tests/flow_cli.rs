@@ -52,8 +52,12 @@ fn a_short_training_lowers_the_loss_and_resumes_to_the_same_weights() {
     let text = flow_config_text()
         .replace("scenes_per_domain = 1160", "scenes_per_domain = 4")
         .replace("validation_scenes = 20", "validation_scenes = 1")
-        .replace("objects = 20", "objects = 12");
+        .replace("objects = 20", "objects = 12")
+        // The SO(3) flow head (the committed model regresses its rotation): its training, its
+        // integration settings and its resume are the ones with the most state.
+        .replace("rotation = \"regression6d\"", "rotation = \"flow\"");
     assert!(text.contains("scenes_per_domain = 4"), "configs/flow.toml changed: update this test");
+    assert!(text.contains("rotation = \"flow\""), "configs/flow.toml changed: update this test");
     std::fs::write(&config, text).unwrap();
     let out = dir.join("model");
     let (code, stdout, stderr) =
@@ -90,6 +94,10 @@ fn a_short_training_lowers_the_loss_and_resumes_to_the_same_weights() {
     let model = ["--flow-model", out.to_str().unwrap(), "--flow-steps", "3", "--flow-set", "hypotheses=4"];
     let (code, stdout, stderr, _) = run_smoke("flow", &model, "flow-trained-run");
     assert_eq!(code, 0, "{stdout}\n{stderr}");
+    // The committed model regresses its rotation: the flow's integration settings are refused.
+    let (code, _, stderr, _) = run_smoke("flow", &["--flow-steps", "3"], "flow-regressed-steps");
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("regression6d") && stderr.contains("`steps`"), "{stderr}");
     // A model of the network alone is not the hybrid.
     let (code, _, stderr, _) =
         run_smoke("geometric+flow", &["--flow-model", out.to_str().unwrap()], "flow-not-hybrid");

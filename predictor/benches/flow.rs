@@ -6,6 +6,10 @@
 //! tracking mode's warm start (enter at t = 0.6, 1 Heun step: 2 network evaluations) for one object
 //! and a batch of 16.
 //!
+//! The committed flow-v6 regresses its rotation (6-D head): with it the "5 Heun steps, 8 hypotheses"
+//! and warm-start entries measure the encoder and that head (no flow to integrate); a flow-head
+//! model's figures are in `reports/archive/flow-v5.md`.
+//!
 //! Run on one core: `RAYON_NUM_THREADS=1 cargo bench -p posebench-predictor --bench flow`.
 //! Figures are in `reports/flow.md` and, for the warm start, `reports/stability.md`.
 

@@ -371,6 +371,15 @@ impl FlowConfig {
             _ => kv.to_owned(),
         };
         let kv = kv.as_str();
+        // The flow's integration settings mean nothing to a regressed rotation: refused, not ignored.
+        if self.rotation == RotationHead::Regression6d
+            && let Some((key @ ("steps" | "hypotheses" | "warm_start"), _)) = kv.split_once('=')
+        {
+            return Err(format!(
+                "--flow-set {kv:?}: this model regresses its rotation (`rotation = \"regression6d\"`), \
+                 so `{key}` (of the SO(3) flow's integration) does not apply"
+            ));
+        }
         let next: FlowConfig = crate::settings::set_field("--flow-set", &*self, kv)?;
         if next.steps == 0 || next.hypotheses == 0 {
             return Err(format!("--flow-set {kv:?}: steps and hypotheses must be at least 1"));

@@ -327,6 +327,18 @@ mod tests {
     }
 
     #[test]
+    fn a_regressed_rotation_refuses_the_flows_integration_settings() {
+        let mut cfg = FlowConfig { rotation: RotationHead::Regression6d, ..FlowConfig::plain() };
+        let before = cfg.clone();
+        for kv in ["steps=3", "hypotheses=4", "warm_start=true"] {
+            let e = cfg.set_inference(kv).unwrap_err();
+            assert!(e.contains("regression6d") && e.contains(kv.split('=').next().unwrap()), "{e}");
+        }
+        cfg.set_inference("unseen_text=drop").unwrap();
+        assert_eq!(cfg, FlowConfig { unseen_text: UnseenText::Drop, ..before });
+    }
+
+    #[test]
     fn flow_set_refuses_zero_steps_or_hypotheses() {
         let mut cfg = FlowConfig::plain();
         assert!(cfg.set_inference("steps=0").unwrap_err().contains("at least 1"));
