@@ -93,8 +93,12 @@ rows = [("geometric (stereo depth)", "geometric", "—"),
         ("committed, perfect depth (vs geometric on perfect depth)", "committed-perfect", "—")]
 for v in variants:
     name, key, value = v.split(":")
-    rows.append((f"trained {steps} steps, {key} = {value}", name, val_err(f"{out}/train-{name}")))
-    rows.append((f"trained {steps} steps, {key} = {value}, perfect depth (vs geometric on perfect depth)",
+    meta = f"{out}/train-{name}/flow.json"
+    # The head each variant was trained with (the recipe's, unless the variant changes it).
+    rot = json.load(open(meta))["model"]["rotation"] if os.path.exists(meta) else "?"
+    what = f"{key} = {value}" if key == "rotation" else f"{key} = {value} (rotation = {rot})"
+    rows.append((f"trained {steps} steps, {what}", name, val_err(f"{out}/train-{name}")))
+    rows.append((f"trained {steps} steps, {what}, perfect depth (vs geometric on perfect depth)",
                  f"{name}-perfect", "—"))
     if name == "flow":
         rows += [(f"trained {steps} steps, {key} = {value}, Heun {n}", f"flow-steps{n}", "—") for n in (1, 3, 10)]
