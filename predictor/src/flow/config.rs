@@ -362,15 +362,6 @@ impl FlowConfig {
                 INFERENCE_FIELDS.join(", ")
             ));
         }
-        // `warm_start=true` is the default warm start; `false` none.
-        let kv = match kv.split_once('=') {
-            Some(("warm_start", "true")) => {
-                format!("warm_start={}", serde_json::json!(WarmStart::default()))
-            }
-            Some(("warm_start", "false")) => "warm_start=null".to_owned(),
-            _ => kv.to_owned(),
-        };
-        let kv = kv.as_str();
         // The flow's integration settings mean nothing to a regressed rotation: refused, not ignored.
         if self.rotation == RotationHead::Regression6d
             && let Some((key @ ("steps" | "hypotheses" | "warm_start"), _)) = kv.split_once('=')
@@ -380,6 +371,15 @@ impl FlowConfig {
                  so `{key}` (of the SO(3) flow's integration) does not apply"
             ));
         }
+        // `warm_start=true` is the default warm start; `false` none.
+        let kv = match kv.split_once('=') {
+            Some(("warm_start", "true")) => {
+                format!("warm_start={}", serde_json::json!(WarmStart::default()))
+            }
+            Some(("warm_start", "false")) => "warm_start=null".to_owned(),
+            _ => kv.to_owned(),
+        };
+        let kv = kv.as_str();
         let next: FlowConfig = crate::settings::set_field("--flow-set", &*self, kv)?;
         if next.steps == 0 || next.hypotheses == 0 {
             return Err(format!("--flow-set {kv:?}: steps and hypotheses must be at least 1"));

@@ -333,6 +333,7 @@ mod tests {
         for kv in ["steps=3", "hypotheses=4", "warm_start=true"] {
             let e = cfg.set_inference(kv).unwrap_err();
             assert!(e.contains("regression6d") && e.contains(kv.split('=').next().unwrap()), "{e}");
+            assert!(e.contains(&format!("{kv:?}")), "the setting as given: {e}");
         }
         cfg.set_inference("unseen_text=drop").unwrap();
         assert_eq!(cfg, FlowConfig { unseen_text: UnseenText::Drop, ..before });
