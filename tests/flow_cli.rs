@@ -139,6 +139,61 @@ fn a_short_training_lowers_the_loss_and_resumes_to_the_same_weights() {
     assert!(b["sittings"][0]["steps_per_s"].as_f64().unwrap() > 0.0);
     assert_eq!(a["sittings"][0]["threads"], 2, "--threads 2");
     assert_eq!(b["sittings"][0]["threads"], 1, "--threads 1");
+    // The same cache narrowed by [train] (the data-scale ablation and category folds): a category
+    // left out leaves the objects and the model's category list, then half the rest is trained on.
+    let n_train = |m: &serde_json::Value| m["n_train"].as_u64().unwrap();
+    let narrowed = dir.join("narrowed.toml");
+    let select = |extra: &str| {
+        std::fs::write(&narrowed, format!("{}\n{extra}\n", std::fs::read_to_string(&config).unwrap()))
+            .unwrap()
+    };
+    select("data_fraction = 0.5\nleave_out_categories = [\"banana\"]");
+    let half = dir.join("half");
+    let (code, stdout, stderr) = posebench(&[
+        "train",
+        narrowed.to_str().unwrap(),
+        "--out",
+        half.to_str().unwrap(),
+        "--steps",
+        "2",
+        "--data",
+        data.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    let h = read_json(&half.join("flow.json"));
+    let cats = |m: &serde_json::Value| m["categories"].as_array().unwrap().len();
+    assert!(!h["categories"].as_array().unwrap().contains(&"banana".into()));
+    assert_eq!(cats(&h) + 1, cats(&a));
+    assert!(
+        n_train(&h) * 2 < n_train(&a) && n_train(&h) * 3 > n_train(&a),
+        "{} of {}",
+        n_train(&h),
+        n_train(&a)
+    );
+    assert_eq!(h["train"]["data_fraction"], 0.5);
+    // Bad selections are refused by file, field and value; a bad share before any data is read.
+    for (extra, want) in [
+        ("leave_out_categories = [\"mug\"]", "\"mug\""),
+        ("data_fraction = 0.0", "data_fraction = 0"),
+        ("data_fraction = 2.5", "data_fraction = 2.5"),
+    ] {
+        select(extra);
+        let bad = dir.join("bad");
+        let _ = std::fs::remove_dir_all(&bad);
+        let (code, _, stderr) = posebench(&[
+            "train",
+            narrowed.to_str().unwrap(),
+            "--out",
+            bad.to_str().unwrap(),
+            "--steps",
+            "2",
+            "--data",
+            data.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 2, "{extra}: {stderr}");
+        assert!(stderr.contains("narrowed.toml") && stderr.contains(want), "{extra}: {stderr}");
+        assert_eq!(stderr.contains("read from"), extra.starts_with("leave_out"), "{stderr}");
+    }
 }
 
 #[test]

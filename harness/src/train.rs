@@ -19,7 +19,9 @@
 //! asset_manifests = []     # manifests (relative to the config file) whose train-split real meshes
 //!                          # join the data; their zero-shot entries never do
 //! [model]                  # posebench_predictor::flow::FlowConfig (frame, refine, box, ... optional)
-//! [train]                  # posebench_predictor::flow::train::TrainConfig
+//! [train]                  # posebench_predictor::flow::train::TrainConfig, with
+//!                          # data_fraction and leave_out_categories narrowing the cached data
+//!                          # set ([`select`]) without regenerating it
 //! ```
 
 use crate::run::render::{SceneAssets, render_scene};
@@ -200,6 +202,62 @@ pub fn generate(
     Ok(out)
 }
 
+/// Narrows `data` to what the training of `tc` uses: the objects of `[train] leave_out_categories`
+/// leave the training and validation objects and the category list (so the model counts them as
+/// unseen), then a seeded `[train] data_fraction` of the training objects stays, in its order. The
+/// draw is a prefix of one seeded permutation, so the ×¼ objects of a seed are among its ×½.
+pub fn select(data: &mut Dataset, tc: &TrainConfig) -> Result<(), String> {
+    for c in &tc.leave_out_categories {
+        if !data.categories.contains(c) {
+            return Err(format!(
+                "[train] leave_out_categories: {c:?} is not a category of the data set (one of {})",
+                data.categories.join(", ")
+            ));
+        }
+    }
+    check_fraction(tc)?;
+    let left_out = |category: &String| tc.leave_out_categories.contains(category);
+    data.train.retain(|s| !left_out(&s.category));
+    data.validation.retain(|s| !left_out(&s.category));
+    data.categories.retain(|c| !left_out(c));
+    let kept = kept_objects(data.train.len(), tc.data_fraction, tc.seed);
+    let mut k = 0;
+    data.train.retain(|_| {
+        k += 1;
+        kept[k - 1]
+    });
+    Ok(())
+}
+
+/// Refuses a `[train] data_fraction` outside (0, 1] (before any data is generated or read).
+pub fn check_fraction(tc: &TrainConfig) -> Result<(), String> {
+    if tc.data_fraction > 0.0 && tc.data_fraction <= 1.0 {
+        Ok(())
+    } else {
+        Err(format!("[train] data_fraction = {}: expected a share in (0, 1]", tc.data_fraction))
+    }
+}
+
+/// Which of `n` objects a `fraction` keeps: `round(n · fraction)` of them (at least one), the first
+/// of a permutation drawn from `seed`.
+fn kept_objects(n: usize, fraction: f64, seed: u64) -> Vec<bool> {
+    if fraction >= 1.0 || n == 0 {
+        return vec![true; n];
+    }
+    let keep = ((n as f64 * fraction).round() as usize).clamp(1, n);
+    let mut order: Vec<usize> = (0..n).collect();
+    let mut rng = posebench_core::rng::Rng::for_stage(seed, 3, "data_fraction");
+    for i in 0..keep {
+        let j = i + rng.below(n - i);
+        order.swap(i, j);
+    }
+    let mut kept = vec![false; n];
+    for &i in &order[..keep] {
+        kept[i] = true;
+    }
+    kept
+}
+
 /// What a cached data set was generated for: the `[data]` table and every model field that shapes
 /// the network input (a cache of another key is refused, never silently reused).
 pub fn data_key(file: &TrainFile) -> serde_json::Value {
@@ -247,4 +305,63 @@ pub fn dataset(
     let saved = serde_json::json!({ "key": key, "categories": data.categories, "scenes": data.scenes });
     crate::fsutil::write_atomic(&key_path, &serde_json::to_vec_pretty(&saved)?)?;
     Ok((data, false))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn empty(categories: &[&str]) -> Dataset {
+        Dataset {
+            train: Vec::new(),
+            validation: Vec::new(),
+            categories: categories.iter().map(|c| c.to_string()).collect(),
+            scenes: 0,
+        }
+    }
+
+    fn tc(fraction: f64, leave_out: &[&str]) -> TrainConfig {
+        TrainConfig {
+            steps: 1,
+            batch: 1,
+            draws: 1,
+            lr: 1e-3,
+            seed: 7,
+            text_dropout: 0.0,
+            data_fraction: fraction,
+            leave_out_categories: leave_out.iter().map(|c| c.to_string()).collect(),
+        }
+    }
+
+    #[test]
+    fn left_out_categories_leave_the_category_list() {
+        let mut d = empty(&["mug", "bowl", "shoe"]);
+        select(&mut d, &tc(1.0, &["bowl"])).unwrap();
+        assert_eq!(d.categories, ["mug", "shoe"]);
+    }
+
+    #[test]
+    fn bad_selections_name_the_field_and_value() {
+        let e = select(&mut empty(&["mug"]), &tc(1.0, &["teapot"])).unwrap_err();
+        assert!(e.contains("leave_out_categories") && e.contains("\"teapot\"") && e.contains("mug"), "{e}");
+        for f in [0.0, -0.5, 1.5, f64::NAN] {
+            let e = select(&mut empty(&["mug"]), &tc(f, &[])).unwrap_err();
+            assert!(e.contains("data_fraction") && e.contains(&f.to_string()), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_fraction_keeps_its_share_nested_and_seeded() {
+        let count = |k: &[bool]| k.iter().filter(|&&b| b).count();
+        let quarter = kept_objects(1000, 0.25, 7);
+        let half = kept_objects(1000, 0.5, 7);
+        assert_eq!((count(&quarter), count(&half)), (250, 500));
+        assert!(quarter.iter().zip(&half).all(|(q, h)| !q || *h), "the ×¼ objects are among the ×½");
+        assert_eq!(quarter, kept_objects(1000, 0.25, 7));
+        assert_ne!(quarter, kept_objects(1000, 0.25, 8));
+        // Spread over the whole data set (its scenes come in domain order), not a block of it.
+        assert!((100..150).contains(&count(&quarter[..500])), "{}", count(&quarter[..500]));
+        assert_eq!(count(&kept_objects(3, 0.01, 7)), 1);
+        assert_eq!(kept_objects(5, 1.0, 7), vec![true; 5]);
+    }
 }

@@ -11,7 +11,7 @@
 //! batches, draws and learning rate, so its weights are byte-identical to an uninterrupted one.
 
 use anyhow::Context;
-use posebench::train::{TrainFile, dataset};
+use posebench::train::{TrainFile, check_fraction, dataset, select};
 use posebench_predictor::flow::so3;
 use posebench_predictor::flow::train::{
     CurvePoint, TrainSample, Trainer, ValidationPoint, fresh, load_checkpoint, rotation_error_deg,
@@ -149,10 +149,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         file.train.steps = s;
     }
     posebench::train::models(&file.data).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
+    let config_path = args.config.clone().unwrap_or_else(|| dir.join("config.toml"));
+    check_fraction(&file.train).map_err(|e| anyhow::anyhow!("{}: {e}", config_path.display()))?;
     let cache = args.data.clone().unwrap_or_else(|| dir.join("data"));
     let mut renderer = Renderer::new(BackendChoice::from_env()?)?;
     let t = Instant::now();
-    let (data, cached) = dataset(&file, &config_dir, &cache, &mut renderer)?;
+    let (mut data, cached) = dataset(&file, &config_dir, &cache, &mut renderer)?;
     let data_s = t.elapsed().as_secs_f64();
     eprintln!(
         "posebench train: {} scenes, {} training and {} validation objects from {} train-split categories ({} in {data_s:.1} s)",
@@ -166,6 +168,17 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             format!("generated into {}", cache.display())
         },
     );
+    let all = (data.train.len(), data.validation.len());
+    select(&mut data, &file.train).map_err(|e| anyhow::anyhow!("{}: {e}", config_path.display()))?;
+    if (data.train.len(), data.validation.len()) != all {
+        eprintln!(
+            "posebench train: training on {} of them, validating on {} ({} categories left out, data_fraction {})",
+            data.train.len(),
+            data.validation.len(),
+            file.train.leave_out_categories.len(),
+            file.train.data_fraction
+        );
+    }
     let (varmap, net) = fresh(&file.model, file.train.seed)?;
     let mut trainer = Trainer::new(&varmap, &net, &file.model, &data.train, &file.train)?;
     if args.resume.is_some() {

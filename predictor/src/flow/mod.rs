@@ -120,7 +120,16 @@ mod tests {
             })
             .collect();
         let curve = |text_dropout: f64| {
-            let tc = train::TrainConfig { steps: 25, batch: 4, draws: 2, lr: 1e-3, seed: 3, text_dropout };
+            let tc = train::TrainConfig {
+                steps: 25,
+                batch: 4,
+                draws: 2,
+                lr: 1e-3,
+                seed: 3,
+                text_dropout,
+                data_fraction: 1.0,
+                leave_out_categories: Vec::new(),
+            };
             let (varmap, net) = train::fresh(&cfg, 5).unwrap();
             train::train(&varmap, &net, &cfg, &samples, &tc, &mut |_| {}).unwrap()
         };

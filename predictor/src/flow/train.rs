@@ -51,6 +51,23 @@ pub struct TrainConfig {
     /// other draw, and so the weights, as without it.
     #[serde(default)]
     pub text_dropout: f64,
+    /// Share of the data set's training objects trained on (1 when absent): a seeded draw of that
+    /// many objects, the same for every training of this seed (the data-scale ablation).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub data_fraction: f64,
+    /// Categories of the data set whose objects are left out of training and of its validation
+    /// error (category-level validation on one data cache). Unlike `[data] holdout_categories`, which
+    /// keeps them out of the generated scenes, their objects still stand in the scenes as clutter.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub leave_out_categories: Vec<String>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn is_one(x: &f64) -> bool {
+    *x == 1.0
 }
 
 /// One point of the training curve.
