@@ -26,31 +26,18 @@ for suite in $SUITES; do
   done
 done
 python3 - "$OUT" $SUITES <<'PY'
-import json, sys
+import sys
+sys.path.insert(0, "scripts")
+from flow_report import NET_HEADER, net_cells, paired_deltas, summary
 out, suites = sys.argv[1], sys.argv[2:]
-keys = [("AUC_IoU50", "AUC@50", 100), ("VUS_5d2cm", "VUS@5°2cm", 100), ("VUS_5d5cm", "VUS@5°5cm", 100),
-        ("deg_mean", "Deg", 1), ("sht_mean", "Sht (cm)", 1)]
-print("| suite | predictor | " + " | ".join(k[1] for k in keys) + " | n | Δ VUS@5°5cm vs geometric | Δ Deg vs geometric |")
-print("|:--|:--|" + "--:|" * (len(keys) + 3))
+print(f"| suite | predictor | {NET_HEADER} | Δ VUS@5°5cm vs geometric | Δ Deg vs geometric |")
+print("|:--|:--|" + "--:|" * 8)
 for suite in suites:
     for p in ["geometric", "flow", "geometric+flow"]:
-        try:
-            s = json.load(open(f"{out}/{suite}-{p}/metrics.json"))["summary"]
-        except FileNotFoundError:
+        s = summary(f"{out}/{suite}-{p}")
+        if s is None:
             print(f"| {suite} | {p} | (no run: see {out}/{suite}-{p}.log) |")
             continue
-        cells = [f"{s[k] * f:.2f}" for k, _, f in keys]
-        deltas = ["", ""]
-        if p != "geometric":
-            try:
-                c = json.load(open(f"{out}/{suite}-{p}-vs-geometric.json"))
-                rows = {r["key"]: r for r in c["deltas"]}
-                assert c["pairing"]["paired"], c["pairing"]
-                for i, (k, f) in enumerate([("VUS_5d5cm", 100), ("deg_mean", 1)]):
-                    r = rows["summary." + k]
-                    lo, hi = r["interval_95"]
-                    deltas[i] = f"{r['delta'] * f:+.2f} [{lo * f:+.2f}, {hi * f:+.2f}]"
-            except (FileNotFoundError, KeyError, ValueError, AssertionError) as e:
-                deltas = [f"(compare: {e})", ""]
-        print(f"| {suite} | {p} | " + " | ".join(cells) + f" | {s['n_objects']} | " + " | ".join(deltas) + " |")
+        deltas = ["", ""] if p == "geometric" else paired_deltas(f"{out}/{suite}-{p}-vs-geometric.json")
+        print(f"| {suite} | {p} | " + " | ".join(net_cells(s) + deltas) + " |")
 PY

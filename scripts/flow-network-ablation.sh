@@ -75,8 +75,9 @@ fi
 
 python3 - "$OUT" "$STEPS" "$VARIANTS" $SUITES > reports/flow-network-ablation.md <<'PY'
 import json, os, sys
+sys.path.insert(0, "scripts")
+from flow_report import NET_HEADER, net_cells, paired_deltas, summary
 out, steps, variants, suites = sys.argv[1], sys.argv[2], sys.argv[3].split(), sys.argv[4:]
-keys = [("AUC_IoU50", 100), ("VUS_5d2cm", 100), ("VUS_5d5cm", 100), ("deg_mean", 1), ("sht_mean", 1)]
 
 
 def val_err(train_dir):
@@ -115,24 +116,11 @@ print("|:--|:--|" + "--:|" * 9)
 for suite in suites:
     for label, name, err in rows:
         d = f"{out}/{suite}-{name}"
-        try:
-            s = json.load(open(f"{d}/metrics.json"))["summary"]
-        except FileNotFoundError:
+        s = summary(d)
+        if s is None:
             print(f"| {suite} | {label} | (no run: see {d}.log) |")
             continue
-        cells = [f"{s[k] * f:.2f}" for k, f in keys] + [str(s["n_objects"])]
-        deltas = ["", ""]
-        if os.path.exists(f"{d}.vs-geometric.json"):
-            try:
-                c = json.load(open(f"{d}.vs-geometric.json"))
-                assert c["pairing"]["paired"], c["pairing"]
-                by = {r["key"]: r for r in c["deltas"]}
-                for i, (k, f) in enumerate([("VUS_5d5cm", 100), ("deg_mean", 1)]):
-                    r = by["summary." + k]
-                    lo, hi = r["interval_95"]
-                    deltas[i] = f"{r['delta'] * f:+.2f} [{lo * f:+.2f}, {hi * f:+.2f}]"
-            except (KeyError, ValueError, AssertionError) as e:
-                deltas = [f"(compare: {e})", ""]
-        print(f"| {suite} | {label} | " + " | ".join(cells + deltas + [err]) + " |")
+        deltas = paired_deltas(f"{d}.vs-geometric.json") if os.path.exists(f"{d}.vs-geometric.json") else ["", ""]
+        print(f"| {suite} | {label} | " + " | ".join(net_cells(s) + deltas + [err]) + " |")
 PY
 echo "wrote reports/flow-network-ablation.md"
