@@ -28,13 +28,8 @@ if [ -z "${BIN:-}" ]; then
 fi
 mkdir -p "$OUT"
 
-run() { # dir args... — skipped when the run already left its metrics
-    local dir=$1
-    shift
-    [ -f "$dir/metrics.json" ] && return
-    rm -rf "$dir"
-    "$BIN" run "$@" --progress none --out "$dir" > "$dir.log" 2>&1 || true
-}
+# shellcheck source=scripts/flow-common.sh
+source scripts/flow-common.sh
 compare() { # baseline candidate
     "$BIN" compare "$1" "$2" --json > "$2.vs-geometric.json" 2> /dev/null || true
 }
