@@ -220,12 +220,8 @@ pub fn select(data: &mut Dataset, tc: &TrainConfig) -> Result<(), String> {
     data.train.retain(|s| !left_out(&s.category));
     data.validation.retain(|s| !left_out(&s.category));
     data.categories.retain(|c| !left_out(c));
-    let kept = kept_objects(data.train.len(), tc.data_fraction, tc.seed);
-    let mut k = 0;
-    data.train.retain(|_| {
-        k += 1;
-        kept[k - 1]
-    });
+    let mut kept = kept_objects(data.train.len(), tc.data_fraction, tc.seed).into_iter();
+    data.train.retain(|_| kept.next().unwrap_or(false));
     Ok(())
 }
 
