@@ -147,18 +147,22 @@ fn a_short_training_lowers_the_loss_and_resumes_to_the_same_weights() {
         std::fs::write(&narrowed, format!("{}\n{extra}\n", std::fs::read_to_string(&config).unwrap()))
             .unwrap()
     };
+    // Two steps of the narrowed config into `out`, on the cached data.
+    let train_narrowed = |out: &std::path::Path| {
+        posebench(&[
+            "train",
+            narrowed.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--steps",
+            "2",
+            "--data",
+            data.to_str().unwrap(),
+        ])
+    };
     select("data_fraction = 0.5\nleave_out_categories = [\"banana\"]");
     let half = dir.join("half");
-    let (code, stdout, stderr) = posebench(&[
-        "train",
-        narrowed.to_str().unwrap(),
-        "--out",
-        half.to_str().unwrap(),
-        "--steps",
-        "2",
-        "--data",
-        data.to_str().unwrap(),
-    ]);
+    let (code, stdout, stderr) = train_narrowed(&half);
     assert_eq!(code, 0, "{stdout}\n{stderr}");
     let h = read_json(&half.join("flow.json"));
     let cats = |m: &serde_json::Value| m["categories"].as_array().unwrap().len();
@@ -180,16 +184,7 @@ fn a_short_training_lowers_the_loss_and_resumes_to_the_same_weights() {
         select(extra);
         let bad = dir.join("bad");
         let _ = std::fs::remove_dir_all(&bad);
-        let (code, _, stderr) = posebench(&[
-            "train",
-            narrowed.to_str().unwrap(),
-            "--out",
-            bad.to_str().unwrap(),
-            "--steps",
-            "2",
-            "--data",
-            data.to_str().unwrap(),
-        ]);
+        let (code, _, stderr) = train_narrowed(&bad);
         assert_eq!(code, 2, "{extra}: {stderr}");
         assert!(stderr.contains("narrowed.toml") && stderr.contains(want), "{extra}: {stderr}");
         assert_eq!(stderr.contains("read from"), extra.starts_with("leave_out"), "{stderr}");
