@@ -189,6 +189,70 @@ fn a_short_training_lowers_the_loss_and_resumes_to_the_same_weights() {
         assert!(stderr.contains("narrowed.toml") && stderr.contains(want), "{extra}: {stderr}");
         assert_eq!(stderr.contains("read from"), extra.starts_with("leave_out"), "{stderr}");
     }
+    // A refiner (`[model] stage = "refine"`), trained on the cached objects seen from simulated
+    // estimates (`[train] perturb_deg`), runs inside the folder of the model it refines.
+    let refiner_config = dir.join("refiner.toml");
+    let text = std::fs::read_to_string(&config)
+        .unwrap()
+        .replace("rotation = \"flow\"", "rotation = \"regression6d\"\nstage = \"refine\"");
+    std::fs::write(&refiner_config, format!("{text}\nperturb_deg = 40.0\n")).unwrap();
+    let refiner = dir.join("refiner");
+    let (code, stdout, stderr) = posebench(&[
+        "train",
+        refiner_config.to_str().unwrap(),
+        "--out",
+        refiner.to_str().unwrap(),
+        "--steps",
+        "30",
+        "--data",
+        data.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    let r = read_json(&refiner.join("flow.json"));
+    assert_eq!((&r["model"]["stage"], &r["train"]["perturb_deg"]), (&"refine".into(), &40.0.into()));
+    // Its validation objects are seen from estimates up to 40° off (a uniform angle: 20° on average,
+    // less where a symmetry brings the truth nearer).
+    let input_err = r["validation_input_rot_err_deg"].as_f64().unwrap();
+    assert!((8.0..=20.5).contains(&input_err), "{input_err}");
+    assert!(r["validation_rot_err_deg"].as_f64().unwrap().is_finite());
+    let combined = dir.join("combined");
+    std::fs::create_dir_all(combined.join("refiner")).unwrap();
+    for f in ["flow.json", "flow.safetensors"] {
+        std::fs::copy(out.join(f), combined.join(f)).unwrap();
+        std::fs::copy(refiner.join(f), combined.join("refiner").join(f)).unwrap();
+    }
+    let summary = |model: &std::path::Path, set: &[&str], name: &str| {
+        let mut a = vec!["--flow-model", model.to_str().unwrap(), "--flow-set", "hypotheses=4"];
+        a.extend(set);
+        let (code, stdout, stderr, run) = run_smoke("flow", &a, name);
+        assert_eq!(code, 0, "{stdout}\n{stderr}");
+        read_json(&run.join("metrics.json"))["summary"].clone()
+    };
+    let alone = summary(&out, &[], "flow-base-alone");
+    let none = summary(&combined, &["--flow-set", "refine_passes=0"], "flow-refine-0");
+    let refined = summary(&combined, &[], "flow-refine-1");
+    assert_eq!(alone["deg_mean"], none["deg_mean"], "0 passes: the estimating network alone");
+    assert_eq!(alone["sht_mean"], none["sht_mean"]);
+    assert_ne!(alone["deg_mean"], refined["deg_mean"], "a pass of the refiner changes the rotations");
+    // A refiner is not a model of its own, and a model without one has no passes to set.
+    let (code, _, stderr, _) =
+        run_smoke("flow", &["--flow-model", refiner.to_str().unwrap()], "flow-refiner-alone");
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("stage = \"refine\"") && stderr.contains("refiner/"), "{stderr}");
+    let (code, _, stderr, _) = run_smoke(
+        "flow",
+        &["--flow-model", out.to_str().unwrap(), "--flow-set", "refine_passes=2"],
+        "flow-no-refiner",
+    );
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("refine_passes=2") && stderr.contains("no refiner"), "{stderr}");
+    // A refiner's simulated error is refused outside (0, 180] by file, field and value.
+    std::fs::write(&refiner_config, format!("{text}\nperturb_deg = 0.0\n")).unwrap();
+    let bad = dir.join("bad-refiner");
+    let (code, _, stderr) =
+        posebench(&["train", refiner_config.to_str().unwrap(), "--out", bad.to_str().unwrap()]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("refiner.toml") && stderr.contains("perturb_deg = 0"), "{stderr}");
 }
 
 #[test]

@@ -27,8 +27,8 @@
 use crate::run::render::{SceneAssets, render_scene};
 use nalgebra::Vector3;
 use posebench_core::{Domain, Split};
-use posebench_predictor::flow::train::{TrainConfig, TrainSample};
-use posebench_predictor::flow::{FlowConfig, object_input};
+use posebench_predictor::flow::train::{TrainConfig, TrainSample, perturbed};
+use posebench_predictor::flow::{FlowConfig, Stage, object_input};
 use posebench_render::segmenter::{DegradedParams, SegmenterModel};
 use posebench_render::sensor::DepthModel;
 use posebench_render::{RenderParams, Renderer};
@@ -205,8 +205,11 @@ pub fn generate(
 /// Narrows `data` to what the training of `tc` uses: the objects of `[train] leave_out_categories`
 /// leave the training and validation objects and the category list (so the model counts them as
 /// unseen), then a seeded `[train] data_fraction` of the training objects stays, in its order. The
-/// draw is a prefix of one seeded permutation, so the ×¼ objects of a seed are among its ×½.
-pub fn select(data: &mut Dataset, tc: &TrainConfig) -> Result<(), String> {
+/// draw is a prefix of one seeded permutation, so the ×¼ objects of a seed are among its ×½. For a
+/// refiner (`stage = "refine"`), each validation object is then seen from a simulated estimate
+/// ([`perturbed`], `[train] perturb_deg`), drawn from a fixed stream, the same for every refiner of
+/// that setting.
+pub fn select(data: &mut Dataset, tc: &TrainConfig, model: &FlowConfig) -> Result<(), String> {
     for c in &tc.leave_out_categories {
         if !data.categories.contains(c) {
             return Err(format!(
@@ -215,22 +218,36 @@ pub fn select(data: &mut Dataset, tc: &TrainConfig) -> Result<(), String> {
             ));
         }
     }
-    check_fraction(tc)?;
+    check_train(tc, model)?;
     let left_out = |category: &String| tc.leave_out_categories.contains(category);
     data.train.retain(|s| !left_out(&s.category));
     data.validation.retain(|s| !left_out(&s.category));
     data.categories.retain(|c| !left_out(c));
     let mut kept = kept_objects(data.train.len(), tc.data_fraction, tc.seed).into_iter();
     data.train.retain(|_| kept.next().unwrap_or(false));
+    if model.stage == Stage::Refine {
+        let mut rng = posebench_core::rng::Rng::for_stage(0, 4, "refine_validation");
+        data.validation = data.validation.iter().map(|s| perturbed(s, &mut rng, tc.perturb_deg)).collect();
+    }
     Ok(())
 }
 
-/// Refuses a `[train] data_fraction` outside (0, 1] (before any data is generated or read).
-pub fn check_fraction(tc: &TrainConfig) -> Result<(), String> {
-    if tc.data_fraction > 0.0 && tc.data_fraction <= 1.0 {
-        Ok(())
-    } else {
-        Err(format!("[train] data_fraction = {}: expected a share in (0, 1]", tc.data_fraction))
+/// Refuses a `[train] data_fraction` outside (0, 1], and a `perturb_deg` outside (0, 180] for a
+/// refiner or other than 0 for an estimating model (before any data is generated or read).
+pub fn check_train(tc: &TrainConfig, model: &FlowConfig) -> Result<(), String> {
+    if !(tc.data_fraction > 0.0 && tc.data_fraction <= 1.0) {
+        return Err(format!("[train] data_fraction = {}: expected a share in (0, 1]", tc.data_fraction));
+    }
+    match model.stage {
+        Stage::Refine if !(tc.perturb_deg > 0.0 && tc.perturb_deg <= 180.0) => Err(format!(
+            "[train] perturb_deg = {}: a refiner (`[model] stage = \"refine\"`) needs the largest simulated estimate error, in (0, 180] degrees",
+            tc.perturb_deg
+        )),
+        Stage::Estimate if tc.perturb_deg != 0.0 => Err(format!(
+            "[train] perturb_deg = {}: only a refiner (`[model] stage = \"refine\"`) is trained on simulated estimates",
+            tc.perturb_deg
+        )),
+        _ => Ok(()),
     }
 }
 
@@ -326,24 +343,34 @@ mod tests {
             text_dropout: 0.0,
             data_fraction: fraction,
             leave_out_categories: leave_out.iter().map(|c| c.to_string()).collect(),
+            perturb_deg: 0.0,
         }
     }
 
     #[test]
     fn left_out_categories_leave_the_category_list() {
         let mut d = empty(&["mug", "bowl", "shoe"]);
-        select(&mut d, &tc(1.0, &["bowl"])).unwrap();
+        select(&mut d, &tc(1.0, &["bowl"]), &FlowConfig::plain()).unwrap();
         assert_eq!(d.categories, ["mug", "shoe"]);
     }
 
     #[test]
     fn bad_selections_name_the_field_and_value() {
-        let e = select(&mut empty(&["mug"]), &tc(1.0, &["teapot"])).unwrap_err();
+        let plain = FlowConfig::plain();
+        let e = select(&mut empty(&["mug"]), &tc(1.0, &["teapot"]), &plain).unwrap_err();
         assert!(e.contains("leave_out_categories") && e.contains("\"teapot\"") && e.contains("mug"), "{e}");
         for f in [0.0, -0.5, 1.5, f64::NAN] {
-            let e = select(&mut empty(&["mug"]), &tc(f, &[])).unwrap_err();
+            let e = select(&mut empty(&["mug"]), &tc(f, &[]), &plain).unwrap_err();
             assert!(e.contains("data_fraction") && e.contains(&f.to_string()), "{e}");
         }
+        let refiner = FlowConfig { stage: Stage::Refine, ..FlowConfig::plain() };
+        for d in [0.0, -3.0, 200.0, f64::NAN] {
+            let e = check_train(&TrainConfig { perturb_deg: d, ..tc(1.0, &[]) }, &refiner).unwrap_err();
+            assert!(e.contains("perturb_deg") && e.contains(&d.to_string()) && e.contains("refiner"), "{e}");
+        }
+        let e = check_train(&TrainConfig { perturb_deg: 30.0, ..tc(1.0, &[]) }, &plain).unwrap_err();
+        assert!(e.contains("perturb_deg = 30") && e.contains("only a refiner"), "{e}");
+        assert_eq!(check_train(&TrainConfig { perturb_deg: 30.0, ..tc(1.0, &[]) }, &refiner), Ok(()));
     }
 
     #[test]

@@ -11,12 +11,12 @@
 //! batches, draws and learning rate, so its weights are byte-identical to an uninterrupted one.
 
 use anyhow::Context;
-use posebench::train::{TrainFile, check_fraction, dataset, select};
-use posebench_predictor::flow::so3;
+use posebench::train::{TrainFile, check_train, dataset, select};
 use posebench_predictor::flow::train::{
-    CurvePoint, TrainSample, Trainer, ValidationPoint, fresh, load_checkpoint, rotation_error_deg,
-    save_checkpoint,
+    CurvePoint, TrainSample, Trainer, ValidationPoint, fresh, identity_error_deg, load_checkpoint,
+    rotation_error_deg, save_checkpoint,
 };
+use posebench_predictor::flow::{Stage, so3};
 use posebench_render::{BackendChoice, Renderer};
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -150,7 +150,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
     posebench::train::models(&file.data).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
     let config_path = args.config.clone().unwrap_or_else(|| dir.join("config.toml"));
-    check_fraction(&file.train).map_err(|e| anyhow::anyhow!("{}: {e}", config_path.display()))?;
+    check_train(&file.train, &file.model).map_err(|e| anyhow::anyhow!("{}: {e}", config_path.display()))?;
     let cache = args.data.clone().unwrap_or_else(|| dir.join("data"));
     let mut renderer = Renderer::new(BackendChoice::from_env()?)?;
     let t = Instant::now();
@@ -169,7 +169,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         },
     );
     let all = (data.train.len(), data.validation.len());
-    select(&mut data, &file.train).map_err(|e| anyhow::anyhow!("{}: {e}", config_path.display()))?;
+    select(&mut data, &file.train, &file.model)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", config_path.display()))?;
     if (data.train.len(), data.validation.len()) != all {
         eprintln!(
             "posebench train: training on {} of them, validating on {} ({} categories left out, data_fraction {})",
@@ -288,6 +289,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         "curve": state.curve,
         "validation_curve": validation,
     });
+    let mut meta = meta;
+    if file.model.stage == Stage::Refine {
+        meta["validation_input_rot_err_deg"] = json!(identity_error_deg(&data.validation));
+    }
     write(&dir.join("flow.json"), &serde_json::to_vec_pretty(&meta)?)?;
     let mut md = format!(
         "# Training curve — {}\n\n{} training objects, {} validation objects; {} steps, batch {}, {} draws; {total_train_s:.0} s of training in {} sitting(s), {:.2} steps/s.\nValidation rotation error {val_err:.1}° (chance {chance:.1}°).\n\n| step | loss | rotation | translation | size | validation rotation error (°) |\n|---:|---:|---:|---:|---:|---:|\n",
@@ -300,6 +305,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         sittings.len(),
         file.train.steps as f64 / total_train_s.max(1e-9),
     );
+    if let Some(e) = meta["validation_input_rot_err_deg"].as_f64() {
+        md.insert_str(
+            md.find("\n\n| step").unwrap_or(md.len()),
+            &format!(" A refiner: its validation objects are seen from estimates {e:.1}° off on average."),
+        );
+    }
     let every = (file.train.steps / 40).max(100).next_multiple_of(100);
     let validated = |step: usize| validation.iter().any(|v| v.step == step);
     for c in state.curve.iter().filter(|c| c.step.is_multiple_of(every) || validated(c.step)) {

@@ -109,6 +109,21 @@ pub enum RotationHead {
     Regression6d,
 }
 
+/// What a trained network estimates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stage {
+    /// The object's pose from its observation (in the working frame).
+    #[default]
+    Estimate,
+    /// The residual of another network's estimate: its input is the observation expressed in the
+    /// frame of that estimate (the points turned by its inverse rotation), its rotation head gives
+    /// `estimate_from_object`, its box heads the centre and size in that frame. Trained on the true
+    /// poses turned by random rotations up to `[train] perturb_deg`; at inference it follows the
+    /// model whose folder holds it (`refiner/`), `refine_passes` times.
+    Refine,
+}
+
 /// Fusion of the two streams.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -202,6 +217,22 @@ pub struct FlowConfig {
     /// features before FiLM. Absent: text and colour statistics only.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub image_px: Option<usize>,
+    /// What the network estimates: the pose (absent), or the residual of another model's ([`Stage`]).
+    #[serde(default, skip_serializing_if = "is_estimate")]
+    pub stage: Stage,
+    /// Passes of the model's refiner (its folder's `refiner/`, the committed `flow-refiner.*`), each
+    /// re-expressing the observation in the frame of the current estimate; 0 runs the estimating
+    /// network alone. Without a refiner it has no effect (and `--flow-set` refuses it).
+    #[serde(default = "one_pass")]
+    pub refine_passes: usize,
+}
+
+fn is_estimate(s: &Stage) -> bool {
+    *s == Stage::Estimate
+}
+
+fn one_pass() -> usize {
+    1
 }
 
 /// One local set-abstraction level: `groups` centres, up to `group_size` neighbours each within
@@ -329,13 +360,15 @@ impl FlowConfig {
             warm_start: None,
             sa2: None,
             image_px: None,
+            stage: Stage::Estimate,
+            refine_passes: one_pass(),
         }
     }
 }
 
 /// The fields `--flow-set` may change: inference settings (the others describe the trained
 /// network, which a setting cannot change).
-pub const INFERENCE_FIELDS: [&str; 11] = [
+pub const INFERENCE_FIELDS: [&str; 12] = [
     "refine",
     "box",
     "snap_deg",
@@ -347,6 +380,7 @@ pub const INFERENCE_FIELDS: [&str; 11] = [
     "hypotheses",
     "seed",
     "warm_start",
+    "refine_passes",
 ];
 
 impl FlowConfig {

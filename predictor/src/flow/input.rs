@@ -57,6 +57,46 @@ pub struct ObjectInput {
     pub in_fitted_frame: bool,
 }
 
+impl ObjectInput {
+    /// The same observation in another working frame W, given `w_from_f` (a rotation about the
+    /// camera's origin): every point, offset and centre turned, the grouping unchanged (farthest point
+    /// order and ball membership depend on distances only), the crop and semantics as they are.
+    /// What a [`Stage::Refine`](super::config::Stage::Refine) network sees: W is the frame of the
+    /// estimate it refines.
+    pub fn in_frame(&self, w_from_f: &Rotation3<f64>) -> ObjectInput {
+        let m = w_from_f.matrix().cast::<f32>();
+        let turn = |v: &[f32]| -> Vec<f32> {
+            v.chunks_exact(3)
+                .flat_map(|p| {
+                    let q = m * nalgebra::Vector3::new(p[0], p[1], p[2]);
+                    [q.x, q.y, q.z]
+                })
+                .collect()
+        };
+        ObjectInput {
+            grouped: turn(&self.grouped),
+            centres: turn(&self.centres),
+            level2: Level2 {
+                index: self.level2.index.clone(),
+                offsets: turn(&self.level2.offsets),
+                centres: turn(&self.level2.centres),
+            },
+            points: turn(&self.points),
+            crop: self.crop.clone(),
+            semantic: self.semantic.clone(),
+            centroid_f_m: w_from_f * self.centroid_f_m,
+            radius_m: self.radius_m,
+            f_from_camera: w_from_f * self.f_from_camera,
+            prior: PriorBox {
+                centre_f_m: w_from_f * self.prior.centre_f_m,
+                size_m: self.prior.size_m,
+                rotation_f: self.prior.rotation_f.map(|r| w_from_f * r),
+            },
+            in_fitted_frame: false,
+        }
+    }
+}
+
 /// The second set-abstraction level's grouping of one object ([`FlowConfig::sa2`]).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Level2 {

@@ -72,6 +72,82 @@ mod tests {
     }
 
     #[test]
+    fn an_input_in_another_frame_is_the_input_built_in_that_frame() {
+        let cfg = FlowConfig {
+            sa2: Some(SaLevel { groups: 16, group_size: 8, ball_radius: 0.6 }),
+            ..FlowConfig::plain()
+        };
+        let f = Rotation3::from_euler_angles(0.3, -0.2, 1.1);
+        let w_from_f = Rotation3::from_euler_angles(-0.7, 0.4, 2.0);
+        let sem = vec![0.5; SEMANTIC_DIM];
+        let direct = input_from_points(&cube_points(), w_from_f * f, sem.clone(), &cfg, 1).unwrap();
+        let turned = input_from_points(&cube_points(), f, sem, &cfg, 1).unwrap().in_frame(&w_from_f);
+        let close =
+            |a: &[f32], b: &[f32]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-4);
+        assert!(close(&direct.points, &turned.points));
+        assert!(close(&direct.grouped, &turned.grouped), "the same groups, their offsets turned");
+        assert!(close(&direct.centres, &turned.centres));
+        assert_eq!(direct.level2.index, turned.level2.index);
+        assert!(close(&direct.level2.offsets, &turned.level2.offsets));
+        assert!(close(&direct.level2.centres, &turned.level2.centres));
+        assert!((direct.centroid_f_m - turned.centroid_f_m).norm() < 1e-9);
+        assert!((direct.f_from_camera.matrix() - turned.f_from_camera.matrix()).norm() < 1e-9);
+        // (The angle of a rotation to itself: its product's trace may round above 3.)
+        let self_angle = so3::angle(&direct.f_from_camera, &turned.f_from_camera);
+        assert!(self_angle < 1e-7, "{self_angle}");
+    }
+
+    #[test]
+    fn a_refiner_learns_residuals_of_perturbed_estimates_and_composes_onto_them() {
+        let cfg = FlowConfig {
+            points: 64,
+            groups: 16,
+            group_size: 8,
+            rotation: RotationHead::Regression6d,
+            stage: Stage::Refine,
+            ..FlowConfig::plain()
+        };
+        let truth = Rotation3::from_axis_angle(&Vector3::z_axis(), 0.4);
+        let sample = train::TrainSample {
+            input: input_from_points(&cube_points(), Rotation3::identity(), vec![0.0; SEMANTIC_DIM], &cfg, 1)
+                .unwrap(),
+            rotation_f: truth,
+            centre_f_m: Vector3::new(0.01, 0.0, 0.8),
+            size_m: Vector3::repeat(0.06),
+            symmetry: posebench_core::SymLabel::NONE,
+            category: "tea_box".into(),
+        };
+        let mut rng = Rng::new(8);
+        let angles: Vec<f64> = (0..200)
+            .map(|_| {
+                let p = train::perturbed(&sample, &mut rng, 30.0);
+                // The target is the truth seen from the estimate, the centre carried along.
+                let estimate = truth * p.rotation_f.inverse();
+                assert!((estimate * p.centre_f_m - sample.centre_f_m).norm() < 1e-12);
+                assert!((estimate * p.input.f_from_camera).matrix().relative_eq(
+                    sample.input.f_from_camera.matrix(),
+                    1e-9,
+                    1e-9
+                ));
+                so3::angle(&p.rotation_f, &Rotation3::identity()).to_degrees()
+            })
+            .collect();
+        assert!(angles.iter().all(|a| *a <= 30.0 + 1e-9), "never beyond perturb_deg");
+        let mean = angles.iter().sum::<f64>() / 200.0;
+        assert!((12.0..18.0).contains(&mean), "a uniform angle up to 30°: {mean}");
+        // A pass composes the residual onto the estimate and carries its box back.
+        let (_, net) = train::fresh(&cfg, 5).unwrap();
+        let est = (truth, 0.7, Vector3::new(0.0, 0.0, 0.8), Vector3::repeat(0.05));
+        let out = refine_pass(&net, &cfg, &[&sample.input], &[est]).unwrap()[0];
+        let turned = sample.input.in_frame(&truth.inverse());
+        let mut rngs = vec![Rng::for_stage(cfg.seed, 0, "refine")];
+        let (r_w, _, t_w, s_w) = estimate_f(&net, &cfg, &[&turned], &mut rngs, None).unwrap()[0];
+        assert!((out.0.matrix() - (truth * r_w).matrix()).norm() < 1e-9);
+        assert!((out.2 - truth * t_w).norm() < 1e-9);
+        assert_eq!((out.1, out.3), (0.7, s_w), "the estimate's confidence, the refiner's size");
+    }
+
+    #[test]
     fn a_geometric_prior_becomes_features_the_heads_refine() {
         let cfg = FlowConfig { prior: Prior::Geometric, ..FlowConfig::plain() };
         let mut inp =
@@ -129,6 +205,7 @@ mod tests {
                 text_dropout,
                 data_fraction: 1.0,
                 leave_out_categories: Vec::new(),
+                perturb_deg: 0.0,
             };
             let (varmap, net) = train::fresh(&cfg, 5).unwrap();
             train::train(&varmap, &net, &cfg, &samples, &tc, &mut |_| {}).unwrap()

@@ -3,7 +3,7 @@
 
 use super::config::{
     COMMITTED_CONFIG, COMMITTED_WEIGHTS, FlowConfig, HYBRID_CONFIG, HYBRID_WEIGHTS, Relabel, RotationHead,
-    UnseenText, WarmStart, config_from_meta,
+    Stage, UnseenText, WarmStart, config_from_meta,
 };
 use super::input::{ObjectInput, batch, drop_text, flatten, object_input, rotation_from_6d};
 use super::refine::{EstimateF, refine, size_reference, up_axis_agreement};
@@ -27,6 +27,14 @@ pub struct FlowPredictor {
     /// Tracking mode with a warm start: the current sequence and each object's last estimated
     /// world rotation.
     track: Option<Track>,
+    /// The network that refines this one's estimates ([`Stage::Refine`]), run `refine_passes` times.
+    refiner: Option<Box<Refiner>>,
+}
+
+/// A [`Stage::Refine`] network and its configuration.
+pub struct Refiner {
+    net: net::FlowNet,
+    cfg: FlowConfig,
 }
 
 /// What `flow` keeps between the frames of one sequence.
@@ -81,12 +89,28 @@ impl FlowPredictor {
             .map_err(|e| e.to_string())?;
         let net =
             net::FlowNet::new(&cfg, vb).map_err(|e| format!("weights do not fit the configuration: {e}"))?;
-        Ok(FlowPredictor { net, cfg, id: "flow".into(), vocabulary: Vec::new(), track: None })
+        Ok(FlowPredictor { net, cfg, id: "flow".into(), vocabulary: Vec::new(), track: None, refiner: None })
+    }
+
+    /// The same model followed by a refiner (safetensors bytes and its configuration, which must be
+    /// a [`Stage::Refine`] one).
+    pub fn with_refiner(mut self, weights: Vec<u8>, cfg: FlowConfig) -> Result<Self, String> {
+        if cfg.stage != Stage::Refine {
+            return Err("a refiner's configuration must have `stage = \"refine\"`".into());
+        }
+        let FlowPredictor { net, cfg, .. } = Self::from_bytes(weights, cfg)?;
+        self.refiner = Some(Box::new(Refiner { net, cfg }));
+        Ok(self)
+    }
+
+    /// The refiner's configuration, when the model has one.
+    pub fn refiner_config(&self) -> Option<&FlowConfig> {
+        self.refiner.as_ref().map(|r| &r.cfg)
     }
 
     /// A model around an already built network (training evaluates through this).
     pub fn from_net(net: net::FlowNet, cfg: FlowConfig) -> Self {
-        FlowPredictor { net, cfg, id: "flow".into(), vocabulary: Vec::new(), track: None }
+        FlowPredictor { net, cfg, id: "flow".into(), vocabulary: Vec::new(), track: None, refiner: None }
     }
 
     /// The configuration (inference settings such as `steps` may be changed).
@@ -103,8 +127,32 @@ impl FlowPredictor {
         rngs: &mut [Rng],
         warm: Option<(WarmStart, &[Rotation3<f64>])>,
     ) -> candle_core::Result<Vec<EstimateF>> {
-        estimate_f(&self.net, &self.cfg, inputs, rngs, warm)
+        let mut est = estimate_f(&self.net, &self.cfg, inputs, rngs, warm)?;
+        if let Some(r) = &self.refiner {
+            for _ in 0..self.cfg.refine_passes {
+                est = refine_pass(&r.net, &r.cfg, inputs, &est)?;
+            }
+        }
+        Ok(est)
     }
+}
+
+/// One pass of a [`Stage::Refine`] network over estimates in F: each input is expressed in the
+/// frame of its estimate's rotation, the network's residual rotation composed onto the estimate,
+/// its box (in that frame) carried back to F. The confidence stays the estimate's.
+pub fn refine_pass(
+    net: &net::FlowNet,
+    cfg: &FlowConfig,
+    inputs: &[&ObjectInput],
+    est: &[EstimateF],
+) -> candle_core::Result<Vec<EstimateF>> {
+    let turned: Vec<ObjectInput> =
+        inputs.iter().zip(est).map(|(inp, e)| inp.in_frame(&e.0.inverse())).collect();
+    let refs: Vec<&ObjectInput> = turned.iter().collect();
+    // The starts of a flow-head refiner (a regressing one draws none), seeded by position.
+    let mut rngs: Vec<Rng> = (0..refs.len()).map(|i| Rng::for_stage(cfg.seed, i as u64, "refine")).collect();
+    let residual = estimate_f(net, cfg, &refs, &mut rngs, None)?;
+    Ok(est.iter().zip(residual).map(|(e, (r_w, _, t_w, s_w))| (e.0 * r_w, e.1, e.0 * t_w, s_w)).collect())
 }
 
 /// [`FlowPredictor::estimate_f`] of a network and configuration (what training validates with).
@@ -256,13 +304,18 @@ fn configure_as(
         None => FlowPredictor::committed_as(id)?,
     };
     for kv in &settings.set {
+        if kv.starts_with("refine_passes=") && p.refiner.is_none() {
+            return Err(format!(
+                "--flow-set {kv:?}: this model has no refiner (no `refiner/` in its folder)"
+            ));
+        }
         p.config_mut().set_inference(kv)?;
     }
     let what = settings
         .model_dir
         .as_ref()
         .map_or_else(|| "the committed model".to_owned(), |d| d.display().to_string());
-    match (id, p.config().uses_fit()) {
+    match (id, p.config().uses_fit().or_else(|| p.refiner_config().and_then(FlowConfig::uses_fit))) {
         ("flow", Some(uses)) => Err(format!(
             "--predictor flow is the network alone, but {what} (with its settings) uses the geometric fit ({uses}): run it as --predictor {HYBRID_ID}"
         )),
@@ -273,8 +326,34 @@ fn configure_as(
     }
 }
 
-/// A model trained by `posebench train` (`DIR/flow.safetensors` and `DIR/flow.json`).
+/// A model trained by `posebench train` (`DIR/flow.safetensors` and `DIR/flow.json`), with the
+/// refiner in `DIR/refiner/` (another training's folder, of a [`Stage::Refine`] model) when there is one.
 pub fn load_dir(dir: &std::path::Path) -> Result<FlowPredictor, String> {
+    let (p, cfg) = load_one(dir)?;
+    if cfg.stage == Stage::Refine {
+        return Err(format!(
+            "{}: this model refines another's estimates (`stage = \"refine\"`): put it in that model's folder as `refiner/`",
+            dir.display()
+        ));
+    }
+    let sub = dir.join("refiner");
+    if !sub.exists() {
+        return Ok(p);
+    }
+    let (r, rcfg) = load_one(&sub)?;
+    if rcfg.stage != Stage::Refine {
+        return Err(format!(
+            "{}: a refiner must be trained with `stage = \"refine\"` (this one estimates the pose itself)",
+            sub.display()
+        ));
+    }
+    let mut p = p;
+    p.refiner = Some(Box::new(Refiner { net: r.net, cfg: rcfg }));
+    Ok(p)
+}
+
+/// One folder's network and its configuration.
+fn load_one(dir: &std::path::Path) -> Result<(FlowPredictor, FlowConfig), String> {
     let w = dir.join("flow.safetensors");
     let j = dir.join("flow.json");
     let weights = std::fs::read(&w).map_err(|e| format!("{}: cannot read: {e}", w.display()))?;
@@ -282,9 +361,10 @@ pub fn load_dir(dir: &std::path::Path) -> Result<FlowPredictor, String> {
         .map_err(|e| format!("{}: cannot read: {e}", j.display()))
         .and_then(|t| serde_json::from_str(&t).map_err(|e| format!("{}: {e}", j.display())))?;
     let cfg = config_from_meta(&meta).map_err(|e| format!("{}: {e}", j.display()))?;
-    Ok(FlowPredictor::from_bytes(weights, cfg)
+    let p = FlowPredictor::from_bytes(weights, cfg.clone())
         .map_err(|e| format!("{}: {e}", w.display()))?
-        .with_vocabulary(vocabulary(&meta)))
+        .with_vocabulary(vocabulary(&meta));
+    Ok((p, cfg))
 }
 
 /// The training categories a saved model's metadata lists (`categories`; none when absent).

@@ -27,9 +27,11 @@ pub fn log(r: &Rotation3<f64>) -> Vector3<f64> {
     r.scaled_axis()
 }
 
-/// Geodesic angle between two rotations, rad.
+/// Geodesic angle between two rotations, rad: 0 (not NaN) for two equal up to rounding, whose
+/// relative rotation's trace may round above 3 (`Rotation3::angle` does not clamp its cosine).
 pub fn angle(a: &Rotation3<f64>, b: &Rotation3<f64>) -> f64 {
-    (a.inverse() * b).angle()
+    let r = a.inverse() * b;
+    ((r.matrix().trace() - 1.0) / 2.0).clamp(-1.0, 1.0).acos()
 }
 
 /// A rotation drawn uniformly on SO(3) (normalised 4-D Gaussian quaternion).

@@ -3,7 +3,7 @@
 //! on the body-frame velocity, plus translation and log-size regression. Deterministic given the seed
 //! (weights are initialised from `posebench_core::rng`, batches and draws too).
 
-use super::config::{FlowConfig, RotationHead};
+use super::config::{FlowConfig, RotationHead, Stage};
 use super::input::{ObjectInput, batch, flatten};
 use super::net::{FlowNet, mse, rows};
 use super::so3::{self, PathKind};
@@ -60,6 +60,34 @@ pub struct TrainConfig {
     /// keeps them out of the generated scenes, their objects still stand in the scenes as clutter.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub leave_out_categories: Vec<String>,
+    /// For a [`Stage::Refine`] model (0 and refused otherwise): the largest rotation between the
+    /// estimate it is trained to refine and the truth, degrees. Each step turns every object's
+    /// working frame into a simulated estimate, the truth turned about a uniform axis by a uniform
+    /// angle up to this.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub perturb_deg: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
+/// `s` seen from a simulated estimate of its rotation: the truth turned about a uniform axis by a
+/// uniform angle up to `max_deg`, the input and targets expressed in that estimate's frame (what a
+/// [`Stage::Refine`] network is trained and validated on).
+pub fn perturbed(s: &TrainSample, rng: &mut Rng, max_deg: f64) -> TrainSample {
+    let axis = nalgebra::Unit::new_normalize(so3::uniform(rng) * Vector3::z());
+    let angle = rng.range(0.0, max_deg.to_radians());
+    let estimate = s.rotation_f * Rotation3::from_axis_angle(&axis, angle);
+    let w_from_f = estimate.inverse();
+    TrainSample {
+        input: s.input.in_frame(&w_from_f),
+        rotation_f: w_from_f * s.rotation_f,
+        centre_f_m: w_from_f * s.centre_f_m,
+        size_m: s.size_m,
+        symmetry: s.symmetry,
+        category: s.category.clone(),
+    }
 }
 
 fn one() -> f64 {
@@ -360,7 +388,13 @@ impl<'a> Trainer<'a> {
         let t0 = std::time::Instant::now();
         let rng = &mut self.rng;
         let idx: Vec<usize> = (0..tc.batch).map(|_| rng.below(samples.len())).collect();
-        let chosen: Vec<&TrainSample> = idx.iter().map(|&i| &samples[i]).collect();
+        let turned: Vec<TrainSample>;
+        let chosen: Vec<&TrainSample> = if cfg.stage == Stage::Refine {
+            turned = idx.iter().map(|&i| perturbed(&samples[i], rng, tc.perturb_deg)).collect();
+            turned.iter().collect()
+        } else {
+            idx.iter().map(|&i| &samples[i]).collect()
+        };
         let inputs: Vec<&ObjectInput> = chosen.iter().map(|s| &s.input).collect();
         let mut encoder_batch = batch(&inputs);
         if tc.text_dropout > 0.0 {
@@ -551,6 +585,17 @@ pub fn rotation_error_deg(
         }
     }
     Ok(total / samples.len().max(1) as f64)
+}
+
+/// Mean symmetry-aware rotation error (degrees) of the identity on samples: for a refiner's
+/// validation objects ([`perturbed`]), the error of the estimates it is given.
+pub fn identity_error_deg(samples: &[TrainSample]) -> f64 {
+    let id = Rotation3::identity();
+    let total: f64 = samples
+        .iter()
+        .map(|s| so3::angle(&id, &so3::symmetric_target(&s.symmetry, &id, &s.rotation_f)).to_degrees())
+        .sum();
+    total / samples.len().max(1) as f64
 }
 
 /// Loss at the path kind (for tests).

@@ -1,0 +1,204 @@
+#!/usr/bin/env bash
+# The refiner (`[model] stage = "refine"`) measured on validation suites only — never a zero-shot
+# suite —, every row with its paired, scene-level bootstrap 95 % interval (`posebench compare`,
+# 1 000 resamples):
+#  - capture range: configs/flow.toml as a refiner, `[train] perturb_deg` each of PERTURBS, trained
+#    STEPS steps on the committed model's data cache (DATA), run after the committed network with
+#    `refine_passes` each of PASSES, against `geometric` and against the network alone (0 passes);
+#  - category-held-out folds: for PERTURB (the capture range chosen above), a refiner trained
+#    without each fold's categories (`[train] leave_out_categories`, FOLD_STEPS steps) after that
+#    fold's network (scripts/flow-recipe.sh's, FOLD_BASE/train-fold-X), on the fold's suite.
+# A refined model is a folder: the estimating network's flow.json and flow.safetensors, and the
+# refiner's in refiner/ (links here). Trainings run JOBS at a time with `--threads 1`; an
+# interrupted one is resumed. Writes reports/flow-refiner.md.
+#
+#   scripts/flow-refiner.sh
+#   REPORT_ONLY=1 scripts/flow-refiner.sh   # the report from the runs already in $OUT
+set -euo pipefail
+cd "$(dirname "$0")/.."
+OUT=${OUT:-runs/refine}
+DATA=${DATA:-runs/flow-v5-data}
+STEPS=${STEPS:-20000}
+FOLD_STEPS=${FOLD_STEPS:-12000}
+PERTURBS=${PERTURBS:-"45 90"}
+PERTURB=${PERTURB:-45}
+PASSES=${PASSES:-"1 2"}
+FOLD_PASSES=${FOLD_PASSES:-2}
+FOLD_BASE=${FOLD_BASE:-runs/flow-recipe}
+JOBS=${JOBS:-2}
+SUITES=${SUITES:-"flow-validation train-validation"}
+FOLDS=${FOLDS:-"a b"}
+export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp}
+if [ -z "${BIN:-}" ]; then
+    cargo build --release -p posebench --locked
+    BIN=target/release/posebench
+fi
+mkdir -p "$OUT"
+
+# configs/flow.toml as refiner NAME with perturb_deg D and the extra [train] lines given.
+config() {
+    local name=$1 deg=$2
+    shift 2
+    python3 - "$name" "$deg" "$@" <<'PY'
+import sys, tomllib
+name, deg, extra = sys.argv[1], sys.argv[2], sys.argv[3:]
+text = open("configs/flow.toml").read()
+tables = [l for l in text.splitlines() if l.startswith("[")]
+assert tables[-1] == "[train]", f"configs/flow.toml: [train] must be the last table, not {tables[-1]}"
+out, table = [], ""
+for line in text.splitlines():
+    table = line if line.startswith("[") else table
+    if table == "" and line.startswith("name = "):
+        line = f'name = "{name}"'
+    out.append(line)
+    if table == "[model]" and line.startswith("rotation = "):
+        out.append('stage = "refine"')
+text = "\n".join(out + [f"perturb_deg = {float(deg)}"] + extra) + "\n"
+assert tomllib.loads(text)["model"]["stage"] == "refine"
+print(text, end="")
+PY
+}
+base=$(python3 -c 'import tomllib; print(tomllib.load(open("configs/flow.toml", "rb"))["name"])')
+fold_categories() { # the categories of a fold's suite, as a TOML array
+    python3 -c 'import json, sys, tomllib; print(json.dumps(tomllib.load(open(sys.argv[1], "rb"))["categories"]))' \
+        "suites/fold-$1-validation.toml"
+}
+train() { # dir config [--steps N] — skipped when trained, resumed when interrupted
+    local dir=$1 cfg=$2
+    shift 2
+    [ -f "$dir/flow.safetensors" ] && return
+    if [ -d "$dir/checkpoint" ]; then
+        "$BIN" train --resume "$dir" --threads 1 --data "$DATA" >> "$dir.log" 2>&1 &
+    else
+        rm -rf "$dir"
+        "$BIN" train "$cfg" "$@" --threads 1 --data "$DATA" --validate-every 2000 --out "$dir" > "$dir.log" 2>&1 &
+    fi
+    while [ "$(jobs -rp | wc -l)" -ge "$JOBS" ]; do wait -n || true; done
+}
+combine() { # folder base refiner — the estimating network with the refiner in refiner/
+    mkdir -p "$1/refiner"
+    for f in flow.json flow.safetensors; do
+        ln -sfn "$(realpath "$2/$f")" "$1/$f"
+        ln -sfn "$(realpath "$3/$f")" "$1/refiner/$f"
+    done
+}
+# shellcheck source=scripts/flow-common.sh
+source scripts/flow-common.sh
+compare() { # baseline candidate name
+    "$BIN" compare "$1" "$2" --json > "$2.vs-$3.json" 2> /dev/null || true
+}
+
+if [ -z "${REPORT_ONLY:-}" ]; then
+    for d in $PERTURBS; do
+        config "$base-refiner$d" "$d" > "$OUT/refiner$d.toml"
+        train "$OUT/train-refiner$d" "$OUT/refiner$d.toml" --steps "$STEPS"
+    done
+    for fold in $FOLDS; do
+        config "$base-refiner$PERTURB-fold-$fold" "$PERTURB" "leave_out_categories = $(fold_categories "$fold")" \
+            > "$OUT/refiner$PERTURB-fold-$fold.toml"
+        train "$OUT/train-refiner$PERTURB-fold-$fold" "$OUT/refiner$PERTURB-fold-$fold.toml" --steps "$FOLD_STEPS"
+    done
+    wait
+    for suite in $SUITES; do
+        run "$OUT/$suite-geometric" "suites/$suite.toml" --predictor geometric
+        run "$OUT/$suite-alone" "suites/$suite.toml" --predictor flow
+        compare "$OUT/$suite-geometric" "$OUT/$suite-alone" geometric
+        for d in $PERTURBS; do
+            combine "$OUT/model-refiner$d" predictor/weights "$OUT/train-refiner$d"
+            for p in $PASSES; do
+                name="$suite-refiner$d-passes$p"
+                run "$OUT/$name" "suites/$suite.toml" --predictor flow --flow-model "$OUT/model-refiner$d" \
+                    --flow-set "refine_passes=$p"
+                compare "$OUT/$suite-geometric" "$OUT/$name" geometric
+                compare "$OUT/$suite-alone" "$OUT/$name" alone
+            done
+        done
+    done
+    for fold in $FOLDS; do
+        suite="fold-$fold-validation"
+        model="$OUT/model-refiner$PERTURB-fold-$fold"
+        combine "$model" "$FOLD_BASE/train-fold-$fold" "$OUT/train-refiner$PERTURB-fold-$fold"
+        run "$OUT/$suite-geometric" "suites/$suite.toml" --predictor geometric
+        run "$OUT/$suite-alone" "suites/$suite.toml" --predictor flow --flow-model "$model" --flow-set refine_passes=0
+        compare "$OUT/$suite-geometric" "$OUT/$suite-alone" geometric
+        name="$suite-refined"
+        run "$OUT/$name" "suites/$suite.toml" --predictor flow --flow-model "$model" --flow-set "refine_passes=$FOLD_PASSES"
+        compare "$OUT/$suite-geometric" "$OUT/$name" geometric
+        compare "$OUT/$suite-alone" "$OUT/$name" alone
+    done
+fi
+
+python3 - "$OUT" "$PERTURBS" "$PASSES" "$PERTURB" "$FOLD_PASSES" "$FOLDS" $SUITES > reports/flow-refiner.md <<'PY'
+import json, os, sys
+sys.path.insert(0, "scripts")
+from flow_report import NET_HEADER, net_cells, paired_deltas, summary
+out, perturbs, passes, perturb, fold_passes, folds = (sys.argv[1], sys.argv[2].split(), sys.argv[3].split(),
+                                                      sys.argv[4], sys.argv[5], sys.argv[6].split())
+suites = sys.argv[7:]
+
+
+def meta(train_dir):
+    p = os.path.join(train_dir, "flow.json")
+    return json.load(open(p)) if os.path.exists(p) else None
+
+
+def errs(train_dir):
+    m = meta(train_dir)
+    if not m:
+        return "—"
+    return f"{m['validation_input_rot_err_deg']:.1f} → {m['validation_rot_err_deg']:.1f}"
+
+
+def table(rows):
+    print(f"| suite | model | {NET_HEADER} | Δ VUS@5°5cm vs geometric | Δ Deg vs geometric "
+          "| Δ VUS@5°5cm vs alone | Δ Deg vs alone | refiner's val. err (°) |")
+    print("|:--|:--|" + "--:|" * 12)
+    for suite, label, name, train_dir in rows:
+        d = f"{out}/{suite}-{name}"
+        s = summary(d)
+        if s is None:
+            print(f"| {suite} | {label} | (no run: see {d}.log) |")
+            continue
+        vs_geo = ["", ""] if name == "geometric" else paired_deltas(f"{d}.vs-geometric.json")
+        vs_alone = ["", ""] if name in ("geometric", "alone") else paired_deltas(f"{d}.vs-alone.json")
+        err = "—" if train_dir is None else errs(train_dir)
+        print(f"| {suite} | {label} | " + " | ".join(net_cells(s) + vs_geo + vs_alone + [err]) + " |")
+    print()
+
+
+committed = meta("predictor/weights")
+print("# The refiner: a second network on the observation seen from the first one's estimate\n")
+print("Produced by `scripts/flow-refiner.sh` on validation suites only (never a zero-shot suite). A "
+      "refiner is configs/flow.toml with `[model] stage = \"refine\"`: the same network, its input the "
+      "object's points turned into the frame of the estimate it refines, its heads the residual "
+      "rotation (6-D regression) and the box in that frame. It is trained on the cached training "
+      "objects seen from simulated estimates — the truth turned about a uniform axis by a uniform "
+      "angle up to `[train] perturb_deg` —, and runs after the estimating network "
+      f"({committed['name']}, the committed `flow`), `refine_passes` times. No fit, no depth "
+      "alignment: the network alone, twice or more. Every row: `posebench run SUITE --predictor flow "
+      "--flow-model DIR --flow-set refine_passes=N`, with the paired, scene-level bootstrap 95 % "
+      "interval of its difference to `geometric` and to the network alone (0 passes) on the same "
+      "scenes (`posebench compare`, 1 000 resamples). AUC, VUS ×100; Deg in degrees; Sht in cm; the "
+      "refiner's validation error is `posebench train`'s on its held-out scenes' objects, from the "
+      "simulated estimates' mean error to the refined one.\n")
+print("## Capture range and passes\n")
+rows = []
+for s in suites:
+    rows += [(s, "geometric", "geometric", None), (s, "network alone (0 passes)", "alone", None)]
+    for d in perturbs:
+        for p in passes:
+            rows.append((s, f"refiner {d}°, {p} pass{'es' if p != '1' else ''}", f"refiner{d}-passes{p}",
+                         f"{out}/train-refiner{d}"))
+table(rows)
+print("## Category-held-out folds\n")
+print(f"Each fold's network (scripts/flow-recipe.sh, trained without the fold's categories) followed by "
+      f"a refiner ({perturb}°) trained without them too, {fold_passes} passes, on the fold's suite: "
+      "categories neither network has seen.\n")
+rows = []
+for f in folds:
+    s = f"fold-{f}-validation"
+    rows += [(s, "geometric", "geometric", None), (s, f"fold {f.upper()} network alone", "alone", None),
+             (s, f"fold {f.upper()} + refiner", "refined", f"{out}/train-refiner{perturb}-fold-{f}")]
+table(rows)
+PY
+echo "wrote reports/flow-refiner.md"
