@@ -4,7 +4,8 @@
 # 1 000 resamples):
 #  - capture range: configs/flow.toml as a refiner, `[train] perturb_deg` each of PERTURBS, trained
 #    STEPS steps on the committed model's data cache (DATA), run after the committed network with
-#    `refine_passes` each of PASSES, against `geometric` and against the network alone (0 passes);
+#    `refine_passes` each of PASSES, against `geometric` and against the network alone (0 passes),
+#    and with the box centre from the refiner too (`refiner_centre = true`);
 #  - category-held-out folds: for PERTURB (the capture range chosen above), a refiner trained
 #    without each fold's categories (`[train] leave_out_categories`, FOLD_STEPS steps) after that
 #    fold's network (scripts/flow-recipe.sh's, FOLD_BASE/train-fold-X), on the fold's suite.
@@ -22,12 +23,12 @@ STEPS=${STEPS:-20000}
 FOLD_STEPS=${FOLD_STEPS:-12000}
 PERTURBS=${PERTURBS:-"45 90"}
 PERTURB=${PERTURB:-45}
-PASSES=${PASSES:-"1 2"}
+PASSES=${PASSES:-"1 2 3"}
 FOLD_PASSES=${FOLD_PASSES:-2}
 FOLD_BASE=${FOLD_BASE:-runs/flow-recipe}
 JOBS=${JOBS:-2}
 SUITES=${SUITES:-"flow-validation train-validation"}
-FOLDS=${FOLDS:-"a b"}
+FOLDS=${FOLDS-"a b"}
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp}
 if [ -z "${BIN:-}" ]; then
     cargo build --release -p posebench --locked
@@ -101,7 +102,7 @@ if [ -z "${REPORT_ONLY:-}" ]; then
     wait
     for suite in $SUITES; do
         run "$OUT/$suite-geometric" "suites/$suite.toml" --predictor geometric
-        run "$OUT/$suite-alone" "suites/$suite.toml" --predictor flow
+        run "$OUT/$suite-alone" "suites/$suite.toml" --predictor flow --flow-set refine_passes=0
         compare "$OUT/$suite-geometric" "$OUT/$suite-alone" geometric
         for d in $PERTURBS; do
             combine "$OUT/model-refiner$d" predictor/weights "$OUT/train-refiner$d"
@@ -113,6 +114,12 @@ if [ -z "${REPORT_ONLY:-}" ]; then
                 compare "$OUT/$suite-alone" "$OUT/$name" alone
             done
         done
+        # The box centre from the refiner's translation head too (`refiner_centre`), at FOLD_PASSES.
+        name="$suite-refiner$PERTURB-passes$FOLD_PASSES-centre"
+        run "$OUT/$name" "suites/$suite.toml" --predictor flow --flow-model "$OUT/model-refiner$PERTURB" \
+            --flow-set "refine_passes=$FOLD_PASSES" --flow-set refiner_centre=true
+        compare "$OUT/$suite-geometric" "$OUT/$name" geometric
+        compare "$OUT/$suite-alone" "$OUT/$name" alone
     done
     for fold in $FOLDS; do
         suite="fold-$fold-validation"
@@ -171,7 +178,9 @@ print("# The refiner: a second network on the observation seen from the first on
 print("Produced by `scripts/flow-refiner.sh` on validation suites only (never a zero-shot suite). A "
       "refiner is configs/flow.toml with `[model] stage = \"refine\"`: the same network, its input the "
       "object's points turned into the frame of the estimate it refines, its heads the residual "
-      "rotation (6-D regression) and the box in that frame. It is trained on the cached training "
+      "rotation (6-D regression) and the box in that frame (at inference its rotation and size are "
+      "taken; the centre stays the first network's, which works in the gravity frame, unless "
+      "`refiner_centre = true`). It is trained on the cached training "
       "objects seen from simulated estimates — the truth turned about a uniform axis by a uniform "
       "angle up to `[train] perturb_deg` —, and runs after the estimating network "
       f"({committed['name']}, the committed `flow`), `refine_passes` times. No fit, no depth "
@@ -189,6 +198,8 @@ for s in suites:
         for p in passes:
             rows.append((s, f"refiner {d}°, {p} pass{'es' if p != '1' else ''}", f"refiner{d}-passes{p}",
                          f"{out}/train-refiner{d}"))
+    rows.append((s, f"refiner {perturb}°, {fold_passes} passes, its centre too", f"refiner{perturb}-passes{fold_passes}-centre",
+                 f"{out}/train-refiner{perturb}"))
 table(rows)
 print("## Category-held-out folds\n")
 print(f"Each fold's network (scripts/flow-recipe.sh, trained without the fold's categories) followed by "

@@ -296,7 +296,9 @@ fn a_bad_holdout_category_or_flow_setting_is_refused_by_name() {
 #[test]
 fn the_committed_configs_are_the_ones_the_weights_were_trained_with_and_run_with() {
     // An inference setting re-chosen without retraining must change both files.
-    for (config, weights) in [("flow", "flow"), ("geometric-flow", "geometric-flow")] {
+    for (config, weights) in
+        [("flow", "flow"), ("flow-refiner", "flow-refiner"), ("geometric-flow", "geometric-flow")]
+    {
         let text = std::fs::read_to_string(common::root().join(format!("configs/{config}.toml"))).unwrap();
         let file: posebench::train::TrainFile = toml::from_str(&text).unwrap();
         let meta = read_json(&common::root().join(format!("predictor/weights/{weights}.json")));

@@ -6,9 +6,11 @@
 //! tracking mode's warm start (enter at t = 0.6, 1 Heun step: 2 network evaluations) for one object
 //! and a batch of 16.
 //!
-//! The committed flow-v6 regresses its rotation (6-D head): with it the "5 Heun steps, 8 hypotheses"
-//! and warm-start entries measure the encoder and that head (no flow to integrate); a flow-head
-//! model's figures are in `reports/archive/flow-v5.md`.
+//! The committed flow-v6 regresses its rotation (6-D head) and is followed by its refiner's
+//! `refine_passes` (2): with it the "5 Heun steps, 8 hypotheses" and warm-start entries measure the
+//! encoder and that head, then the refiner's passes (no flow to integrate), and
+//! `one_object_network_without_refiner` the first network alone; a flow-head model's figures are in
+//! `reports/archive/flow-v5.md`.
 //!
 //! Run on one core: `RAYON_NUM_THREADS=1 cargo bench -p posebench-predictor --bench flow`.
 //! Figures are in `reports/flow.md` and, for the warm start, `reports/stability.md`.
@@ -130,6 +132,15 @@ fn bench(c: &mut Criterion) {
             let refs: Vec<&ObjectInput> = many.iter().collect();
             let mut rngs: Vec<Rng> = (0..16).map(Rng::new).collect();
             p.estimate_f(black_box(&refs), &mut rngs, Some((warm, &priors))).unwrap()
+        })
+    });
+    // The network without its refiner's passes (`refine_passes = 0`), and one pass of the refiner.
+    let mut alone = FlowPredictor::committed().expect("committed weights load");
+    alone.config_mut().refine_passes = 0;
+    g.bench_function("one_object_network_without_refiner", |b| {
+        b.iter(|| {
+            let mut rngs = vec![Rng::new(3)];
+            alone.estimate_f(&[black_box(&one)], &mut rngs, None).unwrap()
         })
     });
     g.bench_function("preprocess_one_object", |b| b.iter(|| object(black_box(1), &cfg)));

@@ -38,7 +38,7 @@ pub fn registry() -> BTreeMap<&'static str, Entry> {
     r.insert(
         "flow",
         Entry {
-            description: "OMNI-PoseX-style network alone: PointNet++ (two set-abstraction levels) + text, colour and masked-crop semantics, FiLM, rotation from a 6-D regression head (it beat the SO(3) flow head on validation; a `--flow-model` with the flow head integrates it, Heun 5 steps, 8 hypotheses), centre and size from its heads; committed weights",
+            description: "OMNI-PoseX-style network alone: PointNet++ (two set-abstraction levels) + text, colour and masked-crop semantics, FiLM, rotation from a 6-D regression head (it beat the SO(3) flow head on validation; a `--flow-model` with the flow head integrates it, Heun 5 steps, 8 hypotheses), centre and size from its heads, then two passes of its refiner (the same network on the object seen from the current estimate: rotation and size); committed weights",
             oracle: false,
             build: Some(flow::build_committed),
             configure: Some(flow::configure),

@@ -8,6 +8,11 @@ use serde::{Deserialize, Serialize};
 pub const COMMITTED_WEIGHTS: &[u8] = include_bytes!("../../weights/flow.safetensors");
 /// Its configuration (JSON).
 pub const COMMITTED_CONFIG: &str = include_str!("../../weights/flow.json");
+/// The weights of the committed `flow` model's refiner ([`Stage::Refine`], `posebench train
+/// configs/flow-refiner.toml`), run after it `refine_passes` times.
+pub const COMMITTED_REFINER_WEIGHTS: &[u8] = include_bytes!("../../weights/flow-refiner.safetensors");
+/// Its configuration (JSON).
+pub const COMMITTED_REFINER_CONFIG: &str = include_str!("../../weights/flow-refiner.json");
 /// The weights of the committed `geometric+flow` hybrid, flow-v4 (`posebench train
 /// configs/geometric-flow.toml`): a network in the geometric fit's frame whose standing/lying
 /// decision relabels the fitted box.
@@ -225,6 +230,12 @@ pub struct FlowConfig {
     /// network alone. Without a refiner it has no effect (and `--flow-set` refuses it).
     #[serde(default = "one_pass")]
     pub refine_passes: usize,
+    /// Whether a refiner's pass also moves the box centre to its translation head's (false when
+    /// absent: the centre stays the estimating network's, which works in the gravity frame F, where
+    /// the camera's direction — what an occluded back depends on — is known; the refiner gives the
+    /// rotation and the size).
+    #[serde(default)]
+    pub refiner_centre: bool,
 }
 
 fn is_estimate(s: &Stage) -> bool {
@@ -362,13 +373,14 @@ impl FlowConfig {
             image_px: None,
             stage: Stage::Estimate,
             refine_passes: one_pass(),
+            refiner_centre: false,
         }
     }
 }
 
 /// The fields `--flow-set` may change: inference settings (the others describe the trained
 /// network, which a setting cannot change).
-pub const INFERENCE_FIELDS: [&str; 12] = [
+pub const INFERENCE_FIELDS: [&str; 13] = [
     "refine",
     "box",
     "snap_deg",
@@ -381,6 +393,7 @@ pub const INFERENCE_FIELDS: [&str; 12] = [
     "seed",
     "warm_start",
     "refine_passes",
+    "refiner_centre",
 ];
 
 impl FlowConfig {

@@ -2,8 +2,8 @@
 //! integration of every hypothesis, merge, refinement), and its stand-in when it cannot load.
 
 use super::config::{
-    COMMITTED_CONFIG, COMMITTED_WEIGHTS, FlowConfig, HYBRID_CONFIG, HYBRID_WEIGHTS, Relabel, RotationHead,
-    Stage, UnseenText, WarmStart, config_from_meta,
+    COMMITTED_CONFIG, COMMITTED_REFINER_CONFIG, COMMITTED_REFINER_WEIGHTS, COMMITTED_WEIGHTS, FlowConfig,
+    HYBRID_CONFIG, HYBRID_WEIGHTS, Relabel, RotationHead, Stage, UnseenText, WarmStart, config_from_meta,
 };
 use super::input::{ObjectInput, batch, drop_text, flatten, object_input, rotation_from_6d};
 use super::refine::{EstimateF, refine, size_reference, up_axis_agreement};
@@ -44,7 +44,8 @@ struct Track {
 }
 
 impl FlowPredictor {
-    /// The committed model of a registry id: `flow` (the network alone) or `geometric+flow`.
+    /// The committed model of a registry id: `flow` (the network alone, with its refiner) or
+    /// `geometric+flow`.
     pub fn committed_as(id: &str) -> Result<Self, String> {
         let (weights, config, file) = match id {
             HYBRID_ID => (HYBRID_WEIGHTS, HYBRID_CONFIG, "weights/geometric-flow.json"),
@@ -52,7 +53,15 @@ impl FlowPredictor {
         };
         let meta: serde_json::Value = serde_json::from_str(config).map_err(|e| format!("{file}: {e}"))?;
         let cfg = config_from_meta(&meta).map_err(|e| format!("{file}: {e}"))?;
-        Ok(Self::from_bytes(weights.to_vec(), cfg)?.with_vocabulary(vocabulary(&meta)).with_id(id))
+        let p = Self::from_bytes(weights.to_vec(), cfg)?.with_vocabulary(vocabulary(&meta)).with_id(id);
+        if id == HYBRID_ID {
+            return Ok(p);
+        }
+        let file = "weights/flow-refiner.json";
+        let meta: serde_json::Value =
+            serde_json::from_str(COMMITTED_REFINER_CONFIG).map_err(|e| format!("{file}: {e}"))?;
+        let cfg = config_from_meta(&meta).map_err(|e| format!("{file}: {e}"))?;
+        p.with_refiner(COMMITTED_REFINER_WEIGHTS.to_vec(), cfg).map_err(|e| format!("{file}: {e}"))
     }
 
     /// The committed `flow` model.
@@ -130,7 +139,12 @@ impl FlowPredictor {
         let mut est = estimate_f(&self.net, &self.cfg, inputs, rngs, warm)?;
         if let Some(r) = &self.refiner {
             for _ in 0..self.cfg.refine_passes {
-                est = refine_pass(&r.net, &r.cfg, inputs, &est)?;
+                let refined = refine_pass(&r.net, &r.cfg, inputs, &est)?;
+                est = if self.cfg.refiner_centre {
+                    refined
+                } else {
+                    refined.into_iter().zip(&est).map(|(n, e)| (n.0, n.1, e.2, n.3)).collect()
+                };
             }
         }
         Ok(est)
@@ -304,7 +318,7 @@ fn configure_as(
         None => FlowPredictor::committed_as(id)?,
     };
     for kv in &settings.set {
-        if kv.starts_with("refine_passes=") && p.refiner.is_none() {
+        if (kv.starts_with("refine_passes=") || kv.starts_with("refiner_centre=")) && p.refiner.is_none() {
             return Err(format!(
                 "--flow-set {kv:?}: this model has no refiner (no `refiner/` in its folder)"
             ));
