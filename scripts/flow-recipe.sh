@@ -10,7 +10,8 @@
 #    suites/fold-{a,b}-validation.toml at STEPS steps; each fold model on its fold's suite, against
 #    `geometric` and, paired on the same objects, against the ×½ model, which saw those categories
 #    in about as much data (what not having seen a category costs); and the fusion ablation on
-#    fold FUSION_FOLD: its fold model with `[model] fusion` = each of FUSIONS, against the FiLM one.
+#    the folds: for each FOLD:FUSION of FUSION_RUNS, that fold's model with `[model] fusion` =
+#    FUSION, against the FiLM one.
 # All trainings read one data cache (DATA) and run JOBS at a time with `--threads 1`; an interrupted
 # one is resumed. Writes reports/flow-recipe.md.
 #
@@ -25,8 +26,7 @@ FULL=${FULL:-runs/flow-network-ablation/train-regression6d}
 JOBS=${JOBS:-2}
 SUITES=${SUITES:-"flow-validation train-validation"}
 FOLDS="a b"
-FUSION_FOLD=${FUSION_FOLD:-b}
-FUSIONS=${FUSIONS:-"geometry_only concat"}
+FUSION_RUNS=${FUSION_RUNS:-"b:geometry_only b:concat a:geometry_only"}
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp}
 if [ -z "${BIN:-}" ]; then
     cargo build --release -p posebench --locked
@@ -94,10 +94,11 @@ if [ -z "${REPORT_ONLY:-}" ]; then
         config "$base-fold-$fold-$STEPS" 7 "leave_out_categories = $(fold_categories "$fold")" > "$OUT/fold-$fold.toml"
         train "$OUT/train-fold-$fold" "$OUT/fold-$fold.toml" --steps "$STEPS"
     done
-    for fusion in $FUSIONS; do
-        config "$base-fold-$FUSION_FOLD-$STEPS-$fusion" 7 "leave_out_categories = $(fold_categories "$FUSION_FOLD")" |
-            sed -E "s/^fusion = .*/fusion = \"$fusion\"/" > "$OUT/fold-$FUSION_FOLD-$fusion.toml"
-        train "$OUT/train-fold-$FUSION_FOLD-$fusion" "$OUT/fold-$FUSION_FOLD-$fusion.toml" --steps "$STEPS"
+    for r in $FUSION_RUNS; do
+        fold=${r%%:*} fusion=${r#*:}
+        config "$base-fold-$fold-$STEPS-$fusion" 7 "leave_out_categories = $(fold_categories "$fold")" |
+            sed -E "s/^fusion = .*/fusion = \"$fusion\"/" > "$OUT/fold-$fold-$fusion.toml"
+        train "$OUT/train-fold-$fold-$fusion" "$OUT/fold-$fold-$fusion.toml" --steps "$STEPS"
     done
     wait
     models="committed:predictor/weights seed8:$OUT/train-seed8 seed9:$OUT/train-seed9"
@@ -118,20 +119,21 @@ if [ -z "${REPORT_ONLY:-}" ]; then
         done
         compare "$OUT/$suite-data0.5" "$OUT/$suite-fold" data0.5
     done
-    suite="fold-$FUSION_FOLD-validation"
-    for fusion in $FUSIONS; do
-        run "$OUT/$suite-fold-$fusion" "suites/$suite.toml" --predictor flow --flow-model "$OUT/train-fold-$FUSION_FOLD-$fusion"
+    for r in $FUSION_RUNS; do
+        fold=${r%%:*} fusion=${r#*:}
+        suite="fold-$fold-validation"
+        run "$OUT/$suite-fold-$fusion" "suites/$suite.toml" --predictor flow --flow-model "$OUT/train-fold-$fold-$fusion"
         compare "$OUT/$suite-geometric" "$OUT/$suite-fold-$fusion" geometric
         compare "$OUT/$suite-fold" "$OUT/$suite-fold-$fusion" film
     done
 fi
 
-python3 - "$OUT" "$STEPS" "$FULL" "$FUSION_FOLD" "$FUSIONS" $SUITES > reports/flow-recipe.md <<'PY'
+python3 - "$OUT" "$STEPS" "$FULL" "$FUSION_RUNS" $SUITES > reports/flow-recipe.md <<'PY'
 import json, os, statistics, sys
 sys.path.insert(0, "scripts")
 from flow_report import NET_HEADER, net_cells, paired_deltas, summary
-out, steps, full, fusion_fold, fusions, suites = (sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4],
-                                                   sys.argv[5].split(), sys.argv[6:])
+out, steps, full, suites = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[5:]
+fusion_runs = [r.split(":") for r in sys.argv[4].split()]
 
 
 def meta(train_dir):
@@ -219,18 +221,25 @@ for fold in "ab":
     d = f"{out}/fold-{fold}-validation-fold.vs-data0.5.json"
     print(f"| fold-{fold}-validation | fold {fold.upper()} − ×½ | " + " | ".join(paired_deltas(d)) + " |")
 
-if fusions:
-    suite = f"fold-{fusion_fold}-validation"
-    print("\n## Fusion on a category-held-out fold\n")
-    print(f"Fold {fusion_fold.upper()}'s model ({steps} steps, seed 7) with `[model] fusion` changed, run on "
-          f"`{suite}` (categories it never saw; their names' text is dropped at inference, "
+fusion_folds = sorted({fold for fold, _ in fusion_runs}, key=lambda f: "ba".index(f) if f in "ba" else 2)
+if fusion_runs:
+    print("\n## Fusion on the category-held-out folds\n")
+    print(f"Each fold's model ({steps} steps, seed 7) with `[model] fusion` changed, run on its fold's "
+          "suite (categories it never saw; their names' text is dropped at inference, "
           "`unseen_text = \"drop\"`, so the semantic stream has colour and the masked crop only). "
           "FiLM is the recipe's.\n")
-    table([(suite, "geometric", "geometric", None), (suite, "FiLM (the recipe)", "fold", f"{out}/train-fold-{fusion_fold}")]
-          + [(suite, f"fusion = {f}", f"fold-{f}", f"{out}/train-fold-{fusion_fold}-{f}") for f in fusions])
+    rows = []
+    for fold in fusion_folds:
+        suite = f"fold-{fold}-validation"
+        rows += [(suite, "geometric", "geometric", None), (suite, "FiLM (the recipe)", "fold", f"{out}/train-fold-{fold}")]
+        rows += [(suite, f"fusion = {f}", f"fold-{f}", f"{out}/train-fold-{fold}-{f}") for g, f in fusion_runs if g == fold]
+    table(rows)
     print("| suite | variant − FiLM, paired | Δ VUS@5°5cm | Δ Deg |")
     print("|:--|:--|--:|--:|")
-    for f in fusions:
-        print(f"| {suite} | {f} − FiLM | " + " | ".join(paired_deltas(f"{out}/{suite}-fold-{f}.vs-film.json")) + " |")
+    for fold in fusion_folds:
+        suite = f"fold-{fold}-validation"
+        for g, f in fusion_runs:
+            if g == fold:
+                print(f"| {suite} | {f} − FiLM | " + " | ".join(paired_deltas(f"{out}/{suite}-fold-{f}.vs-film.json")) + " |")
 PY
 echo "wrote reports/flow-recipe.md"
