@@ -30,9 +30,6 @@ mkdir -p "$OUT"
 
 # shellcheck source=scripts/flow-common.sh
 source scripts/flow-common.sh
-compare() { # baseline candidate
-    "$BIN" compare "$1" "$2" --json > "$2.vs-geometric.json" 2> /dev/null || true
-}
 
 if [ -z "${REPORT_ONLY:-}" ]; then
     for v in $VARIANTS; do
@@ -60,10 +57,10 @@ if [ -z "${REPORT_ONLY:-}" ]; then
             done
         fi
         for c in committed $names flow-steps1 flow-steps3 flow-steps10; do
-            if [ -d "$OUT/$suite-$c" ]; then compare "$OUT/$suite-geometric" "$OUT/$suite-$c"; fi
+            if [ -d "$OUT/$suite-$c" ]; then compare "$OUT/$suite-geometric" "$OUT/$suite-$c" geometric; fi
         done
         for c in committed $names; do
-            compare "$OUT/$suite-geometric-perfect" "$OUT/$suite-$c-perfect"
+            compare "$OUT/$suite-geometric-perfect" "$OUT/$suite-$c-perfect" geometric
         done
     done
 fi

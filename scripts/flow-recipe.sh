@@ -58,28 +58,8 @@ print(text, end="")
 PY
 }
 base=$(python3 -c 'import tomllib; print(tomllib.load(open("configs/flow.toml", "rb"))["name"])')
-fold_categories() { # the categories of a fold's suite, as a TOML array
-    python3 -c 'import json, sys, tomllib; print(json.dumps(tomllib.load(open(sys.argv[1], "rb"))["categories"]))' \
-        "suites/fold-$1-validation.toml"
-}
-
-train() { # dir config [--steps N] — skipped when trained, resumed when interrupted
-    local dir=$1 cfg=$2
-    shift 2
-    [ -f "$dir/flow.safetensors" ] && return
-    if [ -d "$dir/checkpoint" ]; then
-        "$BIN" train --resume "$dir" --threads 1 --data "$DATA" >> "$dir.log" 2>&1 &
-    else
-        rm -rf "$dir"
-        "$BIN" train "$cfg" "$@" --threads 1 --data "$DATA" --validate-every 1000 --out "$dir" > "$dir.log" 2>&1 &
-    fi
-    while [ "$(jobs -rp | wc -l)" -ge "$JOBS" ]; do wait -n || true; done
-}
 # shellcheck source=scripts/flow-common.sh
 source scripts/flow-common.sh
-compare() { # baseline candidate name
-    "$BIN" compare "$1" "$2" --json > "$2.vs-$3.json" 2> /dev/null || true
-}
 
 if [ -z "${REPORT_ONLY:-}" ]; then
     for seed in 8 9; do

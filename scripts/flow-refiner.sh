@@ -27,6 +27,7 @@ PASSES=${PASSES:-"1 2 3"}
 FOLD_PASSES=${FOLD_PASSES:-2}
 FOLD_BASE=${FOLD_BASE:-runs/flow-recipe}
 JOBS=${JOBS:-2}
+VALIDATE_EVERY=${VALIDATE_EVERY:-2000}
 SUITES=${SUITES:-"flow-validation train-validation"}
 FOLDS=${FOLDS-"a b"}
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp}
@@ -60,22 +61,6 @@ print(text, end="")
 PY
 }
 base=$(python3 -c 'import tomllib; print(tomllib.load(open("configs/flow.toml", "rb"))["name"])')
-fold_categories() { # the categories of a fold's suite, as a TOML array
-    python3 -c 'import json, sys, tomllib; print(json.dumps(tomllib.load(open(sys.argv[1], "rb"))["categories"]))' \
-        "suites/fold-$1-validation.toml"
-}
-train() { # dir config [--steps N] — skipped when trained, resumed when interrupted
-    local dir=$1 cfg=$2
-    shift 2
-    [ -f "$dir/flow.safetensors" ] && return
-    if [ -d "$dir/checkpoint" ]; then
-        "$BIN" train --resume "$dir" --threads 1 --data "$DATA" >> "$dir.log" 2>&1 &
-    else
-        rm -rf "$dir"
-        "$BIN" train "$cfg" "$@" --threads 1 --data "$DATA" --validate-every 2000 --out "$dir" > "$dir.log" 2>&1 &
-    fi
-    while [ "$(jobs -rp | wc -l)" -ge "$JOBS" ]; do wait -n || true; done
-}
 combine() { # folder base refiner — the estimating network with the refiner in refiner/
     mkdir -p "$1/refiner"
     for f in flow.json flow.safetensors; do
@@ -85,9 +70,6 @@ combine() { # folder base refiner — the estimating network with the refiner in
 }
 # shellcheck source=scripts/flow-common.sh
 source scripts/flow-common.sh
-compare() { # baseline candidate name
-    "$BIN" compare "$1" "$2" --json > "$2.vs-$3.json" 2> /dev/null || true
-}
 
 if [ -z "${REPORT_ONLY:-}" ]; then
     for d in $PERTURBS; do
