@@ -147,19 +147,20 @@ fn a_short_training_lowers_the_loss_and_resumes_to_the_same_weights() {
         std::fs::write(&narrowed, format!("{}\n{extra}\n", std::fs::read_to_string(&config).unwrap()))
             .unwrap()
     };
-    // Two steps of the narrowed config into `out`, on the cached data.
-    let train_narrowed = |out: &std::path::Path| {
+    // `steps` steps of a config into `out`, on the cached data.
+    let train_cached = |config: &std::path::Path, out: &std::path::Path, steps: &str| {
         posebench(&[
             "train",
-            narrowed.to_str().unwrap(),
+            config.to_str().unwrap(),
             "--out",
             out.to_str().unwrap(),
             "--steps",
-            "2",
+            steps,
             "--data",
             data.to_str().unwrap(),
         ])
     };
+    let train_narrowed = |out: &std::path::Path| train_cached(&narrowed, out, "2");
     select("data_fraction = 0.5\nleave_out_categories = [\"banana\"]");
     let half = dir.join("half");
     let (code, stdout, stderr) = train_narrowed(&half);
@@ -197,16 +198,7 @@ fn a_short_training_lowers_the_loss_and_resumes_to_the_same_weights() {
         .replace("rotation = \"flow\"", "rotation = \"regression6d\"\nstage = \"refine\"");
     std::fs::write(&refiner_config, format!("{text}\nperturb_deg = 40.0\n")).unwrap();
     let refiner = dir.join("refiner");
-    let (code, stdout, stderr) = posebench(&[
-        "train",
-        refiner_config.to_str().unwrap(),
-        "--out",
-        refiner.to_str().unwrap(),
-        "--steps",
-        "30",
-        "--data",
-        data.to_str().unwrap(),
-    ]);
+    let (code, stdout, stderr) = train_cached(&refiner_config, &refiner, "30");
     assert_eq!(code, 0, "{stdout}\n{stderr}");
     let r = read_json(&refiner.join("flow.json"));
     assert_eq!((&r["model"]["stage"], &r["train"]["perturb_deg"]), (&"refine".into(), &40.0.into()));

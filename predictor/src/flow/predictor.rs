@@ -103,11 +103,19 @@ impl FlowPredictor {
 
     /// The same model followed by a refiner (safetensors bytes and its configuration, which must be
     /// a [`Stage::Refine`] one).
-    pub fn with_refiner(mut self, weights: Vec<u8>, cfg: FlowConfig) -> Result<Self, String> {
-        if cfg.stage != Stage::Refine {
-            return Err("a refiner's configuration must have `stage = \"refine\"`".into());
+    pub fn with_refiner(self, weights: Vec<u8>, cfg: FlowConfig) -> Result<Self, String> {
+        self.attach(Self::from_bytes(weights, cfg)?)
+    }
+
+    /// The same model followed by `refiner`'s network, which must be a [`Stage::Refine`] one.
+    fn attach(mut self, refiner: FlowPredictor) -> Result<Self, String> {
+        if refiner.cfg.stage != Stage::Refine {
+            return Err(
+                "a refiner must be trained with `stage = \"refine\"` (this one estimates the pose itself)"
+                    .into(),
+            );
         }
-        let FlowPredictor { net, cfg, .. } = Self::from_bytes(weights, cfg)?;
+        let FlowPredictor { net, cfg, .. } = refiner;
         self.refiner = Some(Box::new(Refiner { net, cfg }));
         Ok(self)
     }
@@ -343,8 +351,8 @@ fn configure_as(
 /// A model trained by `posebench train` (`DIR/flow.safetensors` and `DIR/flow.json`), with the
 /// refiner in `DIR/refiner/` (another training's folder, of a [`Stage::Refine`] model) when there is one.
 pub fn load_dir(dir: &std::path::Path) -> Result<FlowPredictor, String> {
-    let (p, cfg) = load_one(dir)?;
-    if cfg.stage == Stage::Refine {
+    let p = load_one(dir)?;
+    if p.cfg.stage == Stage::Refine {
         return Err(format!(
             "{}: this model refines another's estimates (`stage = \"refine\"`): put it in that model's folder as `refiner/`",
             dir.display()
@@ -354,20 +362,11 @@ pub fn load_dir(dir: &std::path::Path) -> Result<FlowPredictor, String> {
     if !sub.exists() {
         return Ok(p);
     }
-    let (r, rcfg) = load_one(&sub)?;
-    if rcfg.stage != Stage::Refine {
-        return Err(format!(
-            "{}: a refiner must be trained with `stage = \"refine\"` (this one estimates the pose itself)",
-            sub.display()
-        ));
-    }
-    let mut p = p;
-    p.refiner = Some(Box::new(Refiner { net: r.net, cfg: rcfg }));
-    Ok(p)
+    p.attach(load_one(&sub)?).map_err(|e| format!("{}: {e}", sub.display()))
 }
 
-/// One folder's network and its configuration.
-fn load_one(dir: &std::path::Path) -> Result<(FlowPredictor, FlowConfig), String> {
+/// One folder's network.
+fn load_one(dir: &std::path::Path) -> Result<FlowPredictor, String> {
     let w = dir.join("flow.safetensors");
     let j = dir.join("flow.json");
     let weights = std::fs::read(&w).map_err(|e| format!("{}: cannot read: {e}", w.display()))?;
@@ -375,10 +374,9 @@ fn load_one(dir: &std::path::Path) -> Result<(FlowPredictor, FlowConfig), String
         .map_err(|e| format!("{}: cannot read: {e}", j.display()))
         .and_then(|t| serde_json::from_str(&t).map_err(|e| format!("{}: {e}", j.display())))?;
     let cfg = config_from_meta(&meta).map_err(|e| format!("{}: {e}", j.display()))?;
-    let p = FlowPredictor::from_bytes(weights, cfg.clone())
+    Ok(FlowPredictor::from_bytes(weights, cfg)
         .map_err(|e| format!("{}: {e}", w.display()))?
-        .with_vocabulary(vocabulary(&meta));
-    Ok((p, cfg))
+        .with_vocabulary(vocabulary(&meta)))
 }
 
 /// The training categories a saved model's metadata lists (`categories`; none when absent).
