@@ -6,11 +6,15 @@
 #    STEPS steps on the committed model's data cache (DATA), run after the committed network with
 #    `refine_passes` each of PASSES, against `geometric` and against the network alone (0 passes),
 #    and with the box centre from the refiner too (`refiner_centre = true`);
-#  - category-held-out folds: for PERTURB (the capture range chosen above), a refiner trained
-#    without each fold's categories (`[train] leave_out_categories`, FOLD_STEPS steps) after that
-#    fold's network (scripts/flow-recipe.sh's, FOLD_BASE/train-fold-X), on the fold's suite.
-# A refined model is a folder: the estimating network's flow.json and flow.safetensors, and the
-# refiner's in refiner/ (links here). Trainings run JOBS at a time with `--threads 1`; an
+#  - a cascade: after FOLD_PASSES passes of the PERTURB refiner, a second refiner with a narrow
+#    capture range (`perturb_deg` each of FINES, STEPS steps), `refiner.refine_passes` each of
+#    FINE_PASSES, against `geometric` and against the PERTURB refiner alone (the committed `flow`);
+#  - category-held-out folds: for PERTURB (the capture range chosen above) and FINE (the cascade's
+#    second refiner, when set), refiners trained without each fold's categories
+#    (`[train] leave_out_categories`, FOLD_STEPS steps) after that fold's network
+#    (scripts/flow-recipe.sh's, FOLD_BASE/train-fold-X), on the fold's suite.
+# A refined model is a folder: the estimating network's flow.json and flow.safetensors, the
+# refiner's in refiner/, the cascade's second refiner's in refiner/refiner/ (links here). Trainings run JOBS at a time with `--threads 1`; an
 # interrupted one is resumed. Writes reports/flow-refiner.md.
 #
 #   scripts/flow-refiner.sh
@@ -24,6 +28,10 @@ FOLD_STEPS=${FOLD_STEPS:-12000}
 PERTURBS=${PERTURBS:-"45 90"}
 PERTURB=${PERTURB:-45}
 PASSES=${PASSES:-"1 2 3"}
+FINES=${FINES-"10 20"}
+FINE=${FINE-10}
+FINE_PASSES=${FINE_PASSES:-"1 2"}
+FOLD_FINE_PASSES=${FOLD_FINE_PASSES:-1}
 FOLD_PASSES=${FOLD_PASSES:-2}
 FOLD_BASE=${FOLD_BASE:-runs/flow-recipe}
 JOBS=${JOBS:-2}
@@ -61,25 +69,31 @@ print(text, end="")
 PY
 }
 base=$(python3 -c 'import tomllib; print(tomllib.load(open("configs/flow.toml", "rb"))["name"])')
-combine() { # folder base refiner — the estimating network with the refiner in refiner/
-    mkdir -p "$1/refiner"
-    for f in flow.json flow.safetensors; do
-        ln -sfn "$(realpath "$2/$f")" "$1/$f"
-        ln -sfn "$(realpath "$3/$f")" "$1/refiner/$f"
+combine() { # folder base refiner... — the estimating network, each refiner one refiner/ deeper
+    local dir=$1
+    shift
+    for model in "$@"; do
+        mkdir -p "$dir"
+        for f in flow.json flow.safetensors; do
+            ln -sfn "$(realpath "$model/$f")" "$dir/$f"
+        done
+        dir=$dir/refiner
     done
 }
 # shellcheck source=scripts/flow-common.sh
 source scripts/flow-common.sh
 
 if [ -z "${REPORT_ONLY:-}" ]; then
-    for d in $PERTURBS; do
+    for d in $PERTURBS $FINES; do
         config "$base-refiner$d" "$d" > "$OUT/refiner$d.toml"
         train "$OUT/train-refiner$d" "$OUT/refiner$d.toml" --steps "$STEPS"
     done
     for fold in $FOLDS; do
-        config "$base-refiner$PERTURB-fold-$fold" "$PERTURB" "leave_out_categories = $(fold_categories "$fold")" \
-            > "$OUT/refiner$PERTURB-fold-$fold.toml"
-        train "$OUT/train-refiner$PERTURB-fold-$fold" "$OUT/refiner$PERTURB-fold-$fold.toml" --steps "$FOLD_STEPS"
+        for d in $PERTURB $FINE; do
+            config "$base-refiner$d-fold-$fold" "$d" "leave_out_categories = $(fold_categories "$fold")" \
+                > "$OUT/refiner$d-fold-$fold.toml"
+            train "$OUT/train-refiner$d-fold-$fold" "$OUT/refiner$d-fold-$fold.toml" --steps "$FOLD_STEPS"
+        done
     done
     wait
     for suite in $SUITES; do
@@ -102,6 +116,18 @@ if [ -z "${REPORT_ONLY:-}" ]; then
             --flow-set "refine_passes=$FOLD_PASSES" --flow-set refiner_centre=true
         compare "$OUT/$suite-geometric" "$OUT/$name" geometric
         compare "$OUT/$suite-alone" "$OUT/$name" alone
+        # The cascade: the narrow refiner after FOLD_PASSES passes of the PERTURB one.
+        coarse="$OUT/$suite-refiner$PERTURB-passes$FOLD_PASSES"
+        for d in $FINES; do
+            combine "$OUT/model-cascade$d" predictor/weights "$OUT/train-refiner$PERTURB" "$OUT/train-refiner$d"
+            for p in $FINE_PASSES; do
+                name="$suite-cascade$d-passes$p"
+                run "$OUT/$name" "suites/$suite.toml" --predictor flow --flow-model "$OUT/model-cascade$d" \
+                    --flow-set "refine_passes=$FOLD_PASSES" --flow-set "refiner.refine_passes=$p"
+                compare "$OUT/$suite-geometric" "$OUT/$name" geometric
+                compare "$coarse" "$OUT/$name" coarse
+            done
+        done
     done
     for fold in $FOLDS; do
         suite="fold-$fold-validation"
@@ -114,16 +140,26 @@ if [ -z "${REPORT_ONLY:-}" ]; then
         run "$OUT/$name" "suites/$suite.toml" --predictor flow --flow-model "$model" --flow-set "refine_passes=$FOLD_PASSES"
         compare "$OUT/$suite-geometric" "$OUT/$name" geometric
         compare "$OUT/$suite-alone" "$OUT/$name" alone
+        [ -n "$FINE" ] || continue
+        combine "$OUT/model-cascade$FINE-fold-$fold" "$FOLD_BASE/train-fold-$fold" \
+            "$OUT/train-refiner$PERTURB-fold-$fold" "$OUT/train-refiner$FINE-fold-$fold"
+        name="$suite-cascade"
+        run "$OUT/$name" "suites/$suite.toml" --predictor flow --flow-model "$OUT/model-cascade$FINE-fold-$fold" \
+            --flow-set "refine_passes=$FOLD_PASSES" --flow-set "refiner.refine_passes=$FOLD_FINE_PASSES"
+        compare "$OUT/$suite-geometric" "$OUT/$name" geometric
+        compare "$OUT/$suite-refined" "$OUT/$name" coarse
     done
 fi
 
-python3 - "$OUT" "$PERTURBS" "$PASSES" "$PERTURB" "$FOLD_PASSES" "$FOLDS" $SUITES > reports/flow-refiner.md <<'PY'
+python3 - "$OUT" "$PERTURBS" "$PASSES" "$PERTURB" "$FOLD_PASSES" "$FOLDS" "$FINES" "$FINE" "$FINE_PASSES" \
+    "$FOLD_FINE_PASSES" $SUITES > reports/flow-refiner.md <<'PY'
 import json, os, sys
 sys.path.insert(0, "scripts")
 from flow_report import NET_HEADER, net_cells, paired_deltas, summary
 out, perturbs, passes, perturb, fold_passes, folds = (sys.argv[1], sys.argv[2].split(), sys.argv[3].split(),
                                                       sys.argv[4], sys.argv[5], sys.argv[6].split())
-suites = sys.argv[7:]
+fines, fine, fine_passes, fold_fine_passes = sys.argv[7].split(), sys.argv[8], sys.argv[9].split(), sys.argv[10]
+suites = sys.argv[11:]
 
 
 def meta(train_dir):
@@ -138,9 +174,11 @@ def errs(train_dir):
     return f"{m['validation_input_rot_err_deg']:.1f} → {m['validation_rot_err_deg']:.1f}"
 
 
-def table(rows):
+def table(rows, against="alone", against_label="alone"):
+    """Rows (suite, label, run name, training folder of the refiner or None), each with its paired
+    differences to `geometric` and to the run `against` (for the rows after it)."""
     print(f"| suite | model | {NET_HEADER} | Δ VUS@5°5cm vs geometric | Δ Deg vs geometric "
-          "| Δ VUS@5°5cm vs alone | Δ Deg vs alone | refiner's val. err (°) |")
+          f"| Δ VUS@5°5cm vs {against_label} | Δ Deg vs {against_label} | refiner's val. err (°) |")
     print("|:--|:--|" + "--:|" * 12)
     for suite, label, name, train_dir in rows:
         d = f"{out}/{suite}-{name}"
@@ -149,7 +187,7 @@ def table(rows):
             print(f"| {suite} | {label} | (no run: see {d}.log) |")
             continue
         vs_geo = ["", ""] if name == "geometric" else paired_deltas(f"{d}.vs-geometric.json")
-        vs_alone = ["", ""] if name in ("geometric", "alone") else paired_deltas(f"{d}.vs-alone.json")
+        vs_alone = ["", ""] if name in ("geometric", against) else paired_deltas(f"{d}.vs-{against}.json")
         err = "—" if train_dir is None else errs(train_dir)
         print(f"| {suite} | {label} | " + " | ".join(net_cells(s) + vs_geo + vs_alone + [err]) + " |")
     print()
@@ -183,6 +221,22 @@ for s in suites:
     rows.append((s, f"refiner {perturb}°, {fold_passes} passes, its centre too", f"refiner{perturb}-passes{fold_passes}-centre",
                  f"{out}/train-refiner{perturb}"))
 table(rows)
+if fines:
+    print("## A cascade: a narrow refiner after the wide one\n")
+    print(f"After {fold_passes} passes of the {perturb}° refiner (the committed `flow`), a second refiner "
+          "trained on estimates at most `perturb_deg` off — what the first leaves of an object it brought "
+          "into the right basin — runs `refiner.refine_passes` times (the model folder's "
+          "`refiner/refiner/`). Differences to `geometric` and to the first refiner alone.\n")
+    rows = []
+    for s in suites:
+        rows += [(s, "geometric", "geometric", None),
+                 (s, f"refiner {perturb}°, {fold_passes} passes", f"refiner{perturb}-passes{fold_passes}",
+                  f"{out}/train-refiner{perturb}")]
+        for d in fines:
+            for p in fine_passes:
+                rows.append((s, f"+ refiner {d}°, {p} pass{'es' if p != '1' else ''}", f"cascade{d}-passes{p}",
+                             f"{out}/train-refiner{d}"))
+    table(rows, f"refiner{perturb}-passes{fold_passes}", f"{perturb}° refiner")
 print("## Category-held-out folds\n")
 print(f"Each fold's network (scripts/flow-recipe.sh, trained without the fold's categories) followed by "
       f"a refiner ({perturb}°) trained without them too, {fold_passes} passes, on the fold's suite: "
@@ -193,5 +247,16 @@ for f in folds:
     rows += [(s, "geometric", "geometric", None), (s, f"fold {f.upper()} network alone", "alone", None),
              (s, f"fold {f.upper()} + refiner", "refined", f"{out}/train-refiner{perturb}-fold-{f}")]
 table(rows)
+if fine and folds:
+    print(f"The cascade on the folds: the fold's {perturb}° refiner ({fold_passes} passes) followed by a "
+          f"{fine}° one trained without the fold's categories too ({fold_fine_passes} "
+          f"pass{'es' if fold_fine_passes != '1' else ''}), against the {perturb}° refiner alone.\n")
+    rows = []
+    for f in folds:
+        s = f"fold-{f}-validation"
+        rows += [(s, "geometric", "geometric", None),
+                 (s, f"fold {f.upper()} + refiner", "refined", f"{out}/train-refiner{perturb}-fold-{f}"),
+                 (s, f"fold {f.upper()} + refiner + {fine}° refiner", "cascade", f"{out}/train-refiner{fine}-fold-{f}")]
+    table(rows, "refined", f"{perturb}° refiner")
 PY
 echo "wrote reports/flow-refiner.md"

@@ -226,6 +226,33 @@ fn a_short_training_lowers_the_loss_and_resumes_to_the_same_weights() {
     assert_eq!(alone["deg_mean"], none["deg_mean"], "0 passes: the estimating network alone");
     assert_eq!(alone["sht_mean"], none["sht_mean"]);
     assert_ne!(alone["deg_mean"], refined["deg_mean"], "a pass of the refiner changes the rotations");
+    // A cascade: the refiner's folder holds the refiner after it (here the same network again),
+    // which runs the first refiner's `refine_passes` times, set as `refiner.refine_passes`.
+    let cascade = dir.join("cascade");
+    std::fs::create_dir_all(cascade.join("refiner/refiner")).unwrap();
+    for f in ["flow.json", "flow.safetensors"] {
+        std::fs::copy(out.join(f), cascade.join(f)).unwrap();
+        for sub in ["refiner", "refiner/refiner"] {
+            std::fs::copy(refiner.join(f), cascade.join(sub).join(f)).unwrap();
+        }
+    }
+    let first_only = summary(&cascade, &["--flow-set", "refiner.refine_passes=0"], "flow-cascade-0");
+    let both = summary(&cascade, &[], "flow-cascade-1");
+    for k in ["deg_mean", "sht_mean", "AUC_IoU50", "VUS_5d5cm"] {
+        assert_eq!(
+            first_only[k], refined[k],
+            "{k}: 0 passes of the second refiner: the first one's estimates"
+        );
+    }
+    assert_ne!(both["deg_mean"], refined["deg_mean"], "the second refiner changes the rotations");
+    for (model, set) in
+        [(&combined, "refiner.refine_passes=1"), (&cascade, "refiner.refiner.refine_passes=1")]
+    {
+        let (code, _, stderr, _) =
+            run_smoke("flow", &["--flow-model", model.to_str().unwrap(), "--flow-set", set], "flow-no-stage");
+        assert_eq!(code, 2, "{set}: {stderr}");
+        assert!(stderr.contains(set) && stderr.contains("no refiner"), "{set}: {stderr}");
+    }
     // A refiner is not a model of its own, and a model without one has no passes to set.
     let (code, _, stderr, _) =
         run_smoke("flow", &["--flow-model", refiner.to_str().unwrap()], "flow-refiner-alone");

@@ -227,7 +227,8 @@ pub struct FlowConfig {
     pub stage: Stage,
     /// Passes of the model's refiner (its folder's `refiner/`, the committed `flow-refiner.*`), each
     /// re-expressing the observation in the frame of the current estimate; 0 runs the estimating
-    /// network alone. Without a refiner it has no effect (and `--flow-set` refuses it).
+    /// network alone. In a refiner's configuration: the passes of the refiner after it (its folder's
+    /// `refiner/`). Without a refiner it has no effect (and `--flow-set` refuses it).
     #[serde(default = "one_pass")]
     pub refine_passes: usize,
     /// Whether a refiner's pass also moves the box centre to its translation head's (false when

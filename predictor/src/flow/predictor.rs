@@ -31,10 +31,12 @@ pub struct FlowPredictor {
     refiner: Option<Box<Refiner>>,
 }
 
-/// A [`Stage::Refine`] network and its configuration.
+/// A [`Stage::Refine`] network and its configuration, and the refiner that follows it (its own
+/// `refine_passes` times): a cascade, for example a wide capture range then a narrow one.
 pub struct Refiner {
     net: net::FlowNet,
     cfg: FlowConfig,
+    refiner: Option<Box<Refiner>>,
 }
 
 /// What `flow` keeps between the frames of one sequence.
@@ -115,14 +117,38 @@ impl FlowPredictor {
                     .into(),
             );
         }
-        let FlowPredictor { net, cfg, .. } = refiner;
-        self.refiner = Some(Box::new(Refiner { net, cfg }));
+        let FlowPredictor { net, cfg, refiner, .. } = refiner;
+        self.refiner = Some(Box::new(Refiner { net, cfg, refiner }));
         Ok(self)
     }
 
-    /// The refiner's configuration, when the model has one.
-    pub fn refiner_config(&self) -> Option<&FlowConfig> {
-        self.refiner.as_ref().map(|r| &r.cfg)
+    /// The configurations of the refiners, in the order they run.
+    pub fn refiner_configs(&self) -> impl Iterator<Item = &FlowConfig> {
+        std::iter::successors(self.refiner.as_deref(), |r| r.refiner.as_deref()).map(|r| &r.cfg)
+    }
+
+    /// Applies one `--flow-set KEY=VALUE` to the model's configuration, or with one `refiner.`
+    /// before the key for each stage, to a refiner's (`refiner.refine_passes=2`: the passes of the
+    /// refiner that follows the first refiner). `refine_passes` and `refiner_centre` are refused on
+    /// a stage that no refiner follows.
+    pub fn set_inference(&mut self, kv: &str) -> Result<(), String> {
+        let (mut cfg, mut next) = (&mut self.cfg, self.refiner.as_deref_mut());
+        let mut rest = kv;
+        while let Some(r) = rest.strip_prefix("refiner.") {
+            let stage = next.ok_or_else(|| {
+                format!(
+                    "--flow-set {kv:?}: this model has no refiner at that stage (no `refiner/` in its folder)"
+                )
+            })?;
+            (cfg, next, rest) = (&mut stage.cfg, stage.refiner.as_deref_mut(), r);
+        }
+        if (rest.starts_with("refine_passes=") || rest.starts_with("refiner_centre=")) && next.is_none() {
+            return Err(format!(
+                "--flow-set {kv:?}: this model has no refiner (no `refiner/` in its folder)"
+            ));
+        }
+        cfg.set_inference(rest)
+            .map_err(|e| if rest == kv { e } else { format!("{e} (the refiner's setting in {kv:?})") })
     }
 
     /// A model around an already built network (training evaluates through this).
@@ -144,19 +170,31 @@ impl FlowPredictor {
         rngs: &mut [Rng],
         warm: Option<(WarmStart, &[Rotation3<f64>])>,
     ) -> candle_core::Result<Vec<EstimateF>> {
-        let mut est = estimate_f(&self.net, &self.cfg, inputs, rngs, warm)?;
-        if let Some(r) = &self.refiner {
-            for _ in 0..self.cfg.refine_passes {
-                let refined = refine_pass(&r.net, &r.cfg, inputs, &est)?;
-                est = if self.cfg.refiner_centre {
-                    refined
-                } else {
-                    refined.into_iter().zip(&est).map(|(n, e)| (n.0, n.1, e.2, n.3)).collect()
-                };
-            }
-        }
-        Ok(est)
+        let est = estimate_f(&self.net, &self.cfg, inputs, rngs, warm)?;
+        refine_cascade(self.refiner.as_deref(), &self.cfg, inputs, est)
     }
+}
+
+/// `refiner`'s passes over `est` (`owner`'s `refine_passes` of them, `owner` being the stage it
+/// follows), then the passes of the refiners after it. 0 passes end the cascade there.
+fn refine_cascade(
+    refiner: Option<&Refiner>,
+    owner: &FlowConfig,
+    inputs: &[&ObjectInput],
+    mut est: Vec<EstimateF>,
+) -> candle_core::Result<Vec<EstimateF>> {
+    let Some(r) = refiner.filter(|_| owner.refine_passes > 0) else {
+        return Ok(est);
+    };
+    for _ in 0..owner.refine_passes {
+        let refined = refine_pass(&r.net, &r.cfg, inputs, &est)?;
+        est = if owner.refiner_centre {
+            refined
+        } else {
+            refined.into_iter().zip(&est).map(|(n, e)| (n.0, n.1, e.2, n.3)).collect()
+        };
+    }
+    refine_cascade(r.refiner.as_deref(), &r.cfg, inputs, est)
 }
 
 /// One pass of a [`Stage::Refine`] network over estimates in F: each input is expressed in the
@@ -326,18 +364,13 @@ fn configure_as(
         None => FlowPredictor::committed_as(id)?,
     };
     for kv in &settings.set {
-        if (kv.starts_with("refine_passes=") || kv.starts_with("refiner_centre=")) && p.refiner.is_none() {
-            return Err(format!(
-                "--flow-set {kv:?}: this model has no refiner (no `refiner/` in its folder)"
-            ));
-        }
-        p.config_mut().set_inference(kv)?;
+        p.set_inference(kv)?;
     }
     let what = settings
         .model_dir
         .as_ref()
         .map_or_else(|| "the committed model".to_owned(), |d| d.display().to_string());
-    match (id, p.config().uses_fit().or_else(|| p.refiner_config().and_then(FlowConfig::uses_fit))) {
+    match (id, p.config().uses_fit().or_else(|| p.refiner_configs().find_map(FlowConfig::uses_fit))) {
         ("flow", Some(uses)) => Err(format!(
             "--predictor flow is the network alone, but {what} (with its settings) uses the geometric fit ({uses}): run it as --predictor {HYBRID_ID}"
         )),
@@ -349,20 +382,27 @@ fn configure_as(
 }
 
 /// A model trained by `posebench train` (`DIR/flow.safetensors` and `DIR/flow.json`), with the
-/// refiner in `DIR/refiner/` (another training's folder, of a [`Stage::Refine`] model) when there is one.
+/// refiner in `DIR/refiner/` (another training's folder, of a [`Stage::Refine`] model) when there
+/// is one, and the refiner after that one in `DIR/refiner/refiner/`, and so on.
 pub fn load_dir(dir: &std::path::Path) -> Result<FlowPredictor, String> {
-    let p = load_one(dir)?;
+    let p = load_cascade(dir)?;
     if p.cfg.stage == Stage::Refine {
         return Err(format!(
             "{}: this model refines another's estimates (`stage = \"refine\"`): put it in that model's folder as `refiner/`",
             dir.display()
         ));
     }
+    Ok(p)
+}
+
+/// One folder's network with the refiners of its `refiner/` folders attached.
+fn load_cascade(dir: &std::path::Path) -> Result<FlowPredictor, String> {
+    let p = load_one(dir)?;
     let sub = dir.join("refiner");
     if !sub.exists() {
         return Ok(p);
     }
-    p.attach(load_one(&sub)?).map_err(|e| format!("{}: {e}", sub.display()))
+    p.attach(load_cascade(&sub)?).map_err(|e| format!("{}: {e}", sub.display()))
 }
 
 /// One folder's network.
