@@ -9,6 +9,8 @@
 #  - a cascade: after FOLD_PASSES passes of the PERTURB refiner, a second refiner with a narrow
 #    capture range (`perturb_deg` each of FINES, STEPS steps), `refiner.refine_passes` each of
 #    FINE_PASSES, against `geometric` and against the PERTURB refiner alone (the committed `flow`);
+#  - views: each pass of the PERTURB refiner from more starts (VIEWS, `refine_views:refine_view_deg`
+#    pairs), against the PERTURB refiner from the estimate alone, on every suite and fold;
 #  - category-held-out folds: for PERTURB (the capture range chosen above) and FINE (the cascade's
 #    second refiner, when set), refiners trained without each fold's categories
 #    (`[train] leave_out_categories`, FOLD_STEPS steps) after that fold's network
@@ -29,9 +31,10 @@ PERTURBS=${PERTURBS:-"45 90"}
 PERTURB=${PERTURB:-45}
 PASSES=${PASSES:-"1 2 3"}
 FINES=${FINES-"10 20"}
-FINE=${FINE-10}
+FINE=${FINE-}
 FINE_PASSES=${FINE_PASSES:-"1 2"}
 FOLD_FINE_PASSES=${FOLD_FINE_PASSES:-1}
+VIEWS=${VIEWS-"4:5 4:10 4:20 7:5 7:10 7:20"}
 FOLD_PASSES=${FOLD_PASSES:-2}
 FOLD_BASE=${FOLD_BASE:-runs/flow-recipe}
 JOBS=${JOBS:-2}
@@ -70,12 +73,12 @@ PY
 }
 base=$(python3 -c 'import tomllib; print(tomllib.load(open("configs/flow.toml", "rb"))["name"])')
 combine() { # folder base refiner... — the estimating network, each refiner one refiner/ deeper
-    local dir=$1
+    local dir=$1 stage f
     shift
-    for model in "$@"; do
+    for stage in "$@"; do
         mkdir -p "$dir"
         for f in flow.json flow.safetensors; do
-            ln -sfn "$(realpath "$model/$f")" "$dir/$f"
+            ln -sfn "$(realpath "$stage/$f")" "$dir/$f"
         done
         dir=$dir/refiner
     done
@@ -125,8 +128,17 @@ if [ -z "${REPORT_ONLY:-}" ]; then
                 run "$OUT/$name" "suites/$suite.toml" --predictor flow --flow-model "$OUT/model-cascade$d" \
                     --flow-set "refine_passes=$FOLD_PASSES" --flow-set "refiner.refine_passes=$p"
                 compare "$OUT/$suite-geometric" "$OUT/$name" geometric
-                compare "$coarse" "$OUT/$name" coarse
+                compare "$coarse" "$OUT/$name" "refiner$PERTURB-passes$FOLD_PASSES"
             done
+        done
+        # Views: each of the PERTURB refiner's FOLD_PASSES passes from more starts (`refine_views`
+        # starts `refine_view_deg` apart: VIEWS:DEG of VIEWS), their largest cluster averaged.
+        for vd in $VIEWS; do
+            name="$suite-views${vd%:*}-deg${vd#*:}"
+            run "$OUT/$name" "suites/$suite.toml" --predictor flow --flow-model "$OUT/model-refiner$PERTURB" \
+                --flow-set "refine_passes=$FOLD_PASSES" --flow-set "refine_views=${vd%:*}" --flow-set "refine_view_deg=${vd#*:}"
+            compare "$OUT/$suite-geometric" "$OUT/$name" geometric
+            compare "$coarse" "$OUT/$name" "refiner$PERTURB-passes$FOLD_PASSES"
         done
     done
     for fold in $FOLDS; do
@@ -140,6 +152,13 @@ if [ -z "${REPORT_ONLY:-}" ]; then
         run "$OUT/$name" "suites/$suite.toml" --predictor flow --flow-model "$model" --flow-set "refine_passes=$FOLD_PASSES"
         compare "$OUT/$suite-geometric" "$OUT/$name" geometric
         compare "$OUT/$suite-alone" "$OUT/$name" alone
+        for vd in $VIEWS; do
+            name="$suite-views${vd%:*}-deg${vd#*:}"
+            run "$OUT/$name" "suites/$suite.toml" --predictor flow --flow-model "$model" \
+                --flow-set "refine_passes=$FOLD_PASSES" --flow-set "refine_views=${vd%:*}" --flow-set "refine_view_deg=${vd#*:}"
+            compare "$OUT/$suite-geometric" "$OUT/$name" geometric
+            compare "$OUT/$suite-refined" "$OUT/$name" refined
+        done
         [ -n "$FINE" ] || continue
         combine "$OUT/model-cascade$FINE-fold-$fold" "$FOLD_BASE/train-fold-$fold" \
             "$OUT/train-refiner$PERTURB-fold-$fold" "$OUT/train-refiner$FINE-fold-$fold"
@@ -147,19 +166,20 @@ if [ -z "${REPORT_ONLY:-}" ]; then
         run "$OUT/$name" "suites/$suite.toml" --predictor flow --flow-model "$OUT/model-cascade$FINE-fold-$fold" \
             --flow-set "refine_passes=$FOLD_PASSES" --flow-set "refiner.refine_passes=$FOLD_FINE_PASSES"
         compare "$OUT/$suite-geometric" "$OUT/$name" geometric
-        compare "$OUT/$suite-refined" "$OUT/$name" coarse
+        compare "$OUT/$suite-refined" "$OUT/$name" refined
     done
 fi
 
 python3 - "$OUT" "$PERTURBS" "$PASSES" "$PERTURB" "$FOLD_PASSES" "$FOLDS" "$FINES" "$FINE" "$FINE_PASSES" \
-    "$FOLD_FINE_PASSES" $SUITES > reports/flow-refiner.md <<'PY'
+    "$FOLD_FINE_PASSES" "$VIEWS" $SUITES > reports/flow-refiner.md <<'PY'
 import json, os, sys
 sys.path.insert(0, "scripts")
 from flow_report import NET_HEADER, net_cells, paired_deltas, summary
 out, perturbs, passes, perturb, fold_passes, folds = (sys.argv[1], sys.argv[2].split(), sys.argv[3].split(),
                                                       sys.argv[4], sys.argv[5], sys.argv[6].split())
 fines, fine, fine_passes, fold_fine_passes = sys.argv[7].split(), sys.argv[8], sys.argv[9].split(), sys.argv[10]
-suites = sys.argv[11:]
+views = [v.split(":") for v in sys.argv[11].split()]
+suites = sys.argv[12:]
 
 
 def meta(train_dir):
@@ -237,6 +257,26 @@ if fines:
                 rows.append((s, f"+ refiner {d}°, {p} pass{'es' if p != '1' else ''}", f"cascade{d}-passes{p}",
                              f"{out}/train-refiner{d}"))
     table(rows, f"refiner{perturb}-passes{fold_passes}", f"{perturb}° refiner")
+if views:
+    print("## Views: each pass from more starts\n")
+    print(f"Each of the {fold_passes} passes of the {perturb}° refiner also starts from `refine_views − 1` "
+          "estimates turned `refine_view_deg` off the current one (about the six signed axes), in one "
+          "batch; the refined rotations that agree with the most others within 15° are averaged "
+          "(chordal mean) with their sizes — a test-time ensemble of the network. On the folds, each "
+          "fold's network and refiner. Differences to `geometric` and to the same refiner from the "
+          "estimate alone.\n")
+    rows = []
+    for s in suites:
+        rows += [(s, "geometric", "geometric", None),
+                 (s, f"refiner {perturb}°, {fold_passes} passes", f"refiner{perturb}-passes{fold_passes}", None)]
+        rows += [(s, f"{v} views, {d}° apart", f"views{v}-deg{d}", None) for v, d in views]
+    table(rows, f"refiner{perturb}-passes{fold_passes}", f"{perturb}° refiner")
+    rows = []
+    for f in folds:
+        s = f"fold-{f}-validation"
+        rows += [(s, "geometric", "geometric", None), (s, f"fold {f.upper()} + refiner", "refined", None)]
+        rows += [(s, f"{v} views, {d}° apart", f"views{v}-deg{d}", None) for v, d in views]
+    table(rows, "refined", f"{perturb}° refiner")
 print("## Category-held-out folds\n")
 print(f"Each fold's network (scripts/flow-recipe.sh, trained without the fold's categories) followed by "
       f"a refiner ({perturb}°) trained without them too, {fold_passes} passes, on the fold's suite: "

@@ -237,6 +237,19 @@ pub struct FlowConfig {
     /// rotation and the size).
     #[serde(default)]
     pub refiner_centre: bool,
+    /// Views of each refiner pass: the refiner also looks from `refine_views - 1` starts turned
+    /// `refine_view_deg` off the estimate (about fixed axes), and the refined rotations that agree
+    /// with the most others within 15° are averaged, with their sizes (a test-time ensemble of the
+    /// network). 1: the estimate alone.
+    #[serde(default = "one_pass")]
+    pub refine_views: usize,
+    /// How far a refiner's extra views start from the estimate, in degrees (`refine_views`).
+    #[serde(default = "default_view_deg")]
+    pub refine_view_deg: f64,
+}
+
+fn default_view_deg() -> f64 {
+    10.0
 }
 
 fn is_estimate(s: &Stage) -> bool {
@@ -375,13 +388,15 @@ impl FlowConfig {
             stage: Stage::Estimate,
             refine_passes: one_pass(),
             refiner_centre: false,
+            refine_views: one_pass(),
+            refine_view_deg: default_view_deg(),
         }
     }
 }
 
 /// The fields `--flow-set` may change: inference settings (the others describe the trained
 /// network, which a setting cannot change).
-pub const INFERENCE_FIELDS: [&str; 13] = [
+pub const INFERENCE_FIELDS: [&str; 15] = [
     "refine",
     "box",
     "snap_deg",
@@ -395,6 +410,8 @@ pub const INFERENCE_FIELDS: [&str; 13] = [
     "warm_start",
     "refine_passes",
     "refiner_centre",
+    "refine_views",
+    "refine_view_deg",
 ];
 
 impl FlowConfig {
@@ -429,8 +446,11 @@ impl FlowConfig {
         };
         let kv = kv.as_str();
         let next: FlowConfig = crate::settings::set_field("--flow-set", &*self, kv)?;
-        if next.steps == 0 || next.hypotheses == 0 {
-            return Err(format!("--flow-set {kv:?}: steps and hypotheses must be at least 1"));
+        if next.steps == 0 || next.hypotheses == 0 || next.refine_views == 0 {
+            return Err(format!("--flow-set {kv:?}: steps, hypotheses and refine_views must be at least 1"));
+        }
+        if !(next.refine_view_deg > 0.0 && next.refine_view_deg <= 90.0) {
+            return Err(format!("--flow-set {kv:?}: refine_view_deg must be in (0, 90] degrees"));
         }
         if let Some(w) = next.warm_start
             && (!(w.t > 0.0 && w.t < 1.0) || w.steps == 0)

@@ -138,13 +138,33 @@ mod tests {
         // A pass composes the residual onto the estimate and carries its box back.
         let (_, net) = train::fresh(&cfg, 5).unwrap();
         let est = (truth, 0.7, Vector3::new(0.0, 0.0, 0.8), Vector3::repeat(0.05));
-        let out = refine_pass(&net, &cfg, &[&sample.input], &[est]).unwrap()[0];
+        let out = refine_pass(&net, &cfg, &[&sample.input], &[est], &[]).unwrap()[0];
         let turned = sample.input.in_frame(&truth.inverse());
         let mut rngs = vec![Rng::for_stage(cfg.seed, 0, "refine")];
         let (r_w, _, t_w, s_w) = estimate_f(&net, &cfg, &[&turned], &mut rngs, None).unwrap()[0];
         assert!((out.0.matrix() - (truth * r_w).matrix()).norm() < 1e-9);
         assert!((out.2 - truth * t_w).norm() < 1e-9);
         assert_eq!((out.1, out.3), (0.7, s_w), "the estimate's confidence, the refiner's size");
+        // With views, the network refines from each start turned off the estimate, and the
+        // refined rotations of the largest cluster are averaged: the merge of single-start passes.
+        let views = view_offsets(4, 10.0);
+        assert_eq!(views[0], Rotation3::identity());
+        for v in &views[1..] {
+            assert!((so3::angle(v, &Rotation3::identity()).to_degrees() - 10.0).abs() < 1e-9);
+        }
+        let single: Vec<_> = views
+            .iter()
+            .map(|v| {
+                refine_pass(&net, &cfg, &[&sample.input], &[(est.0 * v, est.1, est.2, est.3)], &[]).unwrap()
+                    [0]
+            })
+            .collect();
+        let (merged, _) = so3::merge(&single.iter().map(|e| e.0).collect::<Vec<_>>(), 15f64.to_radians());
+        let viewed = refine_pass(&net, &cfg, &[&sample.input], &[est], &views).unwrap()[0];
+        // (One batch of four through the f32 network, not four of one: equal to f32 rounding.)
+        assert!(so3::angle(&viewed.0, &merged) < 1e-5, "{}", so3::angle(&viewed.0, &merged));
+        assert_eq!(viewed.1, 0.7);
+        assert!(viewed.3.iter().all(|x| x.is_finite() && *x > 0.0), "{}", viewed.3);
     }
 
     #[test]

@@ -129,8 +129,8 @@ impl FlowPredictor {
 
     /// Applies one `--flow-set KEY=VALUE` to the model's configuration, or with one `refiner.`
     /// before the key for each stage, to a refiner's (`refiner.refine_passes=2`: the passes of the
-    /// refiner that follows the first refiner). `refine_passes` and `refiner_centre` are refused on
-    /// a stage that no refiner follows.
+    /// refiner that follows the first refiner). The refiner's settings (`refine_passes`,
+    /// `refiner_centre`, `refine_views`, `refine_view_deg`) are refused on a stage no refiner follows.
     pub fn set_inference(&mut self, kv: &str) -> Result<(), String> {
         let (mut cfg, mut next) = (&mut self.cfg, self.refiner.as_deref_mut());
         let mut rest = kv;
@@ -142,7 +142,8 @@ impl FlowPredictor {
             })?;
             (cfg, next, rest) = (&mut stage.cfg, stage.refiner.as_deref_mut(), r);
         }
-        if (rest.starts_with("refine_passes=") || rest.starts_with("refiner_centre=")) && next.is_none() {
+        let of_refiner = ["refine_passes=", "refiner_centre=", "refine_views=", "refine_view_deg="];
+        if of_refiner.iter().any(|k| rest.starts_with(k)) && next.is_none() {
             return Err(format!(
                 "--flow-set {kv:?}: this model has no refiner (no `refiner/` in its folder)"
             ));
@@ -186,8 +187,9 @@ fn refine_cascade(
     let Some(r) = refiner.filter(|_| owner.refine_passes > 0) else {
         return Ok(est);
     };
+    let views = view_offsets(owner.refine_views, owner.refine_view_deg);
     for _ in 0..owner.refine_passes {
-        let refined = refine_pass(&r.net, &r.cfg, inputs, &est)?;
+        let refined = refine_pass(&r.net, &r.cfg, inputs, &est, &views)?;
         est = if owner.refiner_centre {
             refined
         } else {
@@ -200,19 +202,69 @@ fn refine_cascade(
 /// One pass of a [`Stage::Refine`] network over estimates in F: each input is expressed in the
 /// frame of its estimate's rotation, the network's residual rotation composed onto the estimate,
 /// its box (in that frame) carried back to F. The confidence stays the estimate's.
+///
+/// With more than one of `views` (rotations applied to each estimate, the first the identity), the
+/// network refines each object from every start in one batch, and the refined rotations that agree
+/// with the most others within 15° are averaged (chordal mean, [`so3::merge`]), with their centres
+/// and sizes.
 pub fn refine_pass(
     net: &net::FlowNet,
     cfg: &FlowConfig,
     inputs: &[&ObjectInput],
     est: &[EstimateF],
+    views: &[Rotation3<f64>],
 ) -> candle_core::Result<Vec<EstimateF>> {
-    let turned: Vec<ObjectInput> =
-        inputs.iter().zip(est).map(|(inp, e)| inp.in_frame(&e.0.inverse())).collect();
+    let k = views.len().max(1);
+    let starts: Vec<EstimateF> = est
+        .iter()
+        .flat_map(|e| (0..k).map(move |j| (views.get(j).map_or(e.0, |v| e.0 * v), e.1, e.2, e.3)))
+        .collect();
+    let turned: Vec<ObjectInput> = inputs
+        .iter()
+        .flat_map(|inp| std::iter::repeat_n(*inp, k))
+        .zip(&starts)
+        .map(|(inp, e)| inp.in_frame(&e.0.inverse()))
+        .collect();
     let refs: Vec<&ObjectInput> = turned.iter().collect();
     // The starts of a flow-head refiner (a regressing one draws none), seeded by position.
     let mut rngs: Vec<Rng> = (0..refs.len()).map(|i| Rng::for_stage(cfg.seed, i as u64, "refine")).collect();
     let residual = estimate_f(net, cfg, &refs, &mut rngs, None)?;
-    Ok(est.iter().zip(residual).map(|(e, (r_w, _, t_w, s_w))| (e.0 * r_w, e.1, e.0 * t_w, s_w)).collect())
+    let refined: Vec<EstimateF> =
+        starts.iter().zip(residual).map(|(e, (r_w, _, t_w, s_w))| (e.0 * r_w, e.1, e.0 * t_w, s_w)).collect();
+    if k == 1 {
+        return Ok(refined);
+    }
+    let radius = 15f64.to_radians();
+    Ok(refined
+        .chunks(k)
+        .map(|c| {
+            let rotations: Vec<Rotation3<f64>> = c.iter().map(|e| e.0).collect();
+            let (r, _) = so3::merge(&rotations, radius);
+            // The views the mean is made of: those nearest the merged rotation's cluster.
+            let kept: Vec<&EstimateF> = c.iter().filter(|e| so3::angle(&r, &e.0) <= radius).collect();
+            let kept = if kept.is_empty() { vec![&c[0]] } else { kept };
+            let mean = |f: fn(&EstimateF) -> Vector3<f64>| {
+                kept.iter().map(|e| f(e)).sum::<Vector3<f64>>() / kept.len() as f64
+            };
+            (r, c[0].1, mean(|e| e.2), mean(|e| e.3))
+        })
+        .collect())
+}
+
+/// The starts of a refiner pass with `views` views: the estimate itself, then turns of `deg`
+/// degrees about the six signed coordinate axes (and again, a sixth further, past six).
+pub fn view_offsets(views: usize, deg: f64) -> Vec<Rotation3<f64>> {
+    (0..views.max(1))
+        .map(|j| {
+            if j == 0 {
+                return Rotation3::identity();
+            }
+            let axis = [Vector3::x(), Vector3::y(), Vector3::z()][(j - 1) % 3]
+                * if (j - 1) % 6 < 3 { 1.0 } else { -1.0 };
+            let angle = deg.to_radians() * (1.0 + ((j - 1) / 6) as f64 / 6.0);
+            Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), angle)
+        })
+        .collect()
 }
 
 /// [`FlowPredictor::estimate_f`] of a network and configuration (what training validates with).
