@@ -307,9 +307,19 @@ fn a_bad_holdout_category_or_flow_setting_is_refused_by_name() {
     let (code, _, stderr) = posebench(&["train", config.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("holdout_categories") && stderr.contains("\"bottle\""), "{stderr}");
-    let (code, _, stderr, _) = run_smoke("flow", &["--flow-set", "box=huge"], "flow-bad-set");
-    assert_eq!(code, 2, "{stderr}");
-    assert!(stderr.contains("box=huge"), "{stderr}");
+    // Bad settings are refused by name, a refiner's setting on a stage no refiner follows too (the
+    // committed refiner is the last stage).
+    for (set, want) in [
+        ("box=huge", "box=huge"),
+        ("refine_views=0", "at least 1"),
+        ("refine_view_deg=120", "(0, 90]"),
+        ("refiner.refine_views=4", "no refiner"),
+        ("refiner.refiner.steps=3", "no refiner at that stage"),
+    ] {
+        let (code, _, stderr, _) = run_smoke("flow", &["--flow-set", set], "flow-bad-set");
+        assert_eq!(code, 2, "{set}: {stderr}");
+        assert!(stderr.contains(set) && stderr.contains(want), "{set}: {stderr}");
+    }
 }
 
 #[test]
