@@ -83,6 +83,17 @@ combine() { # folder base refiner... — the estimating network, each refiner on
         dir=$dir/refiner
     done
 }
+# Each VIEWS setting of MODEL's FOLD_PASSES passes on SUITE, against `geometric` and the run AGAINST.
+views() { # suite model against
+    local vd name
+    for vd in $VIEWS; do
+        name="$1-views${vd%:*}-deg${vd#*:}"
+        run "$OUT/$name" "suites/$1.toml" --predictor flow --flow-model "$2" --flow-set "refine_passes=$FOLD_PASSES" \
+            --flow-set "refine_views=${vd%:*}" --flow-set "refine_view_deg=${vd#*:}"
+        compare "$OUT/$1-geometric" "$OUT/$name" geometric
+        compare "$OUT/$1-$3" "$OUT/$name" "$3"
+    done
+}
 # shellcheck source=scripts/flow-common.sh
 source scripts/flow-common.sh
 
@@ -133,13 +144,7 @@ if [ -z "${REPORT_ONLY:-}" ]; then
         done
         # Views: each of the PERTURB refiner's FOLD_PASSES passes from more starts (`refine_views`
         # starts `refine_view_deg` apart: VIEWS:DEG of VIEWS), their largest cluster averaged.
-        for vd in $VIEWS; do
-            name="$suite-views${vd%:*}-deg${vd#*:}"
-            run "$OUT/$name" "suites/$suite.toml" --predictor flow --flow-model "$OUT/model-refiner$PERTURB" \
-                --flow-set "refine_passes=$FOLD_PASSES" --flow-set "refine_views=${vd%:*}" --flow-set "refine_view_deg=${vd#*:}"
-            compare "$OUT/$suite-geometric" "$OUT/$name" geometric
-            compare "$coarse" "$OUT/$name" "refiner$PERTURB-passes$FOLD_PASSES"
-        done
+        views "$suite" "$OUT/model-refiner$PERTURB" "refiner$PERTURB-passes$FOLD_PASSES"
     done
     for fold in $FOLDS; do
         suite="fold-$fold-validation"
@@ -152,13 +157,7 @@ if [ -z "${REPORT_ONLY:-}" ]; then
         run "$OUT/$name" "suites/$suite.toml" --predictor flow --flow-model "$model" --flow-set "refine_passes=$FOLD_PASSES"
         compare "$OUT/$suite-geometric" "$OUT/$name" geometric
         compare "$OUT/$suite-alone" "$OUT/$name" alone
-        for vd in $VIEWS; do
-            name="$suite-views${vd%:*}-deg${vd#*:}"
-            run "$OUT/$name" "suites/$suite.toml" --predictor flow --flow-model "$model" \
-                --flow-set "refine_passes=$FOLD_PASSES" --flow-set "refine_views=${vd%:*}" --flow-set "refine_view_deg=${vd#*:}"
-            compare "$OUT/$suite-geometric" "$OUT/$name" geometric
-            compare "$OUT/$suite-refined" "$OUT/$name" refined
-        done
+        views "$suite" "$model" refined
         [ -n "$FINE" ] || continue
         combine "$OUT/model-cascade$FINE-fold-$fold" "$FOLD_BASE/train-fold-$fold" \
             "$OUT/train-refiner$PERTURB-fold-$fold" "$OUT/train-refiner$FINE-fold-$fold"
@@ -213,6 +212,12 @@ def table(rows, against="alone", against_label="alone"):
     print()
 
 
+def committed_rows(suite, train_dir):
+    """`geometric` and the committed refiner's passes on `suite`: what the cascade and views face."""
+    return [(suite, "geometric", "geometric", None),
+            (suite, f"refiner {perturb}°, {fold_passes} passes", f"refiner{perturb}-passes{fold_passes}", train_dir)]
+
+
 committed = meta("predictor/weights")
 print("# The refiner: a second network on the observation seen from the first one's estimate\n")
 print("Produced by `scripts/flow-refiner.sh` on validation suites only (never a zero-shot suite). A "
@@ -249,9 +254,7 @@ if fines:
           "`refiner/refiner/`). Differences to `geometric` and to the first refiner alone.\n")
     rows = []
     for s in suites:
-        rows += [(s, "geometric", "geometric", None),
-                 (s, f"refiner {perturb}°, {fold_passes} passes", f"refiner{perturb}-passes{fold_passes}",
-                  f"{out}/train-refiner{perturb}")]
+        rows += committed_rows(s, f"{out}/train-refiner{perturb}")
         for d in fines:
             for p in fine_passes:
                 rows.append((s, f"+ refiner {d}°, {p} pass{'es' if p != '1' else ''}", f"cascade{d}-passes{p}",
@@ -267,8 +270,7 @@ if views:
           "estimate alone.\n")
     rows = []
     for s in suites:
-        rows += [(s, "geometric", "geometric", None),
-                 (s, f"refiner {perturb}°, {fold_passes} passes", f"refiner{perturb}-passes{fold_passes}", None)]
+        rows += committed_rows(s, None)
         rows += [(s, f"{v} views, {d}° apart", f"views{v}-deg{d}", None) for v, d in views]
     table(rows, f"refiner{perturb}-passes{fold_passes}", f"{perturb}° refiner")
     rows = []
