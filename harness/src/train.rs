@@ -232,11 +232,18 @@ pub fn select(data: &mut Dataset, tc: &TrainConfig, model: &FlowConfig) -> Resul
     Ok(())
 }
 
-/// Refuses a `[train] data_fraction` outside (0, 1], and a `perturb_deg` outside (0, 180] for a
-/// refiner or other than 0 for an estimating model (before any data is generated or read).
+/// Refuses a `[train] data_fraction` outside (0, 1], a `rotation_weight` that is not a finite
+/// positive number, and a `perturb_deg` outside (0, 180] for a refiner or other than 0 for an
+/// estimating model (before any data is generated or read).
 pub fn check_train(tc: &TrainConfig, model: &FlowConfig) -> Result<(), String> {
     if !(tc.data_fraction > 0.0 && tc.data_fraction <= 1.0) {
         return Err(format!("[train] data_fraction = {}: expected a share in (0, 1]", tc.data_fraction));
+    }
+    if !(tc.rotation_weight.is_finite() && tc.rotation_weight > 0.0) {
+        return Err(format!(
+            "[train] rotation_weight = {}: expected a finite weight above 0",
+            tc.rotation_weight
+        ));
     }
     match model.stage {
         Stage::Refine if !(tc.perturb_deg > 0.0 && tc.perturb_deg <= 180.0) => Err(format!(
@@ -344,6 +351,7 @@ mod tests {
             data_fraction: fraction,
             leave_out_categories: leave_out.iter().map(|c| c.to_string()).collect(),
             perturb_deg: 0.0,
+            rotation_weight: 1.0,
         }
     }
 
@@ -371,6 +379,11 @@ mod tests {
         let e = check_train(&TrainConfig { perturb_deg: 30.0, ..tc(1.0, &[]) }, &plain).unwrap_err();
         assert!(e.contains("perturb_deg = 30") && e.contains("only a refiner"), "{e}");
         assert_eq!(check_train(&TrainConfig { perturb_deg: 30.0, ..tc(1.0, &[]) }, &refiner), Ok(()));
+        for w in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            let e = check_train(&TrainConfig { rotation_weight: w, ..tc(1.0, &[]) }, &plain).unwrap_err();
+            assert!(e.contains(&format!("rotation_weight = {w}")), "{e}");
+        }
+        assert_eq!(check_train(&TrainConfig { rotation_weight: 20.0, ..tc(1.0, &[]) }, &plain), Ok(()));
     }
 
     #[test]

@@ -215,7 +215,7 @@ mod tests {
                 category: "tea_box".into(),
             })
             .collect();
-        let curve = |text_dropout: f64| {
+        let curve = |text_dropout: f64, rotation_weight: f64| {
             let tc = train::TrainConfig {
                 steps: 25,
                 batch: 4,
@@ -226,12 +226,21 @@ mod tests {
                 data_fraction: 1.0,
                 leave_out_categories: Vec::new(),
                 perturb_deg: 0.0,
+                rotation_weight,
             };
             let (varmap, net) = train::fresh(&cfg, 5).unwrap();
             train::train(&varmap, &net, &cfg, &samples, &tc, &mut |_| {}).unwrap()
         };
-        assert_eq!(curve(0.5), curve(0.5), "deterministic given the seed");
-        assert_ne!(curve(0.0), curve(0.5), "dropped text must change what the network sees");
+        assert_eq!(curve(0.5, 1.0), curve(0.5, 1.0), "deterministic given the seed");
+        assert_ne!(curve(0.0, 1.0), curve(0.5, 1.0), "dropped text must change what the network sees");
+        // The rotation weight scales the rotation term of the optimised loss: the weights move
+        // otherwise, and the logged loss is the weighted sum.
+        let (one, ten) = (curve(0.5, 1.0), curve(0.5, 10.0));
+        assert_ne!(one, ten, "the rotation weight must change the training");
+        assert!(
+            ten[0].rotation_loss.is_finite() && ten[0].loss > one[0].loss,
+            "the logged loss is the weighted one"
+        );
         let (_, net) = train::fresh(&cfg, 5).unwrap();
         let p = FlowPredictor::from_net(net, cfg).with_vocabulary(vec!["tea_box".into(), "book".into()]);
         assert!(!p.is_unseen("tea_box") && p.is_unseen("teapot"));

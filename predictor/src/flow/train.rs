@@ -66,6 +66,11 @@ pub struct TrainConfig {
     /// angle up to this.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub perturb_deg: f64,
+    /// Weight of the rotation term in the loss (1 when absent): the loss is `rotation_weight · L_R +
+    /// L_t + L_s`. A refiner's rotation residuals are small (≈ 0.22 θ² per 6-D component), so at weight
+    /// 1 its centre and size terms outweigh its rotation term many times over in the shared encoder.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub rotation_weight: f64,
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -471,7 +476,7 @@ impl<'a> Trainer<'a> {
                 mse(&pred, &Tensor::from_vec(target, (n, 6), &dev)?)?
             }
         };
-        let loss = ((&l_r + &l_t)? + &l_s)?;
+        let loss = (((&l_r * tc.rotation_weight)? + &l_t)? + &l_s)?;
         let t2 = std::time::Instant::now();
         self.opt.backward_step(&loss)?;
         let vals = [
