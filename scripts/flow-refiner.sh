@@ -8,9 +8,12 @@
 #    and with the box centre from the refiner too (`refiner_centre = true`);
 #  - a cascade: after FOLD_PASSES passes of the PERTURB refiner, a second refiner with a narrow
 #    capture range (`perturb_deg` each of FINES, STEPS steps), `refiner.refine_passes` each of
-#    FINE_PASSES, against `geometric` and against the PERTURB refiner alone (the committed `flow`);
+#    FINE_PASSES, against `geometric` and against the PERTURB refiner alone (at weight 1);
 #  - views: each pass of the PERTURB refiner from more starts (VIEWS, `refine_views:refine_view_deg`
 #    pairs), against the PERTURB refiner from the estimate alone, on every suite and fold;
+#  - the rotation term's weight: the PERTURB refiner trained with `[train] rotation_weight` each of
+#    WEIGHTS (STEPS steps; on the folds FOLD_STEPS, without the fold's categories), `refine_passes`
+#    each of PASSES (the folds FOLD_PASSES), against `geometric` and the PERTURB refiner at weight 1;
 #  - category-held-out folds: for PERTURB (the capture range chosen above) and FINE (the cascade's
 #    second refiner, when set), refiners trained without each fold's categories
 #    (`[train] leave_out_categories`, FOLD_STEPS steps) after that fold's network
@@ -35,6 +38,7 @@ FINE=${FINE-}
 FINE_PASSES=${FINE_PASSES:-"1 2"}
 FOLD_FINE_PASSES=${FOLD_FINE_PASSES:-1}
 VIEWS=${VIEWS-"4:5 4:10 4:20 7:5 7:10 7:20"}
+WEIGHTS=${WEIGHTS-10}
 FOLD_PASSES=${FOLD_PASSES:-2}
 FOLD_BASE=${FOLD_BASE:-runs/flow-recipe}
 JOBS=${JOBS:-2}
@@ -63,6 +67,8 @@ for line in text.splitlines():
     table = line if line.startswith("[") else table
     if table == "" and line.startswith("name = "):
         line = f'name = "{name}"'
+    if table == "[model]" and line.startswith("refine_passes = "):
+        continue  # the estimating model's inference setting, not the refiner's (a refiner's is its successor's)
     out.append(line)
     if table == "[model]" and line.startswith("rotation = "):
         out.append('stage = "refine"')
@@ -94,6 +100,20 @@ views() { # suite model against
         compare "$OUT/$1-$3" "$OUT/$name" "$3"
     done
 }
+# MODEL's PASSES passes on SUITE as NAME-passesP, against `geometric` and (when given) the run
+# AGAINST-passesP of as many passes.
+passes_runs() { # suite model name [against]
+    local p
+    for p in $PASSES; do
+        run "$OUT/$1-$3-passes$p" "suites/$1.toml" --predictor flow --flow-model "$2" --flow-set "refine_passes=$p"
+        compare "$OUT/$1-geometric" "$OUT/$1-$3-passes$p" geometric
+        [ -z "${4:-}" ] || compare "$OUT/$1-$4-passes$p" "$OUT/$1-$3-passes$p" "$4-passes$p"
+    done
+}
+# `[train] rotation_weight = W`, W as a TOML float.
+weight() {
+    python3 -c 'import sys; print(f"rotation_weight = {float(sys.argv[1])!r}")' "$1"
+}
 # shellcheck source=scripts/flow-common.sh
 source scripts/flow-common.sh
 
@@ -102,11 +122,21 @@ if [ -z "${REPORT_ONLY:-}" ]; then
         config "$base-refiner$d" "$d" > "$OUT/refiner$d.toml"
         train "$OUT/train-refiner$d" "$OUT/refiner$d.toml" --steps "$STEPS"
     done
+    for w in $WEIGHTS; do
+        config "$base-refiner$PERTURB-rw$w" "$PERTURB" "$(weight "$w")" > "$OUT/refiner$PERTURB-rw$w.toml"
+        train "$OUT/train-refiner$PERTURB-rw$w" "$OUT/refiner$PERTURB-rw$w.toml" --steps "$STEPS"
+    done
     for fold in $FOLDS; do
         for d in $PERTURB $FINE; do
             config "$base-refiner$d-fold-$fold" "$d" "leave_out_categories = $(fold_categories "$fold")" \
                 > "$OUT/refiner$d-fold-$fold.toml"
             train "$OUT/train-refiner$d-fold-$fold" "$OUT/refiner$d-fold-$fold.toml" --steps "$FOLD_STEPS"
+        done
+        for w in $WEIGHTS; do
+            config "$base-refiner$PERTURB-fold-$fold-rw$w" "$PERTURB" "$(weight "$w")" \
+                "leave_out_categories = $(fold_categories "$fold")" > "$OUT/refiner$PERTURB-rw$w-fold-$fold.toml"
+            train "$OUT/train-refiner$PERTURB-rw$w-fold-$fold" "$OUT/refiner$PERTURB-rw$w-fold-$fold.toml" \
+                --steps "$FOLD_STEPS"
         done
     done
     wait
@@ -145,6 +175,11 @@ if [ -z "${REPORT_ONLY:-}" ]; then
         # Views: each of the PERTURB refiner's FOLD_PASSES passes from more starts (`refine_views`
         # starts `refine_view_deg` apart: VIEWS:DEG of VIEWS), their largest cluster averaged.
         views "$suite" "$OUT/model-refiner$PERTURB" "refiner$PERTURB-passes$FOLD_PASSES"
+        # The rotation weight: the PERTURB refiner trained at each of WEIGHTS.
+        for w in $WEIGHTS; do
+            combine "$OUT/model-refiner$PERTURB-rw$w" predictor/weights "$OUT/train-refiner$PERTURB-rw$w"
+            passes_runs "$suite" "$OUT/model-refiner$PERTURB-rw$w" "rw$w" "refiner$PERTURB"
+        done
     done
     for fold in $FOLDS; do
         suite="fold-$fold-validation"
@@ -158,6 +193,14 @@ if [ -z "${REPORT_ONLY:-}" ]; then
         compare "$OUT/$suite-geometric" "$OUT/$name" geometric
         compare "$OUT/$suite-alone" "$OUT/$name" alone
         views "$suite" "$model" refined
+        # The rotation weight on the fold: the fold's refiner at weight 1 and at each of WEIGHTS,
+        # each number of PASSES.
+        [ -z "$WEIGHTS" ] || passes_runs "$suite" "$model" refined
+        for w in $WEIGHTS; do
+            combine "$OUT/model-refiner$PERTURB-rw$w-fold-$fold" "$FOLD_BASE/train-fold-$fold" \
+                "$OUT/train-refiner$PERTURB-rw$w-fold-$fold"
+            passes_runs "$suite" "$OUT/model-refiner$PERTURB-rw$w-fold-$fold" "rw$w" refined
+        done
         [ -n "$FINE" ] || continue
         combine "$OUT/model-cascade$FINE-fold-$fold" "$FOLD_BASE/train-fold-$fold" \
             "$OUT/train-refiner$PERTURB-fold-$fold" "$OUT/train-refiner$FINE-fold-$fold"
@@ -170,7 +213,7 @@ if [ -z "${REPORT_ONLY:-}" ]; then
 fi
 
 python3 - "$OUT" "$PERTURBS" "$PASSES" "$PERTURB" "$FOLD_PASSES" "$FOLDS" "$FINES" "$FINE" "$FINE_PASSES" \
-    "$FOLD_FINE_PASSES" "$VIEWS" $SUITES > reports/flow-refiner.md <<'PY'
+    "$FOLD_FINE_PASSES" "$VIEWS" "$WEIGHTS" $SUITES > reports/flow-refiner.md <<'PY'
 import json, os, sys
 sys.path.insert(0, "scripts")
 from flow_report import NET_HEADER, net_cells, paired_deltas, summary
@@ -178,7 +221,8 @@ out, perturbs, passes, perturb, fold_passes, folds = (sys.argv[1], sys.argv[2].s
                                                       sys.argv[4], sys.argv[5], sys.argv[6].split())
 fines, fine, fine_passes, fold_fine_passes = sys.argv[7].split(), sys.argv[8], sys.argv[9].split(), sys.argv[10]
 views = [v.split(":") for v in sys.argv[11].split()]
-suites = sys.argv[12:]
+weights = sys.argv[12].split()
+suites = sys.argv[13:]
 
 
 def meta(train_dir):
@@ -195,7 +239,8 @@ def errs(train_dir):
 
 def table(rows, against="alone", against_label="alone"):
     """Rows (suite, label, run name, training folder of the refiner or None), each with its paired
-    differences to `geometric` and to the run `against` (for the rows after it)."""
+    differences to `geometric` and to the run `against` (for the rows after it); `against` may be a
+    function of the row's run name (None: no such difference for that row)."""
     print(f"| suite | model | {NET_HEADER} | Δ VUS@5°5cm vs geometric | Δ Deg vs geometric "
           f"| Δ VUS@5°5cm vs {against_label} | Δ Deg vs {against_label} | refiner's val. err (°) |")
     print("|:--|:--|" + "--:|" * 12)
@@ -206,14 +251,15 @@ def table(rows, against="alone", against_label="alone"):
             print(f"| {suite} | {label} | (no run: see {d}.log) |")
             continue
         vs_geo = ["", ""] if name == "geometric" else paired_deltas(f"{d}.vs-geometric.json")
-        vs_alone = ["", ""] if name in ("geometric", against) else paired_deltas(f"{d}.vs-{against}.json")
+        other = against(name) if callable(against) else against
+        vs_alone = ["", ""] if other is None or name in ("geometric", other) else paired_deltas(f"{d}.vs-{other}.json")
         err = "—" if train_dir is None else errs(train_dir)
         print(f"| {suite} | {label} | " + " | ".join(net_cells(s) + vs_geo + vs_alone + [err]) + " |")
     print()
 
 
 def committed_rows(suite, train_dir):
-    """`geometric` and the committed refiner's passes on `suite`: what the cascade and views face."""
+    """`geometric` and the weight-1 refiner's passes on `suite`: what the cascade and views face."""
     return [(suite, "geometric", "geometric", None),
             (suite, f"refiner {perturb}°, {fold_passes} passes", f"refiner{perturb}-passes{fold_passes}", train_dir)]
 
@@ -248,7 +294,8 @@ for s in suites:
 table(rows)
 if fines:
     print("## A cascade: a narrow refiner after the wide one\n")
-    print(f"After {fold_passes} passes of the {perturb}° refiner (the committed `flow`), a second refiner "
+    print(f"After {fold_passes} passes of the {perturb}° refiner (at rotation weight 1, as every refiner "
+          "before the rotation-weight section below), a second refiner "
           "trained on estimates at most `perturb_deg` off — what the first leaves of an object it brought "
           "into the right basin — runs `refiner.refine_passes` times (the model folder's "
           "`refiner/refiner/`). Differences to `geometric` and to the first refiner alone.\n")
@@ -279,6 +326,37 @@ if views:
         rows += [(s, "geometric", "geometric", None), (s, f"fold {f.upper()} + refiner", "refined", None)]
         rows += [(s, f"{v} views, {d}° apart", f"views{v}-deg{d}", None) for v, d in views]
     table(rows, "refined", f"{perturb}° refiner")
+if weights:
+    print("## The rotation term's weight\n")
+    print(f"The {perturb}° refiner trained with the loss `rotation_weight · L_R + L_t + L_s` "
+          "(`[train] rotation_weight`; every refiner above: 1). A refiner's rotation residuals are small — "
+          "its 6-D rotation loss ends near 0.016 at 45°, 0.002 at 10°, against 0.04–0.08 and "
+          "0.04–0.06 for the centre and size terms —, so at weight 1 the shared encoder is shaped mostly by the box. "
+          "Differences to `geometric` and to the weight-1 refiner at the same number of passes; on "
+          "the folds, each fold's network and refiners, both trained without the fold's categories.\n")
+
+    def weight_table(base, runs):
+        """Per (suite, label, the weight-1 refiner's training folder, weight W's as a function of W):
+        `geometric`, then at each of the passes the weight-1 run `base-passesP` and each weight's
+        `rwW-passesP`, the latter against the former."""
+        rows = []
+        for s, label, base_train, rw_train in runs:
+            rows.append((s, "geometric", "geometric", None))
+            for p in passes:
+                plural = "es" if p != "1" else ""
+                rows.append((s, f"{label}, weight 1, {p} pass{plural}", f"{base}-passes{p}", base_train))
+                rows += [(s, f"{label}, weight {w}, {p} pass{plural}", f"rw{w}-passes{p}", rw_train(w)) for w in weights]
+        table(rows, lambda name: f"{base}-passes{name.split('-passes')[1]}" if name.startswith("rw") else None,
+              "weight 1")
+
+    weight_table(f"refiner{perturb}", [(s, f"refiner {perturb}°", f"{out}/train-refiner{perturb}",
+                                        lambda w: f"{out}/train-refiner{perturb}-rw{w}") for s in suites])
+    weight_table("refined", [(f"fold-{f}-validation", f"fold {f.upper()} + refiner", f"{out}/train-refiner{perturb}-fold-{f}",
+                              lambda w, f=f: f"{out}/train-refiner{perturb}-rw{w}-fold-{f}") for f in folds])
+    refiner = json.load(open("predictor/weights/flow-refiner.json"))
+    print(f"The committed refiner (`predictor/weights/flow-refiner.*`, {refiner['name']}) is trained at "
+          f"rotation weight {refiner['train'].get('rotation_weight', 1.0):g} and runs "
+          f"{committed['model']['refine_passes']} passes after {committed['name']}.\n")
 print("## Category-held-out folds\n")
 print(f"Each fold's network (scripts/flow-recipe.sh, trained without the fold's categories) followed by "
       f"a refiner ({perturb}°) trained without them too, {fold_passes} passes, on the fold's suite: "
