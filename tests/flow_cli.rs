@@ -139,6 +139,56 @@ fn a_short_training_lowers_the_loss_and_resumes_to_the_same_weights() {
     assert!(b["sittings"][0]["steps_per_s"].as_f64().unwrap() > 0.0);
     assert_eq!(a["sittings"][0]["threads"], 2, "--threads 2");
     assert_eq!(b["sittings"][0]["threads"], 1, "--threads 1");
+    // A sitting killed mid-way (no --stop-at: the process is killed) leaves the record of its
+    // steps and seconds up to its last checkpoint, marked interrupted; the resumed training ends
+    // with the same weights, and its steps/s are the logged steps over the logged seconds.
+    let killed = dir.join("killed");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_posebench"))
+        .args(["train", config.to_str().unwrap(), "--out", killed.to_str().unwrap(), "--steps", "60"])
+        .args(["--data", data.to_str().unwrap(), "--validate-every", "20", "--checkpoint-every", "7"])
+        .args(["--threads", "1"])
+        .current_dir(common::root())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let log = killed.join("sittings.json");
+    loop {
+        let at = std::fs::read(&log)
+            .ok()
+            .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+            .and_then(|v| v[0]["to_step"].as_u64());
+        if at.is_some_and(|s| s >= 14) {
+            break;
+        }
+        assert!(child.try_wait().unwrap().is_none(), "the training ended before step 14 was logged");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let k = read_json(&log);
+    assert_eq!(k[0]["finished"], false, "{k}");
+    assert!(!killed.join("flow.safetensors").exists());
+    let (code, stdout, stderr) =
+        posebench(&["train", "--resume", killed.to_str().unwrap(), "--data", data.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    assert!(bytes(&whole) == bytes(&killed), "a training resumed after a kill ends with the same weights");
+    let m = read_json(&killed.join("flow.json"));
+    let s = m["sittings"].as_array().unwrap();
+    assert_eq!(s.len(), 2, "{s:?}");
+    assert_eq!((&s[0]["interrupted"], &s[1]["finished"]), (&true.into(), &true.into()), "{s:?}");
+    assert!(s[1]["interrupted"].is_null(), "{s:?}");
+    let step = |i: usize, k: &str| s[i][k].as_u64().unwrap();
+    assert_eq!(step(1, "to_step"), 60);
+    // Killed after its record of the last checkpoint, or (rarely) between a checkpoint and its
+    // record: then the resumed sitting starts one checkpoint after the record ends.
+    let gap = step(1, "from_step") - step(0, "to_step");
+    assert!(gap == 0 || gap == 7, "{s:?}");
+    assert!(step(0, "to_step") >= 14 && step(0, "to_step").is_multiple_of(7), "{s:?}");
+    let seconds: f64 = s.iter().map(|x| x["train_s"].as_f64().unwrap()).sum();
+    let rate = (60 - gap) as f64 / seconds;
+    assert!((m["train_s"].as_f64().unwrap() - seconds).abs() < 1e-9, "{m}");
+    assert!((m["steps_per_s"].as_f64().unwrap() - rate).abs() < 1e-9 * rate, "{m}");
     // The same cache narrowed by [train] (the data-scale ablation and category folds): a category
     // left out leaves the objects and the model's category list, then half the rest is trained on.
     let n_train = |m: &serde_json::Value| m["n_train"].as_u64().unwrap();

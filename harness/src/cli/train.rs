@@ -5,7 +5,8 @@
 //! folder its relative paths start from), `command.txt` (the command that started it),
 //! `validate_every.txt` (the validation curve's schedule, kept by `--resume`), `checkpoint/` (the
 //! variables, both Adam moments and the `TrainState`, written every `--checkpoint-every` steps and
-//! when a sitting ends), `sittings.json` (each sitting's steps, seconds, steps/s and profile) and,
+//! when a sitting ends), `sittings.json` (each sitting's steps, seconds, steps/s and profile, rewritten at every checkpoint:
+//! a killed sitting keeps its record up to its last checkpoint, marked `interrupted`) and,
 //! once every step is done, `flow.safetensors`, `flow.json` and `curve.md`. The samples are cached
 //! in `--data` (default `DIR/data`). A resumed training continues from its checkpoint with the same
 //! batches, draws and learning rate, so its weights are byte-identical to an uninterrupted one.
@@ -81,6 +82,18 @@ fn read_config(path: &Path) -> anyhow::Result<TrainFile> {
 
 fn write(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     posebench::fsutil::write_atomic(path, bytes).with_context(|| format!("{}: cannot write", path.display()))
+}
+
+/// The sittings' log of a training folder: empty when there is none yet; a log that is not a JSON
+/// list is refused by name (it is written atomically, so only a hand edit can break it).
+fn read_sittings(path: &Path) -> anyhow::Result<Vec<serde_json::Value>> {
+    match std::fs::read(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
+        Err(e) => Err(anyhow::anyhow!("{}: cannot read: {e}", path.display())),
+        Ok(b) => serde_json::from_slice(&b).map_err(|e| {
+            anyhow::anyhow!("{}: {e} (expected the list of the training's sittings)", path.display())
+        }),
+    }
 }
 
 /// Mean rotation error of a uniformly random rotation, scored as the model is.
@@ -202,6 +215,37 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     write(&schedule_path, validate_every.to_string().as_bytes())?;
     let curve_val = &data.validation[..data.validation.len().min(CURVE_VALIDATION)];
     let first_step = trainer.step_count();
+    // The sittings' log (timings are not part of the checkpoint, which must not depend on them).
+    // The current sitting's record is rewritten at every checkpoint, so a sitting that is killed
+    // leaves its steps and seconds up to its last checkpoint — the steps the next one resumes
+    // after — and the log's steps and seconds stay each other's.
+    let sittings_path = dir.join("sittings.json");
+    let mut earlier = read_sittings(&sittings_path)?;
+    for s in earlier.iter_mut().filter(|s| s["finished"] == json!(false)) {
+        s["interrupted"] = json!(true);
+    }
+    let cached_data = cached;
+    let threads = rayon::current_num_threads();
+    let batch = file.train.batch;
+    let log_sitting =
+        |trainer: &Trainer, sitting_s: f64, finished: bool| -> anyhow::Result<Vec<serde_json::Value>> {
+            let steps_run = trainer.step_count() - first_step;
+            let mut all = earlier.clone();
+            all.push(json!({
+                "from_step": first_step,
+                "to_step": trainer.step_count(),
+                "data_s": data_s,
+                "data_cached": cached_data,
+                "train_s": sitting_s,
+                "steps_per_s": steps_run as f64 / sitting_s.max(1e-9),
+                "objects_per_s": (steps_run * batch) as f64 / sitting_s.max(1e-9),
+                "profile": trainer.profile,
+                "threads": threads,
+                "finished": finished,
+            }));
+            write(&sittings_path, &serde_json::to_vec_pretty(&all)?)?;
+            Ok(all)
+        };
     let t = Instant::now();
     let mut last_log = (first_step, Instant::now());
     while !trainer.done() {
@@ -233,28 +277,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
         if step.is_multiple_of(args.checkpoint_every.max(1)) && !trainer.done() {
             save_checkpoint(&dir, &trainer).map_err(anyhow::Error::msg)?;
+            log_sitting(&trainer, t.elapsed().as_secs_f64(), false)?;
         }
     }
     let sitting_s = t.elapsed().as_secs_f64();
     let steps_run = trainer.step_count() - first_step;
-    // The sittings' log (timings are not part of the checkpoint, which must not depend on them).
-    let sittings_path = dir.join("sittings.json");
-    let mut sittings: Vec<serde_json::Value> =
-        std::fs::read(&sittings_path).ok().and_then(|b| serde_json::from_slice(&b).ok()).unwrap_or_default();
-    sittings.push(json!({
-        "from_step": first_step,
-        "to_step": trainer.step_count(),
-        "data_s": data_s,
-        "data_cached": cached,
-        "train_s": sitting_s,
-        "steps_per_s": steps_run as f64 / sitting_s.max(1e-9),
-        "objects_per_s": (steps_run * file.train.batch) as f64 / sitting_s.max(1e-9),
-        "profile": trainer.profile,
-        "threads": rayon::current_num_threads(),
-    }));
-    write(&sittings_path, &serde_json::to_vec_pretty(&sittings)?)?;
     if !trainer.done() {
         save_checkpoint(&dir, &trainer).map_err(anyhow::Error::msg)?;
+        log_sitting(&trainer, sitting_s, true)?;
         println!(
             "posebench train: sitting ended at step {} of {} ({steps_run} steps in {sitting_s:.0} s); continue with: posebench train --resume {}",
             trainer.step_count(),
@@ -264,6 +294,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     save_checkpoint(&dir, &trainer).map_err(anyhow::Error::msg)?;
+    let sittings = log_sitting(&trainer, sitting_s, true)?;
     let weights = dir.join("flow.safetensors");
     varmap.save(&weights).with_context(|| format!("{}: cannot write", weights.display()))?;
     let val_err = rotation_error_deg(&net, &file.model, &data.validation, 1)?;
@@ -272,6 +303,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut validation = state.validation.clone();
     validation.push(ValidationPoint { step: trainer.step_count(), rotation_err_deg: val_err });
     let total_train_s: f64 = sittings.iter().filter_map(|s| s["train_s"].as_f64()).sum();
+    // The steps the logged seconds paid for: every step once, unless a sitting was killed between
+    // writing a checkpoint and its record (then the steps of that window are not counted).
+    let logged_steps: u64 =
+        sittings.iter().filter_map(|s| Some(s["to_step"].as_u64()? - s["from_step"].as_u64()?)).sum();
     let meta = json!({
         "name": file.name,
         "model": file.model,
@@ -283,7 +318,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         "validation_rot_err_deg": val_err,
         "chance_rot_err_deg": chance,
         "train_s": total_train_s,
-        "steps_per_s": file.train.steps as f64 / total_train_s.max(1e-9),
+        "steps_per_s": logged_steps as f64 / total_train_s.max(1e-9),
         "sittings": sittings,
         "command": std::fs::read_to_string(dir.join("command.txt")).unwrap_or_default(),
         "curve": state.curve,
@@ -303,7 +338,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         file.train.batch,
         file.train.draws,
         sittings.len(),
-        file.train.steps as f64 / total_train_s.max(1e-9),
+        logged_steps as f64 / total_train_s.max(1e-9),
     );
     if let Some(e) = meta["validation_input_rot_err_deg"].as_f64() {
         md.insert_str(
