@@ -26,7 +26,7 @@ FULL=${FULL:-runs/flow-network-ablation/train-regression6d}
 JOBS=${JOBS:-2}
 SUITES=${SUITES:-"flow-validation train-validation"}
 FOLDS="a b"
-FUSION_RUNS=${FUSION_RUNS:-"b:geometry_only b:concat a:geometry_only"}
+FUSION_RUNS=${FUSION_RUNS:-"b:geometry_only b:concat a:geometry_only a:semantic_only"}
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp}
 if [ -z "${BIN:-}" ]; then
     cargo build --release -p posebench --locked
