@@ -5,8 +5,9 @@
 //! folder its relative paths start from), `command.txt` (the command that started it),
 //! `validate_every.txt` (the validation curve's schedule, kept by `--resume`), `checkpoint/` (the
 //! variables, both Adam moments and the `TrainState`, written every `--checkpoint-every` steps and
-//! when a sitting ends), `sittings.json` (each sitting's steps, seconds, steps/s and profile, rewritten at every checkpoint:
-//! a killed sitting keeps its record up to its last checkpoint, marked `interrupted`) and,
+//! when a sitting ends), `sittings.json` (each sitting's steps, seconds, steps/s and profile,
+//! rewritten at every checkpoint: a killed sitting keeps its record up to its last checkpoint,
+//! marked `interrupted`) and,
 //! once every step is done, `flow.safetensors`, `flow.json` and `curve.md`. The samples are cached
 //! in `--data` (default `DIR/data`). A resumed training continues from its checkpoint with the same
 //! batches, draws and learning rate, so its weights are byte-identical to an uninterrupted one.
@@ -224,23 +225,22 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     for s in earlier.iter_mut().filter(|s| s["finished"] == json!(false)) {
         s["interrupted"] = json!(true);
     }
-    let cached_data = cached;
-    let threads = rayon::current_num_threads();
-    let batch = file.train.batch;
-    let log_sitting =
+    // A checkpoint and, after it, the current sitting's record up to it; the log so far.
+    let checkpoint =
         |trainer: &Trainer, sitting_s: f64, finished: bool| -> anyhow::Result<Vec<serde_json::Value>> {
+            save_checkpoint(&dir, trainer).map_err(anyhow::Error::msg)?;
             let steps_run = trainer.step_count() - first_step;
             let mut all = earlier.clone();
             all.push(json!({
                 "from_step": first_step,
                 "to_step": trainer.step_count(),
                 "data_s": data_s,
-                "data_cached": cached_data,
+                "data_cached": cached,
                 "train_s": sitting_s,
                 "steps_per_s": steps_run as f64 / sitting_s.max(1e-9),
-                "objects_per_s": (steps_run * batch) as f64 / sitting_s.max(1e-9),
+                "objects_per_s": (steps_run * file.train.batch) as f64 / sitting_s.max(1e-9),
                 "profile": trainer.profile,
-                "threads": threads,
+                "threads": rayon::current_num_threads(),
                 "finished": finished,
             }));
             write(&sittings_path, &serde_json::to_vec_pretty(&all)?)?;
@@ -276,15 +276,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             trainer.state_mut().validation.push(ValidationPoint { step, rotation_err_deg: e });
         }
         if step.is_multiple_of(args.checkpoint_every.max(1)) && !trainer.done() {
-            save_checkpoint(&dir, &trainer).map_err(anyhow::Error::msg)?;
-            log_sitting(&trainer, t.elapsed().as_secs_f64(), false)?;
+            checkpoint(&trainer, t.elapsed().as_secs_f64(), false)?;
         }
     }
     let sitting_s = t.elapsed().as_secs_f64();
     let steps_run = trainer.step_count() - first_step;
+    let sittings = checkpoint(&trainer, sitting_s, true)?;
     if !trainer.done() {
-        save_checkpoint(&dir, &trainer).map_err(anyhow::Error::msg)?;
-        log_sitting(&trainer, sitting_s, true)?;
         println!(
             "posebench train: sitting ended at step {} of {} ({steps_run} steps in {sitting_s:.0} s); continue with: posebench train --resume {}",
             trainer.step_count(),
@@ -293,8 +291,6 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         );
         return Ok(ExitCode::SUCCESS);
     }
-    save_checkpoint(&dir, &trainer).map_err(anyhow::Error::msg)?;
-    let sittings = log_sitting(&trainer, sitting_s, true)?;
     let weights = dir.join("flow.safetensors");
     varmap.save(&weights).with_context(|| format!("{}: cannot write", weights.display()))?;
     let val_err = rotation_error_deg(&net, &file.model, &data.validation, 1)?;
